@@ -1,0 +1,216 @@
+"""Flight: the one in-memory representation of a log.
+
+Each stream has its own timestamps (float64 seconds from the log's start) and values in the
+canonical units and frames (FRD body frame, SI units; commands normalised). ``acc`` and ``gyro``
+are required; ``torque``, ``thrust``, ``motors`` and ``attitude`` are present when the log has them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from propwatch.errors import InvalidValueError, MissingSignalError
+from propwatch.labels import DamageLabel
+from propwatch.vehicle import PRESETS, Vehicle
+
+#: Stream name -> number of columns (None: one per rotor). ``thrust`` is stored as (N, 1).
+STREAM_WIDTH: dict[str, int | None] = {
+    "acc": 3,
+    "gyro": 3,
+    "torque": 3,
+    "thrust": 1,
+    "motors": None,
+    "attitude": 4,
+}
+REQUIRED_STREAMS = ("acc", "gyro")
+#: The detector's signals and their channel names, in canonical order.
+SIGNAL_CHANNELS: dict[str, tuple[str, ...]] = {
+    "acc": ("acc_x", "acc_y", "acc_z"),
+    "gyro": ("gyro_x", "gyro_y", "gyro_z"),
+    "torque": ("torque_roll", "torque_pitch", "torque_yaw"),
+    "thrust": ("thrust",),
+}
+SIGNALS = tuple(SIGNAL_CHANNELS)
+
+
+@dataclass(frozen=True)
+class Stream:
+    """Samples of one signal: ``t`` (N,) seconds from the flight start, ``values`` (N, k)."""
+
+    t: np.ndarray
+    values: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=np.float64)
+        v = np.asarray(self.values)
+        if v.ndim == 1:
+            v = v[:, None]
+        if v.dtype.kind != "f":
+            v = v.astype(np.float64)
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "values", v)
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def rate_hz(self) -> float:
+        """Mean sample rate (0 for fewer than two samples)."""
+        if len(self) < 2 or self.t[-1] <= self.t[0]:
+            return 0.0
+        return float((len(self) - 1) / (self.t[-1] - self.t[0]))
+
+    def check(self, name: str, width: int | None) -> None:
+        if self.t.ndim != 1 or self.values.ndim != 2 or self.values.shape[0] != self.t.shape[0]:
+            raise InvalidValueError(
+                f"stream {name!r}: {self.t.shape} timestamps for values of shape {self.values.shape}"
+            )
+        if width is not None and self.values.shape[1] != width:
+            raise InvalidValueError(f"stream {name!r}: expected {width} columns, got {self.values.shape[1]}")
+        if len(self) == 0:
+            raise InvalidValueError(f"stream {name!r} is empty")
+        if not np.all(np.isfinite(self.t)) or not np.all(np.isfinite(self.values)):
+            raise InvalidValueError(f"stream {name!r} has non-finite values")
+        if len(self) > 1 and np.any(np.diff(self.t) <= 0):
+            i = int(np.argmax(np.diff(self.t) <= 0))
+            raise InvalidValueError(
+                f"stream {name!r}: timestamps not increasing at sample {i + 1} "
+                f"({self.t[i]:.6f} s then {self.t[i + 1]:.6f} s)"
+            )
+
+    def slice(self, start: float, end: float) -> Stream:
+        i, j = np.searchsorted(self.t, [start, end], side="left")
+        return Stream(self.t[i:j], self.values[i:j])
+
+    def interp(self, t: np.ndarray) -> np.ndarray:
+        """Linear interpolation at ``t`` (clamped at the ends), shape (len(t), k)."""
+        out = np.empty((t.shape[0], self.values.shape[1]), dtype=np.float64)
+        for c in range(self.values.shape[1]):
+            out[:, c] = np.interp(t, self.t, self.values[:, c])
+        return out
+
+
+@dataclass(frozen=True)
+class Source:
+    """Where a flight came from."""
+
+    path: str = ""
+    format: str = ""
+    converter: str = ""
+    topics: dict[str, str] = field(default_factory=dict)  # stream -> topic/message used
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"path": self.path, "format": self.format, "converter": self.converter, "topics": dict(self.topics)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Source:
+        return cls(str(d.get("path", "")), str(d.get("format", "")), str(d.get("converter", "")), dict(d.get("topics", {})))
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One flight: canonical streams, vehicle, label, provenance, warnings and metadata."""
+
+    acc: Stream
+    gyro: Stream
+    torque: Stream | None = None
+    thrust: Stream | None = None
+    motors: Stream | None = None
+    attitude: Stream | None = None  # quaternion w, x, y, z (body FRD -> NED)
+    start_time: float = 0.0  # absolute start, Unix seconds (0 when the log has none)
+    vehicle: Vehicle = field(default_factory=lambda: PRESETS["paper-quad"])
+    label: DamageLabel | None = None
+    source: Source = field(default_factory=Source)
+    warnings: tuple[str, ...] = ()
+    metadata: dict[str, Any] = field(default_factory=dict)  # e.g. autopilot parameters
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "warnings", tuple(self.warnings))
+        for name, width in STREAM_WIDTH.items():
+            s = getattr(self, name)
+            if s is None:
+                if name in REQUIRED_STREAMS:
+                    raise MissingSignalError(f"a flight needs a {name!r} stream")
+                continue
+            s.check(name, self.vehicle.n_rotors if name == "motors" else width)
+        if not np.isfinite(self.start_time):
+            raise InvalidValueError("flight start time is not finite")
+
+    def streams(self) -> dict[str, Stream]:
+        """The present streams by name, in canonical order."""
+        return {n: s for n in STREAM_WIDTH if (s := getattr(self, n)) is not None}
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """The detector signals (acc, gyro, torque, thrust) this flight has."""
+        return tuple(s for s in SIGNALS if getattr(self, s) is not None)
+
+    @property
+    def t_start(self) -> float:
+        return min(float(s.t[0]) for s in self.streams().values())
+
+    @property
+    def t_end(self) -> float:
+        return max(float(s.t[-1]) for s in self.streams().values())
+
+    @property
+    def duration(self) -> float:
+        return self.t_end - self.t_start
+
+    def with_warning(self, message: str) -> Flight:
+        return replace(self, warnings=(*self.warnings, message))
+
+    def require(self, signals: tuple[str, ...] | list[str]) -> None:
+        """Raise MissingSignalError naming every signal in ``signals`` that is absent."""
+        missing = [s for s in signals if getattr(self, s) is None]
+        if missing:
+            raise MissingSignalError(
+                f"flight {self.source.path or '(in memory)'} lacks {', '.join(missing)} "
+                f"(has {', '.join(self.signals)})"
+            )
+
+    def slice(self, start: float, end: float) -> Flight:
+        """The part of the flight with start <= t < end (seconds from the log's start)."""
+        if not end > start:
+            raise InvalidValueError(f"empty time range: start {start} s, end {end} s")
+        cut = {}
+        for name, s in self.streams().items():
+            part = s.slice(start, end)
+            if len(part) == 0 and name in REQUIRED_STREAMS:
+                raise InvalidValueError(
+                    f"no {name} samples between {start:g} s and {end:g} s "
+                    f"(flight spans {self.t_start:g}-{self.t_end:g} s)"
+                )
+            cut[name] = part if len(part) else None
+        return replace(self, **cut)
+
+    def resample(self, fs: float) -> Flight:
+        """All streams on one uniform grid at ``fs`` Hz, by linear interpolation.
+
+        The grid covers the time where every present stream has data (from the latest first
+        sample to the earliest last one). Commands are interpolated linearly too, which is what
+        the published feature code did at the sensor timestamps.
+        """
+        if not fs > 0:
+            raise InvalidValueError(f"sample rate must be positive, got {fs}")
+        streams = self.streams()
+        t0 = max(float(s.t[0]) for s in streams.values())
+        t1 = min(float(s.t[-1]) for s in streams.values())
+        n = int(np.floor((t1 - t0) * fs + 1e-9)) + 1
+        if t1 <= t0 or n < 2:
+            raise InvalidValueError("the flight's streams do not overlap in time; cannot resample")
+        t = t0 + np.arange(n) / fs
+        return replace(self, **{name: Stream(t, s.interp(t)) for name, s in streams.items()})
+
+    def signal_matrix(self, signals: tuple[str, ...] | list[str] = SIGNALS) -> np.ndarray:
+        """(N, channels) float64 of ``signals`` in canonical channel order; needs a uniform grid
+        shared by those streams (see :meth:`resample`)."""
+        self.require(signals)
+        streams = [getattr(self, s) for s in signals]
+        t = streams[0].t
+        if any(s.t.shape != t.shape or not np.array_equal(s.t, t) for s in streams[1:]):
+            raise InvalidValueError("signal_matrix needs streams on one grid: call resample(fs) first")
+        return np.concatenate([s.values for s in streams], axis=1).astype(np.float64, copy=False)
