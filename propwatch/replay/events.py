@@ -1,0 +1,149 @@
+"""What a replay emits: one :class:`Estimate` per window, :class:`Event` on decisions, a final
+:class:`Summary`. Every sink receives these same objects."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from propwatch.labels import FAMILIES
+
+EVENT_KINDS = ("damage_declared", "damage_cleared")
+VERDICTS = ("damaged", "healthy", "inconclusive")
+
+
+def _num(x: float | None) -> float | None:
+    """JSON-safe float: NaN and None become None."""
+    if x is None:
+        return None
+    x = float(x)
+    return None if math.isnan(x) else x
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The detector's output for one window.
+
+    ``t`` is the window's end time (seconds from the log's start), ``index`` its number in the
+    replay (0 first), ``type_probs`` maps each family in ``FAMILIES`` order to its probability,
+    cut estimates are NaN where the most likely family has none, ``rotor_probs`` lists rotor 1
+    first, ``latency_ms`` is the wall time the detector took on this window, ``features`` the
+    window's feature vector.
+    """
+
+    t: float
+    index: int
+    type_probs: dict[str, float]
+    cut_sum_mm: float
+    cut_diff_mm: float
+    rotor_probs: list[float]
+    latency_ms: float
+    features: np.ndarray = field(repr=False, compare=False)
+
+    @property
+    def family(self) -> str:
+        """The most likely family."""
+        return max(FAMILIES, key=lambda f: self.type_probs[f])
+
+    @property
+    def damage_prob(self) -> float:
+        """Probability that some propeller is damaged (1 - P(none))."""
+        return 1.0 - float(self.type_probs["none"])
+
+    @property
+    def rotor(self) -> int:
+        """The most likely rotor, 1-based."""
+        return int(np.argmax(self.rotor_probs)) + 1
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON lines object (``kind`` = ``estimate``); features are left out."""
+        return {
+            "kind": "estimate",
+            "t": float(self.t),
+            "index": int(self.index),
+            "type_probs": {f: float(self.type_probs[f]) for f in FAMILIES},
+            "cut_sum_mm": _num(self.cut_sum_mm),
+            "cut_diff_mm": _num(self.cut_diff_mm),
+            "rotor_probs": [float(p) for p in self.rotor_probs],
+            "latency_ms": float(self.latency_ms),
+        }
+
+
+@dataclass(frozen=True)
+class Event:
+    """A decision: ``event`` is ``damage_declared`` or ``damage_cleared`` at window end ``t``."""
+
+    t: float
+    event: str
+    rotor: int | None
+    family: str | None
+    cut_sum_mm: float | None
+    cut_diff_mm: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON lines object (``kind`` = ``event``)."""
+        return {
+            "kind": "event",
+            "t": float(self.t),
+            "event": self.event,
+            "rotor": self.rotor,
+            "family": self.family,
+            "cut_sum_mm": _num(self.cut_sum_mm),
+            "cut_diff_mm": _num(self.cut_diff_mm),
+        }
+
+
+@dataclass(frozen=True)
+class Summary:
+    """The verdict over a whole replay.
+
+    ``verdict`` is ``damaged``, ``healthy`` or ``inconclusive``; rotor, family and the cut
+    estimates (mean and std over the windows that voted for the declared damage) are None when
+    nothing was declared. ``first_detected_s`` is the flight time of the first declaration.
+    """
+
+    verdict: str
+    rotor: int | None
+    family: str | None
+    cut_sum_mm: float | None
+    cut_sum_std: float | None
+    cut_diff_mm: float | None
+    cut_diff_std: float | None
+    first_detected_s: float | None
+    n_windows: int
+    damaged_fraction: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON lines object (``kind`` = ``summary``), the last line of a replay."""
+        return {
+            "kind": "summary",
+            "verdict": self.verdict,
+            "rotor": self.rotor,
+            "family": self.family,
+            "cut_sum_mm": _num(self.cut_sum_mm),
+            "cut_sum_std": _num(self.cut_sum_std),
+            "cut_diff_mm": _num(self.cut_diff_mm),
+            "cut_diff_std": _num(self.cut_diff_std),
+            "first_detected_s": _num(self.first_detected_s),
+            "n_windows": int(self.n_windows),
+            "damaged_fraction": float(self.damaged_fraction),
+        }
+
+    def sentence(self) -> str:
+        """The verdict as one line, e.g. ``rotor 1: asymmetric damage, cut sum 14.8 mm ...``."""
+        if self.verdict != "damaged":
+            pct = 100.0 * self.damaged_fraction
+            word = "no damage detected" if self.verdict == "healthy" else "inconclusive"
+            return f"{word} ({pct:.0f}% of {self.n_windows} windows looked damaged)"
+        kind = {"sym_asym": "symmetric/asymmetric", "longitudinal": "longitudinal"}.get(self.family or "", "")
+        parts = [f"rotor {self.rotor}: {kind} damage"]
+        if _num(self.cut_sum_mm) is not None:
+            parts.append(f"cut sum {self.cut_sum_mm:.1f} mm (std {self.cut_sum_std or 0.0:.1f})")
+        if _num(self.cut_diff_mm) is not None:
+            parts.append(f"difference {self.cut_diff_mm:.1f} mm (std {self.cut_diff_std or 0.0:.1f})")
+        if self.first_detected_s is not None:
+            parts.append(f"first detected at {self.first_detected_s:.1f} s")
+        return ", ".join(parts)
