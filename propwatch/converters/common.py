@@ -1,0 +1,203 @@
+"""Shared pieces of the converters: input checks, timestamp checks, rate warnings, PWM and mixer.
+
+Every converter turns its log into absolute timestamps (seconds) and arrays, then calls
+:func:`build_flight`, which puts the streams on one time origin, checks them and adds the
+warnings every format needs (low rates, no command stream, commands from the mixer).
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from propwatch.errors import CorruptFileError, InputNotFoundError, InvalidValueError, MissingSignalError
+from propwatch.flight import Flight, Source, Stream
+from propwatch.labels import DamageLabel
+from propwatch.vehicle import Vehicle, load_vehicle
+
+log = logging.getLogger(__name__)
+
+#: Below this IMU rate the detector's top band (101-106 Hz) lies above the Nyquist frequency.
+MIN_SPECTRAL_RATE_HZ = 212.0
+#: Below this command rate the torque spectrum loses the bands the detector uses.
+MIN_COMMAND_RATE_HZ = 150.0
+DEFAULT_PWM_RANGE = (1000.0, 2000.0)
+
+
+def check_input(path: str | Path, *, directory_ok: bool = False) -> Path:
+    """The path as a Path; raises when it is missing or an empty file."""
+    p = Path(path)
+    if not p.exists():
+        raise InputNotFoundError(f"input not found: {p}")
+    if p.is_dir():
+        if not directory_ok:
+            raise CorruptFileError(f"{p} is a folder, expected a log file")
+        return p
+    if p.stat().st_size == 0:
+        raise CorruptFileError(f"{p} is empty (0 bytes)")
+    return p
+
+
+def resolve_vehicle(vehicle: Vehicle | str | Path | None, default: str) -> Vehicle:
+    """A Vehicle from an instance, a preset name or a TOML path; ``default`` preset when None."""
+    if isinstance(vehicle, Vehicle):
+        return vehicle
+    return load_vehicle(default if vehicle is None else vehicle)
+
+
+def resolve_label(label: DamageLabel | str | None) -> DamageLabel | None:
+    if label is None or isinstance(label, DamageLabel):
+        return label
+    return DamageLabel.parse(label)
+
+
+def parse_pwm_range(pwm_range: str | tuple[float, float] | None) -> tuple[float, float]:
+    """``"1000:2000"`` (or a pair) -> (low, high) microseconds."""
+    if pwm_range is None:
+        return DEFAULT_PWM_RANGE
+    if isinstance(pwm_range, str):
+        try:
+            lo_s, hi_s = pwm_range.split(":")
+            lo, hi = float(lo_s), float(hi_s)
+        except ValueError:
+            raise InvalidValueError(f"bad PWM range {pwm_range!r}: expected LOW:HIGH, e.g. 1000:2000") from None
+    else:
+        lo, hi = (float(x) for x in pwm_range)
+    if not hi > lo:
+        raise InvalidValueError(f"bad PWM range {lo:g}:{hi:g}: high must exceed low")
+    return lo, hi
+
+
+def pwm_to_unit(pwm: np.ndarray, pwm_range: tuple[float, float]) -> np.ndarray:
+    """PWM microseconds -> normalised motor output in [0, 1] (clipped)."""
+    lo, hi = pwm_range
+    return np.clip((np.asarray(pwm, dtype=np.float64) - lo) / (hi - lo), 0.0, 1.0)
+
+
+def parse_channels(channels: str | list[int] | tuple[int, ...] | None, n: int, first: int = 1) -> list[int]:
+    """Motor output channels (1-based) for the vehicle's rotors 1..n: ``"9-14"``, ``"5,6,7,8"``."""
+    if channels is None:
+        return list(range(first, first + n))
+    if isinstance(channels, str):
+        out: list[int] = []
+        try:
+            for part in channels.split(","):
+                if "-" in part:
+                    a, b = part.split("-")
+                    out.extend(range(int(a), int(b) + 1))
+                else:
+                    out.append(int(part))
+        except ValueError:
+            raise InvalidValueError(f"bad motor channels {channels!r}: expected e.g. '1-4' or '5,6,7,8'") from None
+    else:
+        out = [int(c) for c in channels]
+    if len(out) != n or min(out) < 1:
+        raise InvalidValueError(f"motor channels {out} do not name one channel >= 1 for each of the vehicle's {n} rotors")
+    return out
+
+
+def timed(path: Path, name: str, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Checked (t, values): finite rows only, exact duplicate stamps dropped; raises on time going back.
+
+    Returns the kept times, values and the number of dropped rows.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    values = np.asarray(values, dtype=np.float64)
+    if values.ndim == 1:
+        values = values[:, None]
+    ok = np.isfinite(t) & np.all(np.isfinite(values), axis=1)
+    dropped = int(t.shape[0] - np.count_nonzero(ok))
+    t, values = t[ok], values[ok]
+    if t.shape[0] > 1:
+        d = np.diff(t)
+        if np.any(d < 0):
+            i = int(np.argmax(d < 0))
+            raise CorruptFileError(
+                f"{path}: {name} timestamps go backwards at sample {i + 1} "
+                f"({t[i]:.6f} s then {t[i + 1]:.6f} s); the log is damaged or was merged out of order"
+            )
+        dup = np.concatenate([[False], d == 0])
+        if dup.any():
+            dropped += int(dup.sum())
+            t, values = t[~dup], values[~dup]
+    return t, values, dropped
+
+
+def build_flight(
+    path: Path,
+    fmt: str,
+    converter: str,
+    streams: dict[str, tuple[np.ndarray, np.ndarray]],
+    *,
+    vehicle: Vehicle,
+    label: DamageLabel | None = None,
+    topics: dict[str, str] | None = None,
+    warnings: list[str] | None = None,
+    metadata: dict[str, Any] | None = None,
+    t0: float | None = None,
+    start_time: float = 0.0,
+) -> Flight:
+    """A Flight from absolute-time streams ``{name: (t_seconds, values)}``.
+
+    ``t0`` is the log's start (default: the earliest sample). Torque and thrust are derived from
+    ``motors`` through the vehicle's mixer pseudo-inverse when the log has no commands.
+    """
+    warnings = list(warnings or [])
+    metadata = dict(metadata or {})
+    topics = dict(topics or {})
+    for required in ("acc", "gyro"):
+        if required not in streams or len(streams[required][0]) == 0:
+            raise MissingSignalError(f"{path}: no {'accelerometer' if required == 'acc' else 'gyroscope'} data found ({fmt} log without IMU)")
+    checked: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name, (t, v) in streams.items():
+        t, v, dropped = timed(path, name, t, v)
+        if dropped:
+            warnings.append(f"{name}: dropped {dropped} samples with repeated timestamps or non-finite values")
+        if len(t) == 0:
+            if name in ("acc", "gyro"):
+                raise MissingSignalError(f"{path}: {name} has no valid samples")
+            continue
+        checked[name] = (t, v)
+    if "motors" in checked and checked["motors"][1].shape[1] != vehicle.n_rotors:
+        n = checked["motors"][1].shape[1]
+        raise InvalidValueError(
+            f"{path}: {n} motor outputs for vehicle {vehicle.name!r} with {vehicle.n_rotors} rotors; "
+            "choose the vehicle with --vehicle (or the motor channels)"
+        )
+    if "torque" not in checked and "motors" in checked:
+        tm, m = checked["motors"]
+        torque, thrust = vehicle.commands_from_motors(m)
+        checked["torque"] = (tm, torque)
+        checked.setdefault("thrust", (tm, thrust[:, None]))
+        metadata["torque_source"] = "motors through the mixer pseudo-inverse"
+        topics["torque"] = f"{topics.get('motors', 'motors')} (mixer pseudo-inverse)"
+        warnings.append(f"torque commands computed from motor outputs through vehicle {vehicle.name!r}'s mixer pseudo-inverse")
+    if "torque" not in checked and "thrust" not in checked:
+        warnings.append("no command stream (torque/thrust/motor outputs) found: IMU only")
+    origin = min(t[0] for t, _ in checked.values()) if t0 is None else t0
+    built = {name: Stream(t - origin, v) for name, (t, v) in checked.items()}
+    acc_rate = built["acc"].rate_hz
+    if acc_rate < MIN_SPECTRAL_RATE_HZ:
+        warnings.append(
+            f"IMU logged at {acc_rate:.1f} Hz: too low for spectral analysis "
+            f"(the detector's bands reach 106 Hz and need at least {MIN_SPECTRAL_RATE_HZ:.0f} Hz; it was trained at 222 Hz)"
+        )
+    if "torque" in built and built["torque"].rate_hz < MIN_COMMAND_RATE_HZ:
+        warnings.append(
+            f"torque commands logged at {built['torque'].rate_hz:.1f} Hz (IMU {acc_rate:.1f} Hz): "
+            "too low for the torque bands; log them at the IMU rate"
+        )
+    for w in warnings:
+        log.info("%s: %s", path, w)
+    return Flight(
+        **built,
+        start_time=float(start_time),
+        vehicle=vehicle,
+        label=label,
+        source=Source(str(path), fmt, converter, topics),
+        warnings=tuple(warnings),
+        metadata=metadata,
+    )

@@ -1,0 +1,192 @@
+"""PX4 ULog (.ulg) with pyulog.
+
+acc and gyro from ``sensor_combined``; torque from ``vehicle_torque_setpoint`` ``xyz[0..2]``
+(PX4 >= 1.13; the paper's published features use it) else ``actuator_controls_0``
+``control[0..2]``; thrust from minus ``vehicle_thrust_setpoint`` ``xyz[2]`` else ``control[3]``;
+motor outputs from ``actuator_motors`` (normalised) else ``actuator_outputs`` (PWM). Times are the
+topics' ``timestamp`` fields, seconds from the log's start.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pyulog import ULog
+from pyulog.exceptions import ULogException
+
+from propwatch.converters.common import (
+    build_flight,
+    check_input,
+    parse_pwm_range,
+    pwm_to_unit,
+    resolve_label,
+    resolve_vehicle,
+)
+from propwatch.errors import CorruptFileError, MissingSignalError, UnsupportedFormatError
+from propwatch.flight import Flight
+from propwatch.labels import DamageLabel
+from propwatch.vehicle import Vehicle
+
+log = logging.getLogger(__name__)
+
+MAGIC = b"ULog\x01\x12\x35"
+TOPICS = (
+    "sensor_combined",
+    "vehicle_torque_setpoint",
+    "vehicle_thrust_setpoint",
+    "actuator_controls_0",
+    "actuator_motors",
+    "actuator_outputs",
+)
+#: Parameters worth keeping with the flight (filters shape the spectrum; the profile sets rates).
+PARAM_PREFIXES = ("IMU_", "SDLOG_PROFILE", "SYS_AUTOSTART", "CA_AIRFRAME", "MAV_TYPE", "CA_ROTOR_COUNT")
+#: SDLOG_PROFILE bits that log the rate controller's topics at full rate: 3 system identification, 4 high rate.
+SDLOG_FULL_RATE_BITS = (1 << 3) | (1 << 4)
+
+
+def read(
+    path: str | Path,
+    *,
+    vehicle: Vehicle | str | None = None,
+    label: DamageLabel | str | None = None,
+    pwm_range: str | tuple[float, float] | None = None,
+) -> Flight:
+    """Read a PX4 ULog into a Flight (vehicle default: ``px4-quad-x`` when motors are logged,
+    else ``paper-quad``)."""
+    p = check_input(path)
+    with open(p, "rb") as f:
+        if f.read(len(MAGIC)) != MAGIC:
+            raise UnsupportedFormatError(f"{p} is not a PX4 ULog file (no 'ULog' header)")
+    ulog = _parse(p)
+    warnings: list[str] = []
+    if ulog.file_corruption:
+        warnings.append("pyulog reported corrupt data in the file; the damaged part was skipped")
+    data = {d.name: d.data for d in ulog.data_list if d.multi_id == 0}
+    if "sensor_combined" not in data:
+        raise MissingSignalError(f"{p}: no sensor_combined topic (the IMU); topics present: {', '.join(sorted(data)) or 'none'}")
+    sc = data["sensor_combined"]
+    t_imu = _seconds(sc["timestamp"])
+    streams: dict[str, tuple[np.ndarray, np.ndarray]] = {
+        "acc": (t_imu, _cols(sc, "accelerometer_m_s2", 3)),
+        "gyro": (t_imu, _cols(sc, "gyro_rad", 3)),
+    }
+    topics = {"acc": "sensor_combined", "gyro": "sensor_combined"}
+    if "vehicle_torque_setpoint" in data:
+        d = data["vehicle_torque_setpoint"]
+        streams["torque"] = (_seconds(d["timestamp"]), _cols(d, "xyz", 3))
+        topics["torque"] = "vehicle_torque_setpoint"
+    elif "actuator_controls_0" in data:
+        d = data["actuator_controls_0"]
+        streams["torque"] = (_seconds(d["timestamp"]), _cols(d, "control", 3))
+        topics["torque"] = "actuator_controls_0"
+    if "vehicle_thrust_setpoint" in data:
+        d = data["vehicle_thrust_setpoint"]
+        streams["thrust"] = (_seconds(d["timestamp"]), -d["xyz[2]"].astype(np.float64)[:, None])
+        topics["thrust"] = "vehicle_thrust_setpoint"
+    elif "actuator_controls_0" in data:
+        d = data["actuator_controls_0"]
+        streams["thrust"] = (_seconds(d["timestamp"]), d["control[3]"].astype(np.float64)[:, None])
+        topics["thrust"] = "actuator_controls_0"
+    motors = _motors(data, pwm_range)
+    if motors is not None:
+        topic, t_m, m = motors
+        streams["motors"] = (t_m, m)
+        topics["motors"] = topic
+    # Motor columns are in PX4's output order, so they imply PX4's quad-x numbering by default.
+    default_vehicle = "px4-quad-x" if motors is not None and (motors[0] == "actuator_outputs" or motors[2].shape[1] == 4) else "paper-quad"
+    veh = resolve_vehicle(vehicle, default_vehicle)
+    if "motors" in streams and streams["motors"][1].shape[1] != veh.n_rotors:
+        if motors is not None and motors[0] == "actuator_outputs":
+            streams["motors"] = (streams["motors"][0], streams["motors"][1][:, : veh.n_rotors])
+        else:
+            warnings.append(
+                f"{topics['motors']} has {streams['motors'][1].shape[1]} motors but vehicle "
+                f"{veh.name!r} has {veh.n_rotors}: motor outputs left out"
+            )
+            del streams["motors"], topics["motors"]
+    params = {k: v for k, v in ulog.initial_parameters.items() if k.startswith(PARAM_PREFIXES)}
+    profile = params.get("SDLOG_PROFILE")
+    if "torque" in streams and profile is not None and not int(profile) & SDLOG_FULL_RATE_BITS:
+        warnings.append(
+            f"SDLOG_PROFILE={int(profile)} has neither the high-rate (16) nor the system-identification (8) "
+            "bit, so PX4 logged the torque commands at its default 50 Hz"
+        )
+    info = {k: v for k, v in ulog.msg_info_dict.items() if k in ("sys_name", "ver_hw", "ver_sw", "ver_sw_release", "sys_mcu")}
+    metadata: dict[str, Any] = {"parameters": params, "log_info": info}
+    return build_flight(
+        p,
+        "ulog",
+        "propwatch.converters.ulog",
+        streams,
+        vehicle=veh,
+        label=resolve_label(label),
+        topics=topics,
+        warnings=warnings,
+        metadata=metadata,
+        t0=ulog.start_timestamp / 1e6,
+        start_time=_utc_start(ulog, data),
+    )
+
+
+def _parse(path: Path) -> ULog:
+    # pyulog prints its diagnostics to stdout; the library must not print, so they go to the log.
+    out = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out):
+            ulog = ULog(str(path), list(TOPICS) + ["vehicle_gps_position", "sensor_gps"])
+    except (ULogException, EOFError, ValueError, IndexError, KeyError, UnicodeDecodeError) as exc:
+        raise CorruptFileError(f"{path}: cannot parse ULog ({exc}); the file is truncated or damaged") from exc
+    finally:
+        for line in out.getvalue().splitlines():
+            log.warning("pyulog: %s", line)
+    return ulog
+
+
+def _seconds(ts: np.ndarray) -> np.ndarray:
+    return ts.astype(np.float64) / 1e6
+
+
+def _cols(d: dict[str, np.ndarray], field: str, n: int) -> np.ndarray:
+    try:
+        return np.column_stack([d[f"{field}[{i}]"] for i in range(n)]).astype(np.float64)
+    except KeyError as exc:
+        raise CorruptFileError(f"topic field {exc} missing: not the PX4 message layout propwatch knows") from exc
+
+
+def _motors(data: dict[str, dict[str, np.ndarray]], pwm_range: Any) -> tuple[str, np.ndarray, np.ndarray] | None:
+    """(topic, t, outputs in [0, 1]) from actuator_motors (unused motors are NaN) or actuator_outputs."""
+    if "actuator_motors" in data:
+        d = data["actuator_motors"]
+        cols = []
+        i = 0
+        while f"control[{i}]" in d and np.any(np.isfinite(d[f"control[{i}]"])):
+            cols.append(d[f"control[{i}]"])
+            i += 1
+        if cols:
+            return "actuator_motors", _seconds(d["timestamp"]), np.clip(np.column_stack(cols).astype(np.float64), 0.0, 1.0)
+    if "actuator_outputs" in data:
+        d = data["actuator_outputs"]
+        n = int(np.max(d["noutputs"])) if "noutputs" in d and len(d["noutputs"]) else 0
+        n = min(n, sum(1 for k in d if k.startswith("output[")))
+        if n:
+            pwm = np.column_stack([d[f"output[{i}]"] for i in range(n)])
+            return "actuator_outputs", _seconds(d["timestamp"]), pwm_to_unit(pwm, parse_pwm_range(pwm_range))
+    return None
+
+
+def _utc_start(ulog: ULog, data: dict[str, dict[str, np.ndarray]]) -> float:
+    """Unix time of the log's start from the first GPS fix with UTC time, 0 when none."""
+    for topic in ("vehicle_gps_position", "sensor_gps"):
+        d = data.get(topic)
+        if d is None or "time_utc_usec" not in d:
+            continue
+        ok = np.flatnonzero(d["time_utc_usec"] > 0)
+        if ok.size:
+            i = int(ok[0])
+            return (float(d["time_utc_usec"][i]) - float(d["timestamp"][i]) + ulog.start_timestamp) / 1e6
+    return 0.0
