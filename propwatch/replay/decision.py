@@ -1,0 +1,162 @@
+"""The decision layer: per-window estimates in, damage events out, with hysteresis.
+
+Damage is declared when ``P(damage) = 1 - P(none)`` stays at or above ``declare_prob`` for
+``declare_windows`` windows in a row, and cleared when it stays at or below ``clear_prob`` for
+``clear_windows`` windows in a row. While declared, the layer keeps running means of the rotor
+probabilities, the family probabilities and the cut estimates (with their spread).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from propwatch.errors import InvalidValueError
+from propwatch.replay.events import Estimate, Event, Summary
+
+DAMAGE_FAMILIES = ("sym_asym", "longitudinal")
+
+
+@dataclass(frozen=True)
+class DecisionConfig:
+    """Hysteresis thresholds (probabilities) and run lengths (windows)."""
+
+    declare_prob: float = 0.7
+    clear_prob: float = 0.3
+    declare_windows: int = 5
+    clear_windows: int = 10
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.clear_prob < self.declare_prob <= 1.0:
+            raise InvalidValueError(
+                f"need 0 <= clear_prob < declare_prob <= 1, got {self.clear_prob} and {self.declare_prob}"
+            )
+        if self.declare_windows < 1 or self.clear_windows < 1:
+            raise InvalidValueError("declare_windows and clear_windows must be >= 1")
+
+
+class _Running:
+    """Sums over the windows that vote for damage: rotor and family probabilities, cuts."""
+
+    def __init__(self, n_rotors: int) -> None:
+        self.n = 0
+        self.rotor = np.zeros(n_rotors)
+        self.family = dict.fromkeys(DAMAGE_FAMILIES, 0.0)
+        self.cuts: dict[str, list[tuple[float, float]]] = {f: [] for f in DAMAGE_FAMILIES}
+
+    def add(self, e: Estimate) -> None:
+        self.n += 1
+        self.rotor += np.asarray(e.rotor_probs, dtype=np.float64)
+        for f in DAMAGE_FAMILIES:
+            self.family[f] += float(e.type_probs[f])
+        best = max(DAMAGE_FAMILIES, key=lambda f: e.type_probs[f])
+        self.cuts[best].append((float(e.cut_sum_mm), float(e.cut_diff_mm)))
+
+    def extend(self, others: list[Estimate]) -> None:
+        for e in others:
+            self.add(e)
+
+    @property
+    def best_rotor(self) -> int:
+        return int(np.argmax(self.rotor)) + 1
+
+    @property
+    def best_family(self) -> str:
+        return max(DAMAGE_FAMILIES, key=lambda f: self.family[f])
+
+    def cut(self) -> tuple[float | None, float | None, float | None, float | None]:
+        """Mean and std of cut sum and difference over the windows of the best family."""
+        values = np.asarray(self.cuts[self.best_family], dtype=np.float64).reshape(-1, 2)
+        out: list[float | None] = []
+        for col in (0, 1):
+            v = values[:, col]
+            v = v[np.isfinite(v)]
+            out += [float(v.mean()), float(v.std())] if v.size else [None, None]
+        return out[0], out[1], out[2], out[3]
+
+
+class DecisionLayer:
+    """Feed estimates in order with :meth:`update`; it returns the events they trigger."""
+
+    def __init__(self, n_rotors: int, config: DecisionConfig | None = None) -> None:
+        self.config = config or DecisionConfig()
+        self.n_rotors = int(n_rotors)
+        self.declared = False
+        self._run: list[Estimate] = []  # the current streak toward a state change
+        self._stats = _Running(self.n_rotors)  # over every window spent declared
+        self._n = 0
+        self._n_damaged = 0  # windows with P(damage) >= 0.5
+        self._n_declared = 0
+        self._n_after_first = 0  # windows from the first declaration on
+        self.first_detected_s: float | None = None
+        self.events: list[Event] = []
+
+    def update(self, e: Estimate) -> list[Event]:
+        """Account for one window; return the events (zero or one) it triggers."""
+        c = self.config
+        p = e.damage_prob
+        self._n += 1
+        self._n_damaged += p >= 0.5
+        out: list[Event] = []
+        if not self.declared:
+            self._run = [*self._run, e] if p >= c.declare_prob else []
+            if len(self._run) >= c.declare_windows:
+                self.declared = True
+                streak = _Running(self.n_rotors)
+                streak.extend(self._run)
+                # the streak's earlier windows count as declared; this one is counted below
+                self._stats.extend(self._run[:-1])
+                self._n_declared += len(self._run) - 1
+                if self.first_detected_s is None:
+                    self.first_detected_s = float(e.t)
+                    self._n_after_first = len(self._run) - 1
+                out.append(self._event(e.t, "damage_declared", streak))
+                self._run = []
+        else:
+            self._run = [*self._run, e] if p <= c.clear_prob else []
+            if len(self._run) >= c.clear_windows:
+                self.declared = False
+                out.append(self._event(e.t, "damage_cleared", self._stats))
+                self._run = []
+        if self.declared:
+            self._n_declared += 1
+            if p > c.clear_prob:
+                self._stats.add(e)
+        if self.first_detected_s is not None:
+            self._n_after_first += 1
+        self.events += out
+        return out
+
+    @staticmethod
+    def _event(t: float, kind: str, stats: _Running) -> Event:
+        cut_sum, _, cut_diff, _ = stats.cut()
+        return Event(float(t), kind, stats.best_rotor, stats.best_family, cut_sum, cut_diff)
+
+    def summary(self) -> Summary:
+        """The verdict so far.
+
+        ``damaged`` when damage was declared and the windows spent declared are at least half of
+        the windows since the first declaration; ``inconclusive`` when it was declared but mostly
+        cleared since, or when there are fewer windows than a declaration needs; else ``healthy``.
+        """
+        frac = self._n_damaged / self._n if self._n else 0.0
+        if self.first_detected_s is None:
+            verdict = "healthy" if self._n >= self.config.declare_windows else "inconclusive"
+        else:
+            verdict = "damaged" if 2 * self._n_declared >= self._n_after_first else "inconclusive"
+        if self._stats.n == 0:
+            return Summary(verdict, None, None, None, None, None, None, self.first_detected_s, self._n, frac)
+        cut_sum, sum_std, cut_diff, diff_std = self._stats.cut()
+        return Summary(
+            verdict,
+            self._stats.best_rotor,
+            self._stats.best_family,
+            cut_sum,
+            sum_std,
+            cut_diff,
+            diff_std,
+            self.first_detected_s,
+            self._n,
+            frac,
+        )

@@ -1,0 +1,162 @@
+"""The replay engine: source -> clock -> window buffer -> detector -> decision layer -> sinks."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
+from propwatch.flight import Flight
+from propwatch.labels import FAMILIES
+from propwatch.replay.buffer import WindowBuffer
+from propwatch.replay.clock import Clock, Pacer, RealClock, parse_speed
+from propwatch.replay.decision import DecisionConfig, DecisionLayer
+from propwatch.replay.events import Estimate, Summary
+from propwatch.replay.sinks import Sink
+from propwatch.replay.source import FlightSource
+
+if TYPE_CHECKING:
+    from propwatch.models.cascade import Cascade
+
+log = logging.getLogger(__name__)
+
+#: A flight whose signals are logged below this fraction of the model's rate is refused rather
+#: than upsampled (the same rule as batch feature extraction).
+MIN_RATE_FRACTION = 0.9
+
+
+class Replayer:
+    """Replays ``flight`` (a Flight, a propwatch .mcap flight file or any log a converter reads)
+    through ``model`` at ``speed`` times the log's rate (None or ``"max"``: as fast as possible),
+    between ``start`` and ``end`` seconds, feeding every sink.
+
+    An .mcap flight file is streamed block by block (bounded memory) when every sink has
+    ``needs_samples = False``; then ``Sink.open`` gets a Flight holding only the file's first
+    block (with the whole file's vehicle, label, source and warnings). Otherwise the flight is
+    read whole and sinks get all of it.
+    """
+
+    def __init__(
+        self,
+        flight: Flight | str | Path,
+        model: Cascade,
+        clock: Clock | None = None,
+        speed: float | str | None = 1.0,
+        sinks: Iterable[Sink] = (),
+        start: float | None = None,
+        end: float | None = None,
+        decision: DecisionConfig | None = None,
+    ) -> None:
+        self.model = model
+        self.clock = clock or RealClock()
+        self.speed = parse_speed(speed)
+        self.sinks = list(sinks)
+        self.decision_config = decision or DecisionConfig()
+        stream = all(getattr(s, "needs_samples", True) is False for s in self.sinks)
+        self.source = FlightSource(flight, start, end, stream_file=stream)
+        self._check()
+
+    @property
+    def flight(self) -> Flight:
+        """The flight handed to the sinks (see the class docstring)."""
+        return self.source.info.flight
+
+    def _check(self) -> None:
+        """Refuse a model the flight cannot feed, before any sink opens."""
+        cfg = self.model.feature_config
+        info = self.source.info
+        name = self.flight.source.path or (str(self.source.path) if self.source.path else "(in memory)")
+        missing = [s for s in cfg.signals if s not in info.streams]
+        if missing:
+            raise MissingSignalError(
+                f"flight {name} lacks {', '.join(missing)}, which the model needs "
+                f"(model signals {','.join(cfg.signals)}; flight has {','.join(info.streams)})"
+            )
+        n_model, n_flight = self.model.vehicle.n_rotors, self.flight.vehicle.n_rotors
+        if n_model != n_flight:
+            raise ModelError(f"the model is for a {n_model}-rotor vehicle; flight {name} has {n_flight} rotors")
+        rate = min(info.rates_hz[s] for s in cfg.signals)
+        if rate < MIN_RATE_FRACTION * cfg.fs:
+            raise ModelError(
+                f"flight {name} logs its signals at {rate:.1f} Hz but the model was trained at "
+                f"{cfg.fs:g} Hz (needs at least {MIN_RATE_FRACTION * cfg.fs:.0f} Hz); use a model "
+                "trained at this log's rate"
+            )
+        lo = max(self.source.start, info.t_start)
+        hi = min(self.source.end, info.t_end)
+        n = int(math.floor(max(hi - lo, 0.0) * cfg.fs)) + 1 if hi > lo else 0
+        if n < cfg.window:
+            raise InvalidValueError(
+                f"flight {name} has {max(hi - lo, 0.0):.2f} s to replay"
+                f"{' between --start and --end' if math.isfinite(self.source.start) or math.isfinite(self.source.end) else ''}"
+                f"; the model needs at least one window of {cfg.window} samples "
+                f"({cfg.window / cfg.fs:.2f} s at {cfg.fs:g} Hz)"
+            )
+
+    def run(self) -> Summary:
+        """Replay the whole range; return the summary (also given to every sink's ``close``)."""
+        cfg = self.model.feature_config
+        buffer = WindowBuffer(cfg.window, cfg.stride, len(cfg.channels))
+        decision = DecisionLayer(self.flight.vehicle.n_rotors, self.decision_config)
+        opened: list[Sink] = []
+        try:
+            for s in self.sinks:
+                s.open(self.flight, self.model)
+                opened.append(s)
+            pacer: Pacer | None = None
+            index = 0
+            for t, x in self.source.grid(cfg.signals, cfg.fs):
+                if pacer is None:
+                    pacer = Pacer(self.clock, self.speed, float(t[0]))
+                for t_end, window in buffer.push(t, x):
+                    pacer.wait(t_end)
+                    est = self._estimate(t_end, index, window)
+                    index += 1
+                    events = decision.update(est)
+                    for s in opened:
+                        s.estimate(est)
+                    for ev in events:
+                        for s in opened:
+                            s.event(ev)
+            if index == 0:
+                raise InvalidValueError(
+                    f"no complete {cfg.window}-sample window in the replayed range "
+                    f"({buffer.total} samples at {cfg.fs:g} Hz)"
+                )
+            summary = decision.summary()
+        except BaseException:
+            for s in opened:
+                abort = getattr(s, "abort", None)
+                if abort is not None:
+                    try:
+                        abort()
+                    except Exception:  # noqa: BLE001 - keep the original error
+                        log.exception("sink %r failed to abort", s)
+            raise
+        for s in opened:
+            s.close(summary)
+        return summary
+
+    def _estimate(self, t_end: float, index: int, window: np.ndarray) -> Estimate:
+        """Run the model on one window; the latency is real wall time whatever the clock."""
+        t0 = time.perf_counter()
+        p = self.model.predict_windows(window[None])
+        type_probs = {f: float(p.type_probs[0, i]) for i, f in enumerate(FAMILIES)}
+        rotor_probs = [float(v) for v in p.rotor_probs[0]]
+        latency_ms = (time.perf_counter() - t0) * 1e3
+        return Estimate(
+            t=float(t_end),
+            index=index,
+            type_probs=type_probs,
+            cut_sum_mm=float(p.cut_sum_mm[0]),
+            cut_diff_mm=float(p.cut_diff_mm[0]),
+            rotor_probs=rotor_probs,
+            latency_ms=latency_ms,
+            features=p.features[0],
+        )

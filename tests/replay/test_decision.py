@@ -1,0 +1,86 @@
+import numpy as np
+import pytest
+
+from propwatch.errors import InvalidValueError
+from propwatch.replay.decision import DecisionConfig, DecisionLayer
+
+from .helpers import estimate
+
+CFG = DecisionConfig(declare_prob=0.7, clear_prob=0.3, declare_windows=3, clear_windows=4)
+
+
+def feed(layer, probs, **kw):
+    events = []
+    for i, p in enumerate(probs):
+        for ev in layer.update(estimate(0.144 * i, p, index=i, **kw)):
+            events.append((i, ev))
+    return events
+
+
+def test_declared_only_after_a_full_run_of_high_windows():
+    layer = DecisionLayer(4, CFG)
+    events = feed(layer, [0.9, 0.9, 0.1, 0.9, 0.9, 0.8, 0.9])
+    assert [(i, e.event) for i, e in events] == [(5, "damage_declared")]
+    ev = events[0][1]
+    assert ev.t == pytest.approx(0.144 * 5) and ev.rotor == 1 and ev.family == "sym_asym"
+    assert ev.cut_sum_mm == 15.0 and ev.cut_diff_mm == 14.0
+
+
+def test_hysteresis_middle_band_keeps_state():
+    layer = DecisionLayer(4, CFG)
+    # 0.5 is neither high nor low: it neither declares nor clears
+    events = feed(layer, [0.9] * 3 + [0.5] * 20 + [0.2] * 3 + [0.5] + [0.2] * 4)
+    assert [(i, e.event) for i, e in events] == [(2, "damage_declared"), (30, "damage_cleared")]
+    assert not layer.declared
+
+
+def test_healthy_flight_declares_nothing():
+    layer = DecisionLayer(4, CFG)
+    assert feed(layer, [0.05, 0.6, 0.65, 0.1] * 25) == []
+    s = layer.summary()
+    assert s.verdict == "healthy" and s.rotor is None and s.first_detected_s is None
+    assert s.n_windows == 100 and s.damaged_fraction == pytest.approx(0.5)
+
+
+def test_summary_rotor_family_and_running_cut():
+    layer = DecisionLayer(6, CFG)
+    cuts = [(10.0, 8.0), (12.0, 9.0), (14.0, 12.0), (20.0, 18.0), (16.0, 15.0)]
+    for i, c in enumerate(cuts):
+        layer.update(estimate(1.0 + i, 0.95, rotor=4, family="longitudinal", cut=c, n_rotors=6, index=i))
+    s = layer.summary()
+    assert s.verdict == "damaged" and s.rotor == 4 and s.family == "longitudinal"
+    sums = np.array([c[0] for c in cuts])
+    diffs = np.array([c[1] for c in cuts])
+    assert s.cut_sum_mm == pytest.approx(sums.mean()) and s.cut_sum_std == pytest.approx(sums.std())
+    assert s.cut_diff_mm == pytest.approx(diffs.mean()) and s.cut_diff_std == pytest.approx(diffs.std())
+    assert s.first_detected_s == pytest.approx(3.0)  # third window, t = 1 + 2
+    assert "rotor 4: longitudinal damage" in s.sentence() and "first detected at 3.0 s" in s.sentence()
+
+
+def test_nan_cuts_are_left_out_of_the_running_estimate():
+    layer = DecisionLayer(4, CFG)
+    for i, c in enumerate([(10.0, float("nan")), (12.0, float("nan")), (14.0, float("nan"))]):
+        layer.update(estimate(i, 0.9, cut=c, index=i))
+    s = layer.summary()
+    assert s.cut_sum_mm == pytest.approx(12.0) and s.cut_diff_mm is None
+    assert s.to_dict()["cut_diff_mm"] is None
+
+
+def test_intermittent_detection_is_inconclusive():
+    layer = DecisionLayer(4, CFG)
+    feed(layer, [0.9] * 3 + [0.1] * 40)
+    s = layer.summary()
+    assert s.verdict == "inconclusive" and s.first_detected_s is not None
+    assert "inconclusive" in s.sentence()
+
+
+def test_too_few_windows_is_inconclusive():
+    layer = DecisionLayer(4, CFG)
+    feed(layer, [0.1, 0.1])
+    assert layer.summary().verdict == "inconclusive"
+
+
+@pytest.mark.parametrize("kw", [dict(declare_prob=0.3, clear_prob=0.5), dict(declare_windows=0), dict(clear_prob=-0.1)])
+def test_bad_config_is_refused(kw):
+    with pytest.raises(InvalidValueError):
+        DecisionConfig(**kw)
