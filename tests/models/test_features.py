@@ -1,0 +1,121 @@
+"""Feature extractors: the published test vector, the fast extractor's agreement, layout, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
+from propwatch.flight import Flight, Stream
+from propwatch.models.features import FeatureConfig, sliding_windows, window_times
+from conftest import data_file
+
+
+@pytest.fixture(scope="module")
+def vector() -> np.lib.npyio.NpzFile:
+    return np.load(data_file("reference_features_f450_prop13.npz"))
+
+
+def test_reference_reproduces_published_vector(vector) -> None:
+    cfg = FeatureConfig("reference")
+    assert tuple(map(tuple, np.column_stack([vector["band_low_hz"], vector["band_high_hz"]]))) == cfg.bands
+    got = cfg.extract(vector["windows"])
+    want = vector["features"]
+    assert got.shape == want.shape == (20, 222)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=0)
+
+
+def test_fast_matches_reference_on_real_windows(vector) -> None:
+    fast = FeatureConfig("fast").extract(vector["windows"])
+    want = vector["features"]
+    corr = [np.corrcoef(fast[:, i], want[:, i])[0, 1] for i in range(want.shape[1])]
+    assert np.nanmedian(corr) > 0.9999
+    assert np.nanmin(corr) > 0.95
+    # torque statistics are the same formula in both extractors
+    np.testing.assert_allclose(fast[:, 210:], want[:, 210:], rtol=1e-9)
+
+
+def test_fast_edge_correction_improves_on_plain_weights(vector) -> None:
+    want = vector["features"][:, :210]
+    err_plain = np.abs(FeatureConfig("fast", edge_rank=0).extract(vector["windows"])[:, :210] - want).max()
+    err_fast = np.abs(FeatureConfig("fast").extract(vector["windows"])[:, :210] - want).max()
+    assert err_fast < err_plain / 5
+
+
+def test_pure_tone_lands_in_its_band() -> None:
+    cfg = FeatureConfig("fast", signals=("acc",))
+    t = np.arange(256) / 222.0
+    w = np.zeros((1, 256, 3))
+    w[0, :, 1] = np.sin(2 * np.pi * 43.5 * t)  # band [41, 46) is index 8
+    e = cfg.band_energies(cfg.extract(w))
+    assert e.shape == (1, 21, 3)
+    assert int(np.argmax(e[0, :, 1])) == 8
+    assert e[0, 8, 1] > 0.99  # the largest band, normalised to 1 (minus the +0.001)
+    assert e[0, 4, 1] < 0.01 and e[0, 12, 1] < 0.01
+
+
+def test_layout_names_and_torque_stats(vector) -> None:
+    cfg = FeatureConfig("reference")
+    f = cfg.extract(vector["windows"][:2])
+    assert cfg.n_features == 222 and len(cfg.names) == 222
+    assert cfg.names[0] == "acc_x@1-6Hz" and cfg.names[10] == "acc_x@6-11Hz"
+    assert cfg.names[210] == "torque_roll:mean" and cfg.names[-1] == "torque_yaw:m4"
+    stats = cfg.torque_stats(f)
+    assert stats.shape == (2, 3, 4)
+    np.testing.assert_allclose(stats[:, 0, 0], vector["windows"][:2, :, 6].mean(axis=1), rtol=1e-12)
+    assert FeatureConfig(signals=("acc", "gyro")).torque_stats(f[:, :126]) is None
+
+
+def test_signal_subset_layout() -> None:
+    cfg = FeatureConfig(signals=("gyro", "acc"))
+    assert cfg.signals == ("acc", "gyro")
+    assert cfg.n_features == 21 * 6
+    assert cfg.channels == ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z")
+
+
+def test_config_round_trip() -> None:
+    cfg = FeatureConfig("reference", stride=16, signals=("acc", "torque"), edge_rank=4)
+    assert FeatureConfig.from_dict(cfg.to_dict()) == cfg
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"extractor": "wavelet"}, {"signals": ("acc", "baro")}, {"signals": ()}, {"bands": ((100.0, 120.0),)}],
+)
+def test_bad_config(kwargs) -> None:
+    with pytest.raises(InvalidValueError):
+        FeatureConfig(**kwargs)
+
+
+def test_sliding_windows_and_times() -> None:
+    m = np.arange(20.0)[:, None]
+    w = sliding_windows(m, 8, 4)
+    assert w.shape == (4, 8, 1)
+    assert w[1, 0, 0] == 4 and w[-1, -1, 0] == 19
+    np.testing.assert_array_equal(window_times(np.arange(20.0), 8, 4), [7, 11, 15, 19])
+
+
+def _flight(fs: float, seconds: float, torque: bool = True) -> Flight:
+    t = np.arange(int(fs * seconds)) / fs
+    rng = np.random.default_rng(0)
+    s = Stream(t, rng.normal(size=(t.size, 3)))
+    return Flight(acc=s, gyro=s, torque=s if torque else None, thrust=Stream(t, np.full(t.size, 0.5)))
+
+
+def test_flight_windows_count_and_extract() -> None:
+    cfg = FeatureConfig()
+    t_end, f = cfg.flight_features(_flight(222.0, 5.0))
+    assert f.shape == ((1110 - 256) // 32 + 1, 222)
+    assert np.all(np.diff(t_end) == pytest.approx(32 / 222))
+
+
+def test_flight_errors() -> None:
+    cfg = FeatureConfig()
+    with pytest.raises(MissingSignalError, match="torque"):
+        cfg.windows(_flight(222.0, 5.0, torque=False))
+    with pytest.raises(InvalidValueError, match="too low"):
+        cfg.windows(_flight(50.0, 20.0))
+    with pytest.raises(InvalidValueError, match="window needs"):
+        cfg.windows(_flight(222.0, 0.5))
+    with pytest.raises(ModelError, match="do not fit"):
+        cfg.extract(np.zeros((3, 128, 10)))
