@@ -78,3 +78,30 @@ def run() -> None:
 
 # ---- commands -------------------------------------------------------------------------
 # Each command lives in its own section below; keep them thin.
+
+
+# ---- info ---------------------------------------------------------------------------------
+@app.command()
+def info(
+    file: Annotated[str, typer.Argument(help="A propwatch flight file (.mcap) or any log propwatch converts.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")] = False,
+) -> None:
+    """Show a flight's duration, streams (samples, rate), vehicle, label, source and warnings."""
+    import json
+
+    from propwatch.flightfile import load_any
+
+    d = load_any(file).describe()
+    if as_json:
+        print(json.dumps(d, indent=2, default=str))
+        return
+    from rich.table import Table
+
+    console.print(f"[bold]{file}[/bold]  {d['duration_s']:.2f} s, vehicle {d['vehicle']} ({d['rotors']} rotors)")
+    console.print(f"label: {d['label'] or 'unlabelled'}   source: {d['source']['format'] or '?'} {d['source']['path']}")
+    table = Table("stream", "samples", "rate (Hz)", "from (s)", "to (s)")
+    for name, s in d["streams"].items():
+        table.add_row(name, str(s["samples"]), f"{s['rate_hz']:.1f}", f"{s['t_start_s']:.3f}", f"{s['t_end_s']:.3f}")
+    console.print(table)
+    for w in d["warnings"]:
+        console.print(f"[yellow]warning:[/yellow] {w}")

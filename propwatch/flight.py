@@ -214,3 +214,26 @@ class Flight:
         if any(s.t.shape != t.shape or not np.array_equal(s.t, t) for s in streams[1:]):
             raise InvalidValueError("signal_matrix needs streams on one grid: call resample(fs) first")
         return np.concatenate([s.values for s in streams], axis=1).astype(np.float64, copy=False)
+
+    def describe(self) -> dict[str, Any]:
+        """A JSON-ready summary: duration, streams with counts and rates, vehicle, label, source."""
+        return {
+            "duration_s": round(self.duration, 6),
+            "start_time": self.start_time,
+            "streams": {
+                name: {
+                    "samples": len(s),
+                    "columns": int(s.values.shape[1]),
+                    "rate_hz": round(s.rate_hz, 3),
+                    "t_start_s": round(float(s.t[0]), 6),
+                    "t_end_s": round(float(s.t[-1]), 6),
+                }
+                for name, s in self.streams().items()
+            },
+            "vehicle": self.vehicle.name,
+            "rotors": self.vehicle.n_rotors,
+            "label": str(self.label) if self.label is not None else None,
+            "source": self.source.to_dict(),
+            "warnings": list(self.warnings),
+            "metadata": self.metadata,
+        }

@@ -579,3 +579,20 @@ def read_flight(path: str | Path) -> Flight:
         warnings=h.warnings,
         metadata=h.metadata,
     )
+
+
+def load_any(path: str | Path) -> Flight:
+    """A flight file, or any other log through the converters (converted in memory)."""
+    path = _check_path(path)
+    with path.open("rb") as f:
+        is_mcap = f.read(len(MAGIC)) == MAGIC
+    if is_mcap:
+        try:
+            return read_flight(path)
+        except UnsupportedFormatError:
+            pass  # an MCAP without propwatch metadata (e.g. a ROS 2 bag): try the converters
+    try:
+        from propwatch.converters import read_log
+    except ImportError:
+        raise UnsupportedFormatError(f"{path} is not a propwatch flight file") from None
+    return read_log(path)

@@ -1,0 +1,5 @@
+"""``python -m propwatch``: the command line."""
+
+from propwatch.cli import run
+
+run()
