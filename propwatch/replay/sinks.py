@@ -11,15 +11,24 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import tempfile
+import time
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Protocol, runtime_checkable
 
-from propwatch.errors import InvalidValueError
+import numpy as np
+
+from propwatch.errors import CorruptFileError, InvalidValueError
+from propwatch.labels import FAMILIES
 from propwatch.replay.events import Estimate, Event, Summary
 
 if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.live import Live
+    from rich.table import Table
+
     from propwatch.flight import Flight
     from propwatch.models.cascade import Cascade
 
@@ -66,6 +75,8 @@ class _AtomicFile:
 class JsonlSink:
     """JSON lines file: one object per estimate and event, the summary last (see README)."""
 
+    needs_samples = False
+
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
         self._file: _AtomicFile | None = None
@@ -94,3 +105,259 @@ class JsonlSink:
         if self._file is not None:
             self._file.discard()
             self._file = None
+
+
+# ---- console ----------------------------------------------------------------------------------
+
+
+class ConsoleSink:
+    """A rich live view (type and rotor probabilities, cut estimates, events) refreshed at most
+    ``refresh_hz`` times a wall second, and a summary table with the verdict at the end."""
+
+    needs_samples = False
+
+    def __init__(self, console: Console | None = None, live: bool = True, refresh_hz: float = 8.0) -> None:
+        from rich.console import Console as _Console
+
+        self.console = console or _Console()
+        self.live = live
+        self.min_interval = 1.0 / refresh_hz
+        self._live: Live | None = None
+        self._last_draw = -math.inf
+        self._latest: Estimate | None = None
+        self._events: list[Event] = []
+        self._latency: list[float] = []
+        self._name = ""
+
+    def open(self, flight: Flight, model: Cascade) -> None:
+        from rich.live import Live as _Live
+
+        self._name = flight.source.path or "flight"
+        if self.live:
+            self._live = _Live(console=self.console, auto_refresh=False, transient=True)
+            self._live.start()
+
+    def _view(self) -> Table:
+        from rich.table import Table as _Table
+
+        e = self._latest
+        table = _Table(title=f"replay of {self._name}", show_header=False, box=None)
+        table.add_column(justify="right", style="bold")
+        table.add_column()
+        if e is None:
+            return table
+        table.add_row("t", f"{e.t:8.2f} s   window {e.index}   latency {e.latency_ms:.2f} ms")
+        for f in FAMILIES:
+            p = e.type_probs[f]
+            table.add_row(f, f"{'#' * round(20 * p):<20} {p:5.2f}")
+        rotors = "  ".join(f"{i + 1}:{p:.2f}" for i, p in enumerate(e.rotor_probs))
+        table.add_row("rotors", rotors)
+        table.add_row("cut", f"sum {_fmt(e.cut_sum_mm)} mm, difference {_fmt(e.cut_diff_mm)} mm")
+        for ev in self._events[-3:]:
+            table.add_row("event", _event_text(ev))
+        return table
+
+    def estimate(self, e: Estimate) -> None:
+        self._latest = e
+        self._latency.append(e.latency_ms)
+        if self._live is None:
+            return
+        now = time.perf_counter()
+        if now - self._last_draw >= self.min_interval:
+            self._live.update(self._view(), refresh=True)
+            self._last_draw = now
+
+    def event(self, e: Event) -> None:
+        self._events.append(e)
+        self.console.print(_event_text(e), markup=False, highlight=False)
+
+    def close(self, summary: Summary) -> None:
+        from rich.table import Table as _Table
+
+        self._stop()
+        table = _Table(title="replay summary")
+        table.add_column("quantity")
+        table.add_column("value", justify="right")
+        lat = np.asarray(self._latency) if self._latency else np.zeros(1)
+        rows = [
+            ("verdict", summary.verdict),
+            ("rotor", "-" if summary.rotor is None else str(summary.rotor)),
+            ("family", summary.family or "-"),
+            ("cut sum", f"{_fmt(summary.cut_sum_mm)} mm (std {_fmt(summary.cut_sum_std)})"),
+            ("cut difference", f"{_fmt(summary.cut_diff_mm)} mm (std {_fmt(summary.cut_diff_std)})"),
+            ("first detected", "-" if summary.first_detected_s is None else f"{summary.first_detected_s:.2f} s"),
+            ("windows", str(summary.n_windows)),
+            ("damaged windows", f"{100 * summary.damaged_fraction:.1f} %"),
+            ("events", str(len(self._events))),
+            ("latency p50 / p99", f"{np.percentile(lat, 50):.2f} / {np.percentile(lat, 99):.2f} ms"),
+        ]
+        for k, v in rows:
+            table.add_row(k, v)
+        self.console.print(table)
+        self.console.print(summary.sentence(), markup=False, highlight=False)
+
+    def abort(self) -> None:
+        self._stop()
+
+    def _stop(self) -> None:
+        if self._live is not None:
+            self._live.stop()
+            self._live = None
+
+
+def _fmt(x: float | None) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.1f}"
+
+
+def _event_text(e: Event) -> str:
+    what = "damage declared" if e.event == "damage_declared" else "damage cleared"
+    return (
+        f"{e.t:8.2f} s  {what}: rotor {e.rotor}, {e.family}, cut sum {_fmt(e.cut_sum_mm)} mm, "
+        f"difference {_fmt(e.cut_diff_mm)} mm"
+    )
+
+
+# ---- MCAP -------------------------------------------------------------------------------------
+
+ESTIMATE_TOPIC = "/propwatch/estimate"
+EVENT_TOPIC = "/propwatch/event"
+_STD = (
+    "=" * 80 + "\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n"
+    + "=" * 80 + "\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"
+)
+ESTIMATE_SCHEMA = (
+    "propwatch_msgs/msg/DamageEstimate",
+    "# One detector window (stamp = window end). Probabilities of no damage, symmetric or\n"
+    "# asymmetric cut, longitudinal cut; cut estimates in mm (NaN when none); rotor 1 first.\n"
+    "std_msgs/Header header\nuint32 index\nfloat64 p_none\nfloat64 p_sym_asym\nfloat64 p_longitudinal\n"
+    "float64 cut_sum_mm\nfloat64 cut_diff_mm\nfloat64[] rotor_probs\nfloat64 latency_ms\n" + _STD,
+)
+EVENT_SCHEMA = (
+    "propwatch_msgs/msg/DamageEvent",
+    "# A decision of the replay: event is damage_declared or damage_cleared; rotor 0 = unknown.\n"
+    "std_msgs/Header header\nstring event\nuint8 rotor\nstring family\n"
+    "float64 cut_sum_mm\nfloat64 cut_diff_mm\n" + _STD,
+)
+
+
+class McapSink:
+    """A copy of the flight file with the estimates (``/propwatch/estimate``) and events
+    (``/propwatch/event``) added as ROS 2 messages on the flight's own time base.
+
+    ``flight_file`` is the .mcap flight file being replayed; without it (or for other input
+    formats) the flight is first written with :func:`propwatch.flightfile.write_flight`. The copy
+    goes message by message through ``mcap``'s reader and writer (payloads are not decoded).
+    """
+
+    def __init__(self, path: str | os.PathLike[str], flight_file: str | os.PathLike[str] | None = None) -> None:
+        self.path = Path(path)
+        self.flight_file = Path(flight_file) if flight_file is not None else None
+        self._flight: Flight | None = None
+        self._model: Cascade | None = None
+        self._estimates: list[Estimate] = []
+        self._events: list[Event] = []
+
+    @property
+    def needs_samples(self) -> bool:
+        """Only an .mcap flight file can be copied without the samples in memory."""
+        return self.flight_file is None or self.flight_file.suffix.lower() != ".mcap"
+
+    def open(self, flight: Flight, model: Cascade) -> None:
+        if not self.path.parent.is_dir():
+            raise InvalidValueError(f"cannot write {self.path}: folder {self.path.parent} does not exist")
+        self._flight, self._model = flight, model
+        self._estimates, self._events = [], []
+
+    def estimate(self, e: Estimate) -> None:
+        self._estimates.append(e)
+
+    def event(self, e: Event) -> None:
+        self._events.append(e)
+
+    def close(self, summary: Summary) -> None:
+        assert self._flight is not None, "McapSink used before open()"
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        written: Path | None = None
+        try:
+            base = self.flight_file if not self.needs_samples else None
+            if base is None:
+                from propwatch.flightfile import write_flight
+
+                written = write_flight(self._flight, Path(tmp).with_suffix(".flight.mcap"))
+                base = written
+            with os.fdopen(fd, "wb") as out:
+                self._copy_with_results(base, out, summary)
+            os.replace(tmp, self.path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        finally:
+            if written is not None:
+                written.unlink(missing_ok=True)
+        log.info("wrote %s", self.path)
+
+    def abort(self) -> None:
+        self._estimates, self._events = [], []
+
+    def _copy_with_results(self, base: Path, out: IO[bytes], summary: Summary) -> None:
+        from mcap.reader import make_reader
+        from mcap.writer import CompressionType, Writer
+
+        # mcap_ros2's own Writer uses this encoder factory; it is not re-exported publicly.
+        from mcap_ros2._dynamic import serialize_dynamic
+
+        with base.open("rb") as f:
+            reader = make_reader(f)
+            head = reader.get_header()
+            src = reader.get_summary()
+            if src is None:
+                raise CorruptFileError(f"{base} has no MCAP summary; cannot copy it")
+            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            t0_ns = int(meta.get("propwatch", {}).get("t0_ns", 0))
+            w = Writer(out, compression=CompressionType.ZSTD)
+            w.start(profile=head.profile, library=head.library)
+            schema_ids = {sid: w.register_schema(s.name, s.encoding, s.data) for sid, s in src.schemas.items()}
+            channel_ids = {
+                cid: w.register_channel(c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), dict(c.metadata))
+                for cid, c in src.channels.items()
+            }
+            for _, channel, message in reader.iter_messages(log_time_order=False):
+                w.add_message(channel_ids[channel.id], message.log_time, message.data, message.publish_time, message.sequence)
+        enc_est = serialize_dynamic(*ESTIMATE_SCHEMA)[ESTIMATE_SCHEMA[0]]
+        enc_ev = serialize_dynamic(*EVENT_SCHEMA)[EVENT_SCHEMA[0]]
+        est_ch = w.register_channel(ESTIMATE_TOPIC, "cdr", w.register_schema(ESTIMATE_SCHEMA[0], "ros2msg", ESTIMATE_SCHEMA[1].encode()))
+        ev_ch = w.register_channel(EVENT_TOPIC, "cdr", w.register_schema(EVENT_SCHEMA[0], "ros2msg", EVENT_SCHEMA[1].encode()))
+        for seq, e in enumerate(self._estimates):
+            ns = t0_ns + int(round(e.t * 1e9))
+            msg = {
+                "header": {"stamp": _stamp(ns), "frame_id": "base_link_frd"},
+                "index": e.index,
+                "p_none": e.type_probs["none"],
+                "p_sym_asym": e.type_probs["sym_asym"],
+                "p_longitudinal": e.type_probs["longitudinal"],
+                "cut_sum_mm": e.cut_sum_mm,
+                "cut_diff_mm": e.cut_diff_mm,
+                "rotor_probs": list(e.rotor_probs),
+                "latency_ms": e.latency_ms,
+            }
+            w.add_message(est_ch, ns, enc_est(msg), ns, seq)
+        for seq, e in enumerate(self._events):
+            ns = t0_ns + int(round(e.t * 1e9))
+            msg = {
+                "header": {"stamp": _stamp(ns), "frame_id": "base_link_frd"},
+                "event": e.event,
+                "rotor": e.rotor or 0,
+                "family": e.family or "",
+                "cut_sum_mm": math.nan if e.cut_sum_mm is None else e.cut_sum_mm,
+                "cut_diff_mm": math.nan if e.cut_diff_mm is None else e.cut_diff_mm,
+            }
+            w.add_message(ev_ch, ns, enc_ev(msg), ns, seq)
+        for name, data in meta.items():
+            w.add_metadata(name, data)
+        w.add_metadata("propwatch_replay", {"summary": json.dumps(summary.to_dict()), "verdict": summary.sentence()})
+        w.finish()
+
+
+def _stamp(ns: int) -> dict[str, int]:
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return {"sec": sec, "nanosec": nsec}
