@@ -99,10 +99,13 @@ def parse_channels(channels: str | list[int] | tuple[int, ...] | None, n: int, f
     return out
 
 
-def timed(path: Path, name: str, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+def timed(
+    path: Path, name: str, t: np.ndarray, values: np.ndarray, reorder_s: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Checked (t, values): finite rows only, exact duplicate stamps dropped; raises on time going back.
 
-    Returns the kept times, values and the number of dropped rows.
+    Steps back of at most ``reorder_s`` seconds (messages that arrived out of order over a
+    telemetry link) are sorted instead. Returns times, values, dropped rows and reordered steps.
     """
     t = np.asarray(t, dtype=np.float64)
     values = np.asarray(values, dtype=np.float64)
@@ -111,8 +114,14 @@ def timed(path: Path, name: str, t: np.ndarray, values: np.ndarray) -> tuple[np.
     ok = np.isfinite(t) & np.all(np.isfinite(values), axis=1)
     dropped = int(t.shape[0] - np.count_nonzero(ok))
     t, values = t[ok], values[ok]
+    reordered = 0
     if t.shape[0] > 1:
         d = np.diff(t)
+        if reorder_s > 0 and np.any(d < 0) and np.all(d >= -reorder_s):
+            reordered = int(np.count_nonzero(d < 0))
+            order = np.argsort(t, kind="stable")
+            t, values = t[order], values[order]
+            d = np.diff(t)
         if np.any(d < 0):
             i = int(np.argmax(d < 0))
             raise CorruptFileError(
@@ -123,7 +132,7 @@ def timed(path: Path, name: str, t: np.ndarray, values: np.ndarray) -> tuple[np.
         if dup.any():
             dropped += int(dup.sum())
             t, values = t[~dup], values[~dup]
-    return t, values, dropped
+    return t, values, dropped, reordered
 
 
 def build_flight(
@@ -139,11 +148,13 @@ def build_flight(
     metadata: dict[str, Any] | None = None,
     t0: float | None = None,
     start_time: float = 0.0,
+    reorder_s: float = 0.0,
 ) -> Flight:
     """A Flight from absolute-time streams ``{name: (t_seconds, values)}``.
 
     ``t0`` is the log's start (default: the earliest sample). Torque and thrust are derived from
     ``motors`` through the vehicle's mixer pseudo-inverse when the log has no commands.
+    ``reorder_s``: see :func:`timed`.
     """
     warnings = list(warnings or [])
     metadata = dict(metadata or {})
@@ -153,7 +164,9 @@ def build_flight(
             raise MissingSignalError(f"{path}: no {'accelerometer' if required == 'acc' else 'gyroscope'} data found ({fmt} log without IMU)")
     checked: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for name, (t, v) in streams.items():
-        t, v, dropped = timed(path, name, t, v)
+        t, v, dropped, reordered = timed(path, name, t, v, reorder_s)
+        if reordered:
+            warnings.append(f"{name}: sorted {reordered} samples that arrived out of order")
         if dropped:
             warnings.append(f"{name}: dropped {dropped} samples with repeated timestamps or non-finite values")
         if len(t) == 0:
