@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from typing import Annotated
 
@@ -105,3 +106,154 @@ def info(
     console.print(table)
     for w in d["warnings"]:
         console.print(f"[yellow]warning:[/yellow] {w}")
+
+
+# ---- replay -------------------------------------------------------------------------------
+def _load_model_or_default(model: str | None):  # noqa: ANN202 - returns a Cascade (lazy import)
+    """The model file named, or the default model (said on stderr)."""
+    if model is not None:
+        from propwatch.models.modelfile import load_model
+
+        return load_model(model)
+    from propwatch.models.default import default_model
+
+    err_console.print("using the default model (trained on simulated F450 flights); pass --model to choose one")
+    return default_model()
+
+
+@app.command()
+def replay(
+    flight: Annotated[str, typer.Argument(help="A flight file (.mcap) or any log propwatch converts.")],
+    model: Annotated[str | None, typer.Option("--model", help="Model file; default: the built-in F450 model.")] = None,
+    speed: Annotated[str, typer.Option("--speed", help="Replay speed factor (1 = the log's real rate) or 'max'.")] = "1",
+    start: Annotated[float | None, typer.Option("--start", help="Start at this flight time (s).")] = None,
+    end: Annotated[float | None, typer.Option("--end", help="Stop at this flight time (s).")] = None,
+    rrd: Annotated[str | None, typer.Option("--rrd", help="Save a Rerun recording to this .rrd file.")] = None,
+    live: Annotated[bool, typer.Option("--live", help="Stream to a Rerun viewer while replaying.")] = False,
+    jsonl: Annotated[str | None, typer.Option("--jsonl", help="Write estimates, events and summary as JSON lines.")] = None,
+    mcap_out: Annotated[str | None, typer.Option("--mcap-out", help="Write a copy of the flight with the estimates and events.")] = None,
+) -> None:
+    """Replay a flight through the detector at its real rate (or --speed) and print the verdict."""
+    from pathlib import Path
+
+    from propwatch.replay import ConsoleSink, JsonlSink, McapSink, Replayer
+    from propwatch.replay.clock import parse_speed
+
+    pace = parse_speed(speed)
+    if not Path(flight).exists():
+        from propwatch.errors import InputNotFoundError
+
+        raise InputNotFoundError(f"no such file: {flight}")
+    cascade = _load_model_or_default(model)
+    sinks: list = [ConsoleSink(console, live=console.is_terminal)]
+    if jsonl:
+        sinks.append(JsonlSink(jsonl))
+    if mcap_out:
+        sinks.append(McapSink(mcap_out, flight_file=flight))
+    if rrd or live:
+        from propwatch.viz import RerunSink
+
+        sinks.append(RerunSink(path=rrd, live=live))
+    Replayer(flight, cascade, speed=pace, sinks=sinks, start=start, end=end).run()
+
+
+# ---- scan ---------------------------------------------------------------------------------
+@app.command()
+def scan(
+    paths: Annotated[list[str], typer.Argument(help="Log files and folders (searched recursively).")],
+    model: Annotated[str | None, typer.Option("--model", help="Model file; default: the built-in F450 model.")] = None,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel worker processes.")] = max(1, (os.cpu_count() or 1)),
+    csv_out: Annotated[str | None, typer.Option("--csv", help="Write the report as CSV to this file.")] = None,
+    cluster: Annotated[str | None, typer.Option("--cluster", help="Dask scheduler address (e.g. tcp://host:8786).")] = None,
+) -> None:
+    """Analyse many logs as fast as possible: one row per flight, failed files listed with the reason."""
+    from rich.progress import Progress
+    from rich.table import Table
+
+    from propwatch.errors import PropwatchError
+    from propwatch.replay.scan import expand_paths, scan as run_scan, write_csv
+
+    files = expand_paths(paths)
+    if model is None:
+        _load_model_or_default(None)  # says so, and caches the default model for the workers
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task("scanning", total=len(files))
+        rows = run_scan(files, model=model, jobs=jobs, cluster=cluster, progress=lambda _: bar.advance(task))
+    good = [r for r in rows if r.ok]
+    bad = [r for r in rows if not r.ok]
+    table = Table("file", "verdict", "rotor", "family", "cut sum (mm)", "cut diff (mm)", "confidence", "damaged", "warnings")
+    num = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
+    for r in good:
+        table.add_row(
+            r.path, r.verdict, "-" if r.rotor is None else str(r.rotor), r.family or "-",
+            f"{num(r.cut_sum_mm)} ± {num(r.cut_sum_std)}", f"{num(r.cut_diff_mm)} ± {num(r.cut_diff_std)}",
+            f"{r.confidence:.2f}", f"{100 * r.damaged_fraction:.0f} %", str(r.warnings.count("; ") + 1 if r.warnings else 0),
+        )
+    if good:
+        console.print(table)
+    for r in bad:
+        console.print(f"failed: {r.path}: {r.error}", markup=False, highlight=False, soft_wrap=True)
+    console.print(f"{len(good)} analysed, {len(bad)} failed")
+    if csv_out:
+        write_csv(rows, csv_out)
+    if not good:
+        raise PropwatchError(f"none of the {len(rows)} files could be analysed")
+
+
+# ---- convert ------------------------------------------------------------------------------
+@app.command()
+def convert(
+    inputs: Annotated[list[str], typer.Argument(help="Log files or folders (searched recursively).")],
+    output: Annotated[str, typer.Option("--output", "-o", help="Output .mcap file (one input) or folder.")],
+    fmt: Annotated[
+        str, typer.Option("--format", help="auto|ulog|rosbag|tlog|dataflash|uavfd|csv|mcap (auto: from content).")
+    ] = "auto",
+    vehicle: Annotated[Optional[str], typer.Option("--vehicle", help="Vehicle preset or TOML file.")] = None,
+    label: Annotated[Optional[str], typer.Option("--label", help="Damage label, e.g. none, asymmetric:0:15@1.")] = None,
+    labels: Annotated[Optional[str], typer.Option("--labels", help="CSV table with columns path,label.")] = None,
+    start: Annotated[Optional[str], typer.Option("--start", help="Cut from T seconds or P% of the flight.")] = None,
+    end: Annotated[Optional[str], typer.Option("--end", help="Cut to T seconds or P% of the flight.")] = None,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel conversions.")] = 1,
+    imu_topic: Annotated[Optional[str], typer.Option("--imu-topic", help="ROS bags: the sensor_msgs/Imu topic.")] = None,
+    pwm_range: Annotated[Optional[str], typer.Option("--pwm-range", help="Motor PWM LOW:HIGH in µs (1000:2000).")] = None,
+    motor_channels: Annotated[
+        Optional[str], typer.Option("--motor-channels", help="Output channels of rotors 1..n, e.g. 1-4 or 9-14.")
+    ] = None,
+    columns: Annotated[
+        Optional[str], typer.Option("--columns", help="Generic CSV: t=COL[:unit],acc_x=COL,... mapping.")
+    ] = None,
+) -> None:
+    """Convert flight logs (ULog, ROS bags, tlog, DataFlash, UAV-FD, CSV) to propwatch MCAP files."""
+    from rich.progress import Progress
+    from rich.table import Table
+
+    from propwatch.converters import FORMATS
+    from propwatch.converters.batch import convert_file, convert_many, load_labels, plan
+    from propwatch.errors import InvalidValueError
+
+    if fmt not in FORMATS:
+        raise InvalidValueError(f"unknown --format {fmt!r}: choose one of {', '.join(FORMATS)}")
+    options = {"imu_topic": imu_topic, "pwm_range": pwm_range, "motor_channels": motor_channels, "columns": columns}
+    kwargs = {"format": fmt, "vehicle": vehicle, "label": label, "start": start, "end": end, "options": options}
+    job_list = plan(inputs, output, load_labels(labels) if labels else None)
+    if len(job_list) == 1 and not any(Path(i).is_dir() and not (Path(i) / "metadata.yaml").exists() for i in inputs):
+        job = job_list[0]
+        flight = convert_file(job.source, job.output, **{**kwargs, "label": label or job.label})
+        console.print(f"{job.source} -> {job.output}  ({flight.duration:.1f} s, {', '.join(flight.streams())})")
+        for w in flight.warnings:
+            err_console.print(f"warning: {w}", markup=False, highlight=False)
+        return
+    with Progress(console=err_console, transient=True) as progress:
+        task = progress.add_task("converting", total=len(job_list))
+        results = convert_many(job_list, workers=jobs, on_result=lambda r: progress.advance(task), **kwargs)
+    table = Table("input", "result", "duration (s)", "warnings / reason")
+    for r in results:
+        if r.ok:
+            table.add_row(str(r.job.source), str(r.job.output), f"{r.duration_s:.1f}", "; ".join(r.warnings))
+        else:
+            table.add_row(str(r.job.source), "[red]failed[/red]", "", r.error or "")
+    console.print(table)
+    failed = sum(not r.ok for r in results)
+    console.print(f"{len(results) - failed} converted, {failed} failed")
+    if failed:
+        raise typer.Exit(2)

@@ -6,6 +6,7 @@ import logging
 import math
 import time
 from collections.abc import Iterable
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -22,7 +23,7 @@ from propwatch.replay.sinks import Sink
 from propwatch.replay.source import FlightSource
 
 if TYPE_CHECKING:
-    from propwatch.models.cascade import Cascade
+    from propwatch.models.cascade import Cascade, Predictions
 
 log = logging.getLogger(__name__)
 
@@ -147,16 +148,24 @@ class Replayer:
         """Run the model on one window; the latency is real wall time whatever the clock."""
         t0 = time.perf_counter()
         p = self.model.predict_windows(window[None])
-        type_probs = {f: float(p.type_probs[0, i]) for i, f in enumerate(FAMILIES)}
-        rotor_probs = [float(v) for v in p.rotor_probs[0]]
-        latency_ms = (time.perf_counter() - t0) * 1e3
-        return Estimate(
-            t=float(t_end),
-            index=index,
-            type_probs=type_probs,
-            cut_sum_mm=float(p.cut_sum_mm[0]),
-            cut_diff_mm=float(p.cut_diff_mm[0]),
-            rotor_probs=rotor_probs,
-            latency_ms=latency_ms,
-            features=p.features[0],
+        (est,) = estimates_from_predictions(p, np.array([t_end]), index, 0.0)
+        return replace(est, latency_ms=(time.perf_counter() - t0) * 1e3)
+
+
+def estimates_from_predictions(p: Predictions, t_end: np.ndarray, first_index: int = 0, latency_ms: float = 0.0) -> list[Estimate]:
+    """One Estimate per row of a cascade's Predictions, window ``i`` ending at ``t_end[i]``."""
+    out = []
+    for i in range(p.type_probs.shape[0]):
+        out.append(
+            Estimate(
+                t=float(t_end[i]),
+                index=first_index + i,
+                type_probs={f: float(p.type_probs[i, k]) for k, f in enumerate(FAMILIES)},
+                cut_sum_mm=float(p.cut_sum_mm[i]),
+                cut_diff_mm=float(p.cut_diff_mm[i]),
+                rotor_probs=[float(v) for v in p.rotor_probs[i]],
+                latency_ms=latency_ms,
+                features=p.features[i],
+            )
         )
+    return out

@@ -1,0 +1,229 @@
+"""Fleet scan: many logs, one row each, as fast as possible, on a process pool or a Dask cluster.
+
+Each file is read with the converters, predicted in one batch (``Cascade.predict``, which gives
+the same estimates as a replay, faster) and run through the decision layer. A file that fails
+gives a row with the reason; the run goes on.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+import os
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, fields
+from multiprocessing import get_context
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
+from propwatch.replay.decision import DecisionConfig, DecisionLayer
+from propwatch.replay.engine import estimates_from_predictions
+from propwatch.replay.sinks import _AtomicFile
+
+if TYPE_CHECKING:
+    from propwatch.flight import Flight
+    from propwatch.models.cascade import Cascade
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ScanRow:
+    """One flight's result; ``error`` holds the reason when the file could not be analysed.
+
+    ``confidence`` is the mean over windows of P(damage) for a ``damaged`` verdict and of
+    P(none) otherwise.
+    """
+
+    path: str
+    verdict: str | None = None
+    rotor: int | None = None
+    family: str | None = None
+    cut_sum_mm: float | None = None
+    cut_sum_std: float | None = None
+    cut_diff_mm: float | None = None
+    cut_diff_std: float | None = None
+    confidence: float | None = None
+    damaged_fraction: float | None = None
+    first_detected_s: float | None = None
+    n_windows: int | None = None
+    duration_s: float | None = None
+    warnings: str = ""
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+COLUMNS = tuple(f.name for f in fields(ScanRow))
+
+
+def analyse_flight(flight: Flight, model: Cascade, decision: DecisionConfig | None = None) -> ScanRow:
+    """Batch-predict one flight and summarise it as a row."""
+    pred = model.predict(flight)
+    layer = DecisionLayer(flight.vehicle.n_rotors, decision)
+    for e in estimates_from_predictions(pred, pred.t_end):
+        layer.update(e)
+    s = layer.summary()
+    p_none = np.asarray(pred.type_probs)[:, 0]
+    confidence = float(np.mean(1.0 - p_none) if s.verdict == "damaged" else np.mean(p_none))
+    return ScanRow(
+        path=flight.source.path,
+        verdict=s.verdict,
+        rotor=s.rotor,
+        family=s.family,
+        cut_sum_mm=s.cut_sum_mm,
+        cut_sum_std=s.cut_sum_std,
+        cut_diff_mm=s.cut_diff_mm,
+        cut_diff_std=s.cut_diff_std,
+        confidence=confidence,
+        damaged_fraction=s.damaged_fraction,
+        first_detected_s=s.first_detected_s,
+        n_windows=s.n_windows,
+        duration_s=flight.duration,
+        warnings="; ".join(flight.warnings),
+    )
+
+
+# ---- per-file work, the same in a pool process and on a Dask worker -----------------------------
+
+_MODELS: dict[str | None, Any] = {}
+
+
+def _model(spec: str | None) -> Cascade:
+    """The model for ``spec`` (a model file path, or None for the default), loaded once per
+    process."""
+    if spec not in _MODELS:
+        if spec is None:
+            from propwatch.models.default import default_model
+
+            _MODELS[spec] = default_model()
+        else:
+            from propwatch.models.modelfile import load_model
+
+            _MODELS[spec] = load_model(spec)
+    return _MODELS[spec]
+
+
+def scan_file(path: str, model: str | None = None) -> ScanRow:
+    """Analyse one file; never raises for a bad file (the row carries the reason)."""
+    from propwatch.converters import read_log
+
+    try:
+        m = _model(model)
+        flight = read_log(path)
+        row = analyse_flight(flight, m)
+        return ScanRow(**{**asdict(row), "path": path})
+    except PropwatchError as exc:
+        return ScanRow(path=path, error=str(exc))
+    except Exception as exc:  # noqa: BLE001 - a scan lists every failure and goes on
+        log.debug("scan of %s failed", path, exc_info=True)
+        return ScanRow(path=path, error=f"internal error: {type(exc).__name__}: {exc}")
+
+
+def expand_paths(paths: Iterable[str | os.PathLike[str]]) -> list[str]:
+    """Files named, and every non-hidden file under folders named, sorted within each folder."""
+    out: list[str] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found = sorted(
+                f for f in p.rglob("*") if f.is_file() and not any(part.startswith(".") for part in f.relative_to(p).parts)
+            )
+            out += [str(f) for f in found]
+        elif p.exists():
+            out.append(str(p))
+        else:
+            raise InputNotFoundError(f"no such file or folder: {p}")
+    if not out:
+        raise InputNotFoundError(f"no files to scan in {', '.join(map(str, paths))}")
+    return list(dict.fromkeys(out))
+
+
+def _in_order(paths: list[str], done: Iterator[tuple[int, ScanRow]], progress: Callable[[ScanRow], None] | None) -> list[ScanRow]:
+    rows: list[ScanRow | None] = [None] * len(paths)
+    for i, row in done:
+        rows[i] = row
+        if progress is not None:
+            progress(row)
+    return [r for r in rows if r is not None]
+
+
+def scan(
+    paths: Iterable[str | os.PathLike[str]],
+    model: str | os.PathLike[str] | None = None,
+    jobs: int = 1,
+    cluster: str | None = None,
+    progress: Callable[[ScanRow], None] | None = None,
+) -> list[ScanRow]:
+    """Scan files and folders; one row per file, in input order.
+
+    ``jobs`` > 1 uses a process pool of that size; ``cluster`` (a Dask scheduler address such as
+    ``tcp://10.0.0.5:8786``) sends the same per-file work to a Dask distributed cluster, whose
+    workers must see the logs and the model file at the same paths. ``model`` None uses the
+    default model (trained and cached on first use, so it exists before workers start).
+    """
+    files = expand_paths(paths)
+    spec = None if model is None else str(Path(model).resolve())
+    if spec is not None and not Path(spec).is_file():
+        raise InputNotFoundError(f"no such model file: {model}")
+    if jobs < 1:
+        raise InvalidValueError(f"--jobs must be >= 1, got {jobs}")
+    _model(spec)  # fail early on a bad model, and fill the default model's cache for the workers
+    if cluster is not None:
+        return _in_order(files, _on_dask(files, spec, cluster), progress)
+    if jobs == 1 or len(files) == 1:
+        return _in_order(files, ((i, scan_file(f, spec)) for i, f in enumerate(files)), progress)
+    return _in_order(files, _on_pool(files, spec, jobs), progress)
+
+
+def _on_pool(files: list[str], spec: str | None, jobs: int) -> Iterator[tuple[int, ScanRow]]:
+    # spawn: workers start clean (no inherited threads or locks from a rich progress bar)
+    with ProcessPoolExecutor(max_workers=min(jobs, len(files)), mp_context=get_context("spawn")) as pool:
+        futures = {pool.submit(scan_file, f, spec): i for i, f in enumerate(files)}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+
+
+def _on_dask(files: list[str], spec: str | None, address: str) -> Iterator[tuple[int, ScanRow]]:
+    try:
+        from distributed import Client, as_completed as dask_completed
+    except ImportError:
+        raise InvalidValueError("--cluster needs Dask distributed: pip install 'propwatch[cluster]'") from None
+    try:
+        client = Client(address, timeout=10)
+    except (OSError, TimeoutError) as exc:
+        raise InvalidValueError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    try:
+        futures = client.map(scan_file, files, model=spec, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in dask_completed(futures):
+            yield index[fut.key], fut.result()
+    finally:
+        client.close()
+
+
+def write_csv(rows: list[ScanRow], path: str | os.PathLike[str]) -> Path:
+    """Write the rows as CSV (one header line, ``COLUMNS`` order); atomic."""
+    out = _AtomicFile(path)
+    try:
+        w = csv.DictWriter(out.fh, fieldnames=COLUMNS, lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _cell(v) for k, v in asdict(r).items()})
+        out.commit()
+    except BaseException:
+        out.discard()
+        raise
+    return Path(path)
+
+
+def _cell(v: Any) -> Any:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    return v
