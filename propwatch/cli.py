@@ -208,22 +208,24 @@ def convert(
     fmt: Annotated[
         str, typer.Option("--format", help="auto|ulog|rosbag|tlog|dataflash|uavfd|csv|mcap (auto: from content).")
     ] = "auto",
-    vehicle: Annotated[Optional[str], typer.Option("--vehicle", help="Vehicle preset or TOML file.")] = None,
-    label: Annotated[Optional[str], typer.Option("--label", help="Damage label, e.g. none, asymmetric:0:15@1.")] = None,
-    labels: Annotated[Optional[str], typer.Option("--labels", help="CSV table with columns path,label.")] = None,
-    start: Annotated[Optional[str], typer.Option("--start", help="Cut from T seconds or P% of the flight.")] = None,
-    end: Annotated[Optional[str], typer.Option("--end", help="Cut to T seconds or P% of the flight.")] = None,
+    vehicle: Annotated[str | None, typer.Option("--vehicle", help="Vehicle preset or TOML file.")] = None,
+    label: Annotated[str | None, typer.Option("--label", help="Damage label, e.g. none, asymmetric:0:15@1.")] = None,
+    labels: Annotated[str | None, typer.Option("--labels", help="CSV table with columns path,label.")] = None,
+    start: Annotated[str | None, typer.Option("--start", help="Cut from T seconds or P% of the flight.")] = None,
+    end: Annotated[str | None, typer.Option("--end", help="Cut to T seconds or P% of the flight.")] = None,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel conversions.")] = 1,
-    imu_topic: Annotated[Optional[str], typer.Option("--imu-topic", help="ROS bags: the sensor_msgs/Imu topic.")] = None,
-    pwm_range: Annotated[Optional[str], typer.Option("--pwm-range", help="Motor PWM LOW:HIGH in µs (1000:2000).")] = None,
+    imu_topic: Annotated[str | None, typer.Option("--imu-topic", help="ROS bags: the sensor_msgs/Imu topic.")] = None,
+    pwm_range: Annotated[str | None, typer.Option("--pwm-range", help="Motor PWM LOW:HIGH in µs (1000:2000).")] = None,
     motor_channels: Annotated[
-        Optional[str], typer.Option("--motor-channels", help="Output channels of rotors 1..n, e.g. 1-4 or 9-14.")
+        str | None, typer.Option("--motor-channels", help="Output channels of rotors 1..n, e.g. 1-4 or 9-14.")
     ] = None,
     columns: Annotated[
-        Optional[str], typer.Option("--columns", help="Generic CSV: t=COL[:unit],acc_x=COL,... mapping.")
+        str | None, typer.Option("--columns", help="Generic CSV: t=COL[:unit],acc_x=COL,... mapping.")
     ] = None,
 ) -> None:
     """Convert flight logs (ULog, ROS bags, tlog, DataFlash, UAV-FD, CSV) to propwatch MCAP files."""
+    from pathlib import Path
+
     from rich.progress import Progress
     from rich.table import Table
 
@@ -235,25 +237,36 @@ def convert(
         raise InvalidValueError(f"unknown --format {fmt!r}: choose one of {', '.join(FORMATS)}")
     options = {"imu_topic": imu_topic, "pwm_range": pwm_range, "motor_channels": motor_channels, "columns": columns}
     kwargs = {"format": fmt, "vehicle": vehicle, "label": label, "start": start, "end": end, "options": options}
-    job_list = plan(inputs, output, load_labels(labels) if labels else None)
+    job_list = plan(inputs, output, load_labels(labels) if labels else None, any_csv=columns is not None)
     if len(job_list) == 1 and not any(Path(i).is_dir() and not (Path(i) / "metadata.yaml").exists() for i in inputs):
         job = job_list[0]
         flight = convert_file(job.source, job.output, **{**kwargs, "label": label or job.label})
-        console.print(f"{job.source} -> {job.output}  ({flight.duration:.1f} s, {', '.join(flight.streams())})")
+        console.print(
+            f"{job.source} -> {job.output}  ({flight.duration:.1f} s, {', '.join(flight.streams())})", soft_wrap=True
+        )
         for w in flight.warnings:
-            err_console.print(f"warning: {w}", markup=False, highlight=False)
+            err_console.print(f"warning: {w}", markup=False, highlight=False, soft_wrap=True)
         return
     with Progress(console=err_console, transient=True) as progress:
         task = progress.add_task("converting", total=len(job_list))
         results = convert_many(job_list, workers=jobs, on_result=lambda r: progress.advance(task), **kwargs)
-    table = Table("input", "result", "duration (s)", "warnings / reason")
+    table = Table("input", "output", "duration (s)", "warnings / reason")
     for r in results:
         if r.ok:
-            table.add_row(str(r.job.source), str(r.job.output), f"{r.duration_s:.1f}", "; ".join(r.warnings))
+            table.add_row(_shown(r.job.source), _shown(r.job.output), f"{r.duration_s:.1f}", str(len(r.warnings)))
         else:
-            table.add_row(str(r.job.source), "[red]failed[/red]", "", r.error or "")
+            table.add_row(_shown(r.job.source), "[red]failed[/red]", "", r.error or "")
     console.print(table)
     failed = sum(not r.ok for r in results)
-    console.print(f"{len(results) - failed} converted, {failed} failed")
+    console.print(f"{len(results) - failed} converted, {failed} failed (propwatch info FILE shows a flight's warnings)")
     if failed:
-        raise typer.Exit(2)
+        raise PropwatchError(f"{failed} of {len(results)} inputs failed to convert (reasons in the table above)")
+
+
+def _shown(path: object) -> str:
+    """A path relative to the working directory when it lies below it."""
+    import os
+
+    text = str(path)
+    rel = os.path.relpath(text)
+    return text if rel.startswith("..") else rel

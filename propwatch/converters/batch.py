@@ -1,0 +1,231 @@
+"""Batch conversion: plan input -> output paths, convert each log to a flight file, in parallel.
+
+One bad file never stops the others: each job returns a :class:`Result` with the reason it
+failed. Outputs are written by :func:`propwatch.flightfile.write_flight` (temp file + rename),
+so a failed job leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from propwatch.converters import read_log
+from propwatch.converters.common import resolve_label
+from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
+from propwatch.flight import Flight
+from propwatch.flightfile import write_flight
+from propwatch.labels import DamageLabel
+
+#: File names a folder scan picks up (content decides the format; ``.log`` must be DataFlash text).
+LOG_SUFFIXES = {".ulg", ".bag", ".tlog", ".bin", ".log", ".mat", ".csv", ".db3", ".mcap"}
+#: Companion files read together with another file of the same flight, not converted alone.
+_COMPANION = re.compile(r"(_cont\.csv|_(RCOU|ATT|RATE|ESC_\d+)\.csv)$")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One conversion: ``source`` log -> ``output`` flight file."""
+
+    source: Path
+    output: Path
+    label: str | None = None
+
+
+@dataclass(frozen=True)
+class Result:
+    """What happened to one job: ``error`` is None on success."""
+
+    job: Job
+    error: str | None = None
+    seconds: float = 0.0
+    duration_s: float = 0.0
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def find_logs(folder: Path, any_csv: bool = False) -> list[Path]:
+    """Logs under ``folder`` (recursing), ROS 2 bag folders as one input, companions left out.
+
+    CSV files count only in a layout propwatch knows, unless ``any_csv`` (a ``--columns`` mapping).
+    """
+    found: list[Path] = []
+    for p in sorted(folder.iterdir()):
+        if p.is_dir():
+            found.extend([p] if (p / "metadata.yaml").is_file() else find_logs(p, any_csv))
+        elif p.suffix.lower() in LOG_SUFFIXES and not _is_companion(p) and _plausible(p, any_csv):
+            found.append(p)
+    return found
+
+
+def _is_companion(p: Path) -> bool:
+    m = _COMPANION.search(p.name)
+    if m is None:
+        return False
+    stem = p.name[: m.start()]
+    if m.group(1) == "_cont.csv":
+        return p.with_name(stem + "_inertial.csv").is_file()
+    return any(p.with_name(f"{stem}_{imu}.csv").is_file() for imu in ("IMU_0", "IMU"))
+
+
+def _plausible(p: Path, any_csv: bool) -> bool:
+    suffix = p.suffix.lower()
+    if suffix == ".log":
+        with open(p, "rb") as f:
+            return f.read(4) == b"FMT,"
+    if suffix == ".csv" and not any_csv:
+        with open(p, encoding="utf-8-sig", errors="replace") as f:
+            header = {c.strip() for c in f.readline().split(",")}
+        return {"timestamp", "accelerometer_m_s2_1"} <= header or {"TimeUS", "GyrX"} <= header
+    return True
+
+
+def plan(
+    inputs: Sequence[str | Path], out: str | Path, labels: dict[str, str] | None = None, *, any_csv: bool = False
+) -> list[Job]:
+    """Jobs for ``inputs`` (files or folders): one input and an ``out`` not naming a folder -> that
+    file; otherwise files under the ``out`` folder mirroring the input names with ``.mcap``.
+    ``any_csv``: see :func:`find_logs`."""
+    out = Path(out)
+    pairs: list[tuple[Path, Path]] = []  # (source, relative output)
+    for item in inputs:
+        p = Path(item)
+        if not p.exists():
+            raise InputNotFoundError(f"input not found: {p}")
+        if p.is_dir() and not (p / "metadata.yaml").is_file():
+            logs = find_logs(p, any_csv)
+            if not logs:
+                raise InputNotFoundError(f"no logs found under {p} (looked for {', '.join(sorted(LOG_SUFFIXES))})")
+            pairs.extend((f, f.relative_to(p).with_suffix(".mcap")) for f in logs)
+        else:
+            pairs.append((p, Path(p.name).with_suffix(".mcap")))
+    single_file = len(pairs) == 1 and not Path(inputs[0]).is_dir() and not out.is_dir() and out.suffix == ".mcap"
+    if not single_file and out.suffix == ".mcap" and not out.is_dir():
+        raise InvalidValueError(f"{len(pairs)} inputs: the output must be a folder, not the file {out}")
+    jobs = [Job(src, out if single_file else out / rel) for src, rel in pairs]
+    seen: dict[Path, Path] = {}
+    for j in jobs:
+        if j.output in seen:
+            raise InvalidValueError(f"{seen[j.output]} and {j.source} would both be written to {j.output}; convert them separately")
+        if j.output.resolve() == j.source.resolve():
+            raise InvalidValueError(f"{j.source} would overwrite itself; choose another output")
+        seen[j.output] = j.source
+    if labels:
+        jobs = [Job(j.source, j.output, _lookup(labels, j.source)) for j in jobs]
+    return jobs
+
+
+def load_labels(path: str | Path) -> dict[str, str]:
+    """A labels table (CSV with columns ``path`` and ``label``) -> {resolved path: label}.
+
+    Relative paths are taken from the table's folder; a bare file name matches any input of that
+    name. Every label is checked here, before any conversion starts.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputNotFoundError(f"labels table not found: {p}")
+    with open(p, newline="", encoding="utf-8-sig") as f:
+        rows = list(csv.DictReader(f))
+    if not rows or not {"path", "label"} <= set(rows[0]):
+        raise InvalidValueError(f"{p}: a labels table needs a header with columns 'path' and 'label'")
+    out: dict[str, str] = {}
+    for i, row in enumerate(rows, start=2):
+        try:
+            text = str(DamageLabel.parse(row["label"] or ""))
+        except PropwatchError as exc:
+            raise InvalidValueError(f"{p}, line {i}: {exc}") from None
+        name = (row["path"] or "").strip()
+        key = name if "/" not in name else str((p.parent / name).resolve())
+        out[key] = text
+    return out
+
+
+def _lookup(labels: dict[str, str], source: Path) -> str | None:
+    return labels.get(str(source.resolve()), labels.get(source.name))
+
+
+def parse_time(spec: str | float | None, flight: Flight, default: float) -> float:
+    """``--start``/``--end``: seconds from the log's start, or ``40%`` of the flight's duration."""
+    if spec is None:
+        return default
+    text = str(spec).strip()
+    try:
+        if text.endswith("%"):
+            pct = float(text[:-1])
+            if not 0.0 <= pct <= 100.0:
+                raise ValueError
+            return flight.t_start + flight.duration * pct / 100.0
+        return float(text)
+    except ValueError:
+        raise InvalidValueError(f"bad time {text!r}: give seconds (e.g. 12.5) or a percentage 0-100 (e.g. 40%)") from None
+
+
+def convert_file(
+    source: str | Path,
+    output: str | Path,
+    *,
+    format: str = "auto",
+    vehicle: str | None = None,
+    label: str | DamageLabel | None = None,
+    start: str | float | None = None,
+    end: str | float | None = None,
+    options: dict[str, Any] | None = None,
+) -> Flight:
+    """Convert one log to a flight file (cut to ``start``..``end``); returns the flight written."""
+    flight = read_log(source, format=format, vehicle=vehicle, label=resolve_label(label), **(options or {}))
+    if start is not None or end is not None:
+        a = parse_time(start, flight, flight.t_start)
+        b = parse_time(end, flight, flight.t_end + 1e-9)
+        flight = flight.slice(a, b)
+    Path(output).parent.mkdir(parents=True, exist_ok=True)
+    write_flight(flight, output)
+    return flight
+
+
+def _run(job: Job, kwargs: dict[str, Any]) -> Result:
+    t0 = time.perf_counter()
+    label = kwargs.get("label") or job.label
+    try:
+        flight = convert_file(job.source, job.output, **{**kwargs, "label": label})
+    except PropwatchError as exc:
+        return Result(job, str(exc), time.perf_counter() - t0)
+    except Exception as exc:  # noqa: BLE001 - a reader's bug on one odd file must not stop the batch
+        return Result(job, f"internal error: {type(exc).__name__}: {exc}", time.perf_counter() - t0)
+    return Result(job, None, time.perf_counter() - t0, flight.duration, flight.warnings)
+
+
+def convert_many(
+    jobs: Iterable[Job],
+    *,
+    workers: int = 1,
+    on_result: Callable[[Result], None] | None = None,
+    **kwargs: Any,
+) -> list[Result]:
+    """Run ``jobs`` (``workers`` processes when > 1); results in job order. ``kwargs`` go to
+    :func:`convert_file` (``label`` there overrides each job's own label)."""
+    jobs = list(jobs)
+    if workers < 1:
+        raise InvalidValueError(f"--jobs must be at least 1, got {workers}")
+    results: dict[int, Result] = {}
+    if workers == 1 or len(jobs) == 1:
+        for i, job in enumerate(jobs):
+            results[i] = _run(job, kwargs)
+            if on_result:
+                on_result(results[i])
+    else:
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+            futures = {pool.submit(_run, job, kwargs): i for i, job in enumerate(jobs)}
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                if on_result:
+                    on_result(results[futures[fut]])
+    return [results[i] for i in range(len(jobs))]
