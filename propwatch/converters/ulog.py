@@ -70,7 +70,8 @@ def read(
     if "sensor_combined" not in data:
         raise MissingSignalError(f"{p}: no sensor_combined topic (the IMU); topics present: {', '.join(sorted(data)) or 'none'}")
     sc = data["sensor_combined"]
-    t_imu = _seconds(sc["timestamp"])
+    start = int(ulog.start_timestamp)
+    t_imu = _seconds(sc["timestamp"], start)
     streams: dict[str, tuple[np.ndarray, np.ndarray]] = {
         "acc": (t_imu, _cols(sc, "accelerometer_m_s2", 3)),
         "gyro": (t_imu, _cols(sc, "gyro_rad", 3)),
@@ -78,21 +79,21 @@ def read(
     topics = {"acc": "sensor_combined", "gyro": "sensor_combined"}
     if "vehicle_torque_setpoint" in data:
         d = data["vehicle_torque_setpoint"]
-        streams["torque"] = (_seconds(d["timestamp"]), _cols(d, "xyz", 3))
+        streams["torque"] = (_seconds(d["timestamp"], start), _cols(d, "xyz", 3))
         topics["torque"] = "vehicle_torque_setpoint"
     elif "actuator_controls_0" in data:
         d = data["actuator_controls_0"]
-        streams["torque"] = (_seconds(d["timestamp"]), _cols(d, "control", 3))
+        streams["torque"] = (_seconds(d["timestamp"], start), _cols(d, "control", 3))
         topics["torque"] = "actuator_controls_0"
     if "vehicle_thrust_setpoint" in data:
         d = data["vehicle_thrust_setpoint"]
-        streams["thrust"] = (_seconds(d["timestamp"]), -d["xyz[2]"].astype(np.float64)[:, None])
+        streams["thrust"] = (_seconds(d["timestamp"], start), -d["xyz[2]"].astype(np.float64)[:, None])
         topics["thrust"] = "vehicle_thrust_setpoint"
     elif "actuator_controls_0" in data:
         d = data["actuator_controls_0"]
-        streams["thrust"] = (_seconds(d["timestamp"]), d["control[3]"].astype(np.float64)[:, None])
+        streams["thrust"] = (_seconds(d["timestamp"], start), d["control[3]"].astype(np.float64)[:, None])
         topics["thrust"] = "actuator_controls_0"
-    motors = _motors(data, pwm_range)
+    motors = _motors(data, pwm_range, start)
     if motors is not None:
         topic, t_m, m = motors
         streams["motors"] = (t_m, m)
@@ -128,7 +129,7 @@ def read(
         topics=topics,
         warnings=warnings,
         metadata=metadata,
-        t0=ulog.start_timestamp / 1e6,
+        t0=0.0,
         start_time=_utc_start(ulog, data),
     )
 
@@ -147,8 +148,9 @@ def _parse(path: Path) -> ULog:
     return ulog
 
 
-def _seconds(ts: np.ndarray) -> np.ndarray:
-    return ts.astype(np.float64) / 1e6
+def _seconds(ts: np.ndarray, start_us: int) -> np.ndarray:
+    """µs stamps -> seconds from the log's start (subtracting in integers keeps the µs exact)."""
+    return (ts.astype(np.int64) - np.int64(start_us)) / 1e6
 
 
 def _cols(d: dict[str, np.ndarray], field: str, n: int) -> np.ndarray:
@@ -158,7 +160,9 @@ def _cols(d: dict[str, np.ndarray], field: str, n: int) -> np.ndarray:
         raise CorruptFileError(f"topic field {exc} missing: not the PX4 message layout propwatch knows") from exc
 
 
-def _motors(data: dict[str, dict[str, np.ndarray]], pwm_range: Any) -> tuple[str, np.ndarray, np.ndarray] | None:
+def _motors(
+    data: dict[str, dict[str, np.ndarray]], pwm_range: Any, start: int
+) -> tuple[str, np.ndarray, np.ndarray] | None:
     """(topic, t, outputs in [0, 1]) from actuator_motors (unused motors are NaN) or actuator_outputs."""
     if "actuator_motors" in data:
         d = data["actuator_motors"]
@@ -168,14 +172,14 @@ def _motors(data: dict[str, dict[str, np.ndarray]], pwm_range: Any) -> tuple[str
             cols.append(d[f"control[{i}]"])
             i += 1
         if cols:
-            return "actuator_motors", _seconds(d["timestamp"]), np.clip(np.column_stack(cols).astype(np.float64), 0.0, 1.0)
+            return "actuator_motors", _seconds(d["timestamp"], start), np.clip(np.column_stack(cols).astype(np.float64), 0.0, 1.0)
     if "actuator_outputs" in data:
         d = data["actuator_outputs"]
         n = int(np.max(d["noutputs"])) if "noutputs" in d and len(d["noutputs"]) else 0
         n = min(n, sum(1 for k in d if k.startswith("output[")))
         if n:
             pwm = np.column_stack([d[f"output[{i}]"] for i in range(n)])
-            return "actuator_outputs", _seconds(d["timestamp"]), pwm_to_unit(pwm, parse_pwm_range(pwm_range))
+            return "actuator_outputs", _seconds(d["timestamp"], start), pwm_to_unit(pwm, parse_pwm_range(pwm_range))
     return None
 
 
