@@ -110,9 +110,10 @@ def _convert(
         warnings.append(f"several IMU topics ({', '.join(candidates)}): used {imu.topic} (choose with --imu-topic)")
 
     def stamps(msgs: list[tuple[int, Any]]) -> tuple[np.ndarray, np.ndarray]:
-        bag_t = np.array([t for t, _ in msgs], dtype=np.float64) / 1e9
+        """(own stamps, receive times) in integer ns; float seconds would lose µs at Unix times."""
+        bag_t = np.array([t for t, _ in msgs], dtype=np.int64)
         if msgs and hasattr(msgs[0][1], "header"):
-            hdr = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in msgs])
+            hdr = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in msgs], dtype=np.int64)
             if np.all(hdr > 0):
                 return hdr, bag_t
         return bag_t, bag_t
@@ -173,16 +174,20 @@ def _convert(
 
         add("motors", by_type[RCOUT], pwm)
     _unify_clocks(streams, bag_times, warnings)
+    origin_ns = min(int(t[0]) for t, _ in streams.values() if len(t))
+    seconds = {name: ((t - origin_ns) / 1e9, v) for name, (t, v) in streams.items()}
     return build_flight(
         p,
         "rosbag",
         "propwatch.converters.rosbag",
-        streams,
+        seconds,
         vehicle=veh,
         label=resolve_label(label),
         topics=topics,
         warnings=warnings,
         metadata={"bag_topics": {c.topic: c.msgtype for c in reader.connections}},
+        t0=0.0,
+        start_time=origin_ns / 1e9,
     )
 
 
