@@ -119,8 +119,13 @@ def write_ros1_bag(path: Path, s: Signals, *, commands: str = "actuator_control"
     return path
 
 
-def write_tlog(path: Path, s: Signals, *, imu: str = "HIGHRES_IMU", commands: bool = True) -> Path:
-    """A .tlog of MAVLink 2 frames from pymavlink's encoder, each after its uint64 µs receive time."""
+def write_tlog(path: Path, s: Signals, *, imu: str = "HIGHRES_IMU", commands: bool = True,
+               clock_back: tuple[int, float] | None = None) -> Path:
+    """A .tlog of MAVLink 2 frames from pymavlink's encoder, each after its uint64 µs receive time.
+
+    ``clock_back=(i, dt)``: from IMU sample ``i`` on, the vehicle's clock in the messages is ``dt``
+    seconds behind (a reboot); receive times and order stay as they were.
+    """
     from pymavlink.dialects.v20 import ardupilotmega as mav
 
     class Sink:
@@ -131,14 +136,14 @@ def write_tlog(path: Path, s: Signals, *, imu: str = "HIGHRES_IMU", commands: bo
     frames = []
     hb = enc.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0, 0)
     frames.append((s.t_imu[0], hb))
-    for t, a, g in zip(s.t_imu, s.acc, s.gyro):
-        us = int(round(t * 1e6))
+    for i, (t, a, g) in enumerate(zip(s.t_imu, s.acc, s.gyro)):
+        tm = t - clock_back[1] if clock_back is not None and i >= clock_back[0] else t
         if imu == "HIGHRES_IMU":
-            m = enc.highres_imu_encode(us, *a, *g, 0, 0, 0, 0, 0, 0, 0, 0)
+            m = enc.highres_imu_encode(int(round(tm * 1e6)), *a, *g, 0, 0, 0, 0, 0, 0, 0, 0)
         else:
             mg = np.round(a / 9.80665 * 1000).astype(int)
             mrad = np.round(g * 1000).astype(int)
-            m = enc.scaled_imu_encode(int(round(t * 1e3)), *mg, *mrad, 0, 0, 0)
+            m = enc.scaled_imu_encode(int(round(tm * 1e3)), *mg, *mrad, 0, 0, 0)
         frames.append((t, m))
     if commands:
         for t, q, f in zip(s.t_cmd, s.torque, s.thrust):
@@ -156,8 +161,9 @@ _DF_TYPES = {"Q": "Q", "f": "f", "H": "H", "B": "B", "n": "4s", "N": "16s", "Z":
 
 
 def write_dataflash(path: Path, s: Signals, *, imu: bool = True, rate: bool = True, rcou: np.ndarray | None = None,
-                    t_rcou: np.ndarray | None = None) -> Path:
-    """A binary DataFlash log: FMT records then IMU, RATE (and RCOU) messages in time order."""
+                    t_rcou: np.ndarray | None = None, keep_order: bool = False) -> Path:
+    """A binary DataFlash log: FMT records then IMU, RATE (and RCOU) messages in time order
+    (``keep_order``: in the given sample order, so a stamp may step back)."""
     formats = {
         128: ("FMT", "BBnNZ", "Type,Length,Name,Format,Columns"),
         129: ("IMU", "QffffffB", "TimeUS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ,I"),
@@ -185,7 +191,7 @@ def write_dataflash(path: Path, s: Signals, *, imu: bool = True, rate: bool = Tr
     if rcou is not None:
         for t, row in zip(t_rcou, rcou):
             recs.append((t, pack(131, int(round(t * 1e6)), *[int(v) for v in row])))
-    for _, r in sorted(recs, key=lambda x: x[0]):
+    for _, r in recs if keep_order else sorted(recs, key=lambda x: x[0]):
         out += r
     path.write_bytes(bytes(out))
     return path
