@@ -1,0 +1,63 @@
+"""A fast column of Rerun TensorData rows (bar chart values), built directly in Arrow.
+
+``rr.BarChart.columns`` takes one 1-D tensor only and converting rows one by one costs ~0.13 ms
+each (a 120 s flight has ~8000 channel-windows, about 1 s); building the Arrow arrays from one
+(W, n) block takes ~2 ms and gives an identical array (tested against the per-row conversion).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pyarrow as pa
+import rerun as rr
+
+
+@lru_cache(maxsize=1)
+def _tensor_type() -> pa.DataType:
+    one = rr.components.TensorDataBatch(rr.encodings.TensorData(array=np.zeros(1, np.float32)))
+    return one.as_arrow_array().type
+
+
+class TensorRows:
+    """W one-dimensional float32 tensors of length n, as a ``ComponentBatchLike``."""
+
+    def __init__(self, values: np.ndarray) -> None:
+        self.values = np.ascontiguousarray(values, dtype=np.float32)
+        if self.values.ndim != 2:
+            raise ValueError(f"TensorRows needs (W, n) values, got shape {self.values.shape}")
+
+    def as_arrow_array(self) -> pa.Array:
+        w, n = self.values.shape
+        typ = _tensor_type()
+        shape_t = typ.field("shape").type
+        union_t = typ.field("buffer").type
+        row_offsets = pa.py_buffer(np.arange(w + 1, dtype=np.int32))
+        shape = pa.Array.from_buffers(shape_t, w, [None, row_offsets], children=[pa.array(np.full(w, n, np.uint64))])
+        children = []
+        f32_code = None
+        for i in range(union_t.num_fields):
+            field = union_t.field(i)
+            if field.name == "F32":
+                f32_code = union_t.type_codes[i]
+                offsets = pa.py_buffer(np.arange(w + 1, dtype=np.int32) * n)
+                children.append(
+                    pa.Array.from_buffers(field.type, w, [None, offsets], children=[pa.array(self.values.ravel())])
+                )
+            else:
+                children.append(pa.array([], field.type))
+        assert f32_code is not None, "Rerun's TensorData buffer has no F32 variant"
+        buffer = pa.Array.from_buffers(
+            union_t,
+            w,
+            [None, pa.py_buffer(np.full(w, f32_code, np.int8)), pa.py_buffer(np.arange(w, dtype=np.int32))],
+            children=children,
+        )
+        names = pa.nulls(w, typ.field("names").type)
+        return pa.StructArray.from_arrays([shape, names, buffer], fields=[typ.field(i) for i in range(typ.num_fields)])
+
+
+def bar_chart_column(values: np.ndarray) -> rr.ComponentColumn:
+    """A ``BarChart:values`` column: one bar chart of n bars per row of (W, n) ``values``."""
+    return rr.ComponentColumn(rr.BarChart.descriptor_values(), TensorRows(values))

@@ -1,0 +1,49 @@
+"""Colour maps: damage probability (green -> amber -> red) and viridis for the spectrogram."""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Anchors sampled from each map; linear interpolation between them is indistinguishable at the
+# sizes shown and avoids a plotting library dependency.
+_DAMAGE_STOPS = np.array([0.0, 0.5, 1.0])
+_DAMAGE_RGB = np.array([[46, 204, 113], [241, 196, 15], [231, 76, 60]], dtype=np.float64)
+_VIRIDIS_STOPS = np.linspace(0.0, 1.0, 9)
+_VIRIDIS_RGB = np.array(
+    [
+        [68, 1, 84],
+        [71, 44, 122],
+        [59, 81, 139],
+        [44, 113, 142],
+        [33, 144, 141],
+        [39, 173, 129],
+        [92, 200, 99],
+        [170, 220, 50],
+        [253, 231, 37],
+    ],
+    dtype=np.float64,
+)
+
+
+def _interp(x: np.ndarray, stops: np.ndarray, rgb: np.ndarray) -> np.ndarray:
+    x = np.clip(np.nan_to_num(np.asarray(x, dtype=np.float64), nan=0.0), 0.0, 1.0)
+    out = np.empty((*x.shape, 3), dtype=np.uint8)
+    for c in range(3):
+        out[..., c] = np.round(np.interp(x, stops, rgb[:, c]))
+    return out
+
+
+def damage_rgb(p: np.ndarray) -> np.ndarray:
+    """RGB uint8 (..., 3) for damage probabilities in [0, 1]: 0 green, 0.5 amber, 1 red."""
+    return _interp(p, _DAMAGE_STOPS, _DAMAGE_RGB)
+
+
+def viridis_rgb(x: np.ndarray) -> np.ndarray:
+    """RGB uint8 (..., 3) of values in [0, 1] on the viridis map."""
+    return _interp(x, _VIRIDIS_STOPS, _VIRIDIS_RGB)
+
+
+def pack_rgba(rgb: np.ndarray) -> np.ndarray:
+    """(..., 3) uint8 -> (...,) uint32 0xRRGGBBAA, opaque (Rerun's colour component layout)."""
+    c = np.asarray(rgb, dtype=np.uint32)
+    return (c[..., 0] << 24) | (c[..., 1] << 16) | (c[..., 2] << 8) | np.uint32(255)

@@ -1,0 +1,384 @@
+"""Writing a flight and its replay to a Rerun recording (.rrd file and/or a live viewer).
+
+Raw signals, attitude and per-window views are sent in bulk with ``send_columns``; a recording
+written to a file goes to a temporary name next to the target and is renamed on ``finish``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import shutil
+import sys
+import tempfile
+import uuid
+from collections import deque
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import rerun as rr
+
+from propwatch.errors import InvalidValueError, PropwatchError
+from propwatch.flight import SIGNAL_CHANNELS, Flight
+from propwatch.labels import FAMILIES
+from propwatch.viz import entities as ent
+from propwatch.viz.arrow import bar_chart_column
+from propwatch.viz.blueprint import default_blueprint
+from propwatch.viz.colors import damage_rgb, pack_rgba
+from propwatch.viz.spectra import (
+    BAND_HEIGHT,
+    band_layout,
+    block_label_positions,
+    spectrogram,
+    spectrogram_height,
+    standardised_moments,
+)
+from propwatch.viz.vehicle3d import arm_strips, attitude, ring, rotor_centers, rotor_labels, rotor_radius
+
+if TYPE_CHECKING:
+    from propwatch.models.features import FeatureConfig
+    from propwatch.replay.events import Estimate, Event, Summary
+
+log = logging.getLogger(__name__)
+
+#: Windows over which the running spread of the cut estimates is taken.
+SPREAD_WINDOWS = 16
+#: A rotor is shown as located when the damage probability 1 - P(none) exceeds this.
+LOCATE_THRESHOLD = 0.5
+FAMILY_TITLES = {"none": "none", "sym_asym": "symmetric/asymmetric", "longitudinal": "longitudinal"}
+_CHANNEL_COLORS = [[231, 76, 60], [46, 204, 113], [52, 152, 219]]
+
+
+def rerun_executable() -> str | None:
+    """The ``rerun`` viewer next to this Python (a venv's bin/) or on PATH."""
+    local = Path(sys.executable).parent / "rerun"
+    return str(local) if local.is_file() else shutil.which("rerun")
+
+
+class FlightRecording:
+    """One flight's recording: call :meth:`start`, then :meth:`add_estimates` / :meth:`add_event`
+    as the replay goes, then :meth:`finish` (or :meth:`abort`).
+
+    ``path``: write an .rrd there (atomically); ``live``: spawn a viewer, or connect to the one
+    already listening on Rerun's default port, and stream to it.
+    """
+
+    def __init__(self, path: str | os.PathLike[str] | None = None, live: bool = False, name: str | None = None) -> None:
+        if path is None and not live:
+            raise InvalidValueError("a Rerun recording needs a file path or live=True")
+        self.path = Path(path) if path is not None else None
+        if self.path is not None and not self.path.parent.is_dir():
+            raise InvalidValueError(f"cannot write {self.path}: folder {self.path.parent} does not exist")
+        self.live = live
+        self.name = name
+        self.rec: rr.RecordingStream | None = None
+        self._tmp: Path | None = None
+        self._config: FeatureConfig | None = None
+        self._energies: list[np.ndarray] = []
+        self._spread = {"sum": deque(maxlen=SPREAD_WINDOWS), "diff": deque(maxlen=SPREAD_WINDOWS)}
+        self._n_rotors = 0
+        self._centers = np.zeros((0, 3))
+        self._radius = 0.0
+        self._labels: list[str] = []
+
+    # ---- lifecycle ----------------------------------------------------------------------------
+    def start(self, flight: Flight, config: FeatureConfig | None = None) -> None:
+        """Open the outputs, send the blueprint and everything known before the first window:
+        flight info, raw signals, the vehicle and its attitude."""
+        self._config = config
+        spectra = config.signals if config is not None else ()
+        blueprint = default_blueprint(tuple(flight.streams()), spectra, estimates=config is not None)
+        rec = rr.RecordingStream(ent.APPLICATION_ID, recording_id=uuid.uuid4())
+        rec.set_log_time_enabled(False)  # one timeline: flight seconds
+        rec.set_log_tick_enabled(False)
+        sinks: list[rr.LogSinkLike] = []
+        if self.path is not None:
+            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+            os.close(fd)
+            self._tmp = Path(tmp)
+            sinks.append(rr.FileSink(self._tmp))
+        if self.live:
+            rr.spawn(connect=False, executable_path=rerun_executable(), hide_welcome_screen=True)
+            sinks.append(rr.GrpcSink())
+        rr.set_sinks(*sinks, default_blueprint=blueprint, recording=rec)
+        self.rec = rec
+        if self.name:
+            rec.send_recording_name(self.name)
+        self._log_info(flight)
+        self._log_signals(flight)
+        self._log_vehicle(flight)
+        if config is not None:
+            self._log_static_views(config)
+
+    def finish(self, summary: Summary | None = None) -> Path | None:
+        """Write what is left (spectrogram, summary), close, and move the file into place."""
+        rec = self._require()
+        if summary is not None:
+            rec.log(ent.EVENTS, rr.TextLog(f"summary: {summary.sentence()}", level=rr.TextLogLevel.INFO), static=False)
+        self._log_spectrogram()
+        rec.flush()
+        rec.disconnect()
+        self.rec = None
+        if self._tmp is not None and self.path is not None:
+            os.replace(self._tmp, self.path)
+            self._tmp = None
+            log.info("wrote %s", self.path)
+            return self.path
+        return None
+
+    def abort(self) -> None:
+        """Drop the recording and its temporary file."""
+        if self.rec is not None:
+            self.rec.disconnect()
+            self.rec = None
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
+            self._tmp = None
+
+    def _require(self) -> rr.RecordingStream:
+        if self.rec is None:
+            raise PropwatchError("the Rerun recording is not started (call start first) or already finished")
+        return self.rec
+
+    # ---- before the first window -----------------------------------------------------------------
+    def _log_info(self, flight: Flight) -> None:
+        rec = self._require()
+        label = str(flight.label) if flight.label is not None else "unknown"
+        lines = [
+            f"**source** {flight.source.path or '(in memory)'} ({flight.source.format or 'unknown format'})",
+            f"**vehicle** {flight.vehicle.name}, {flight.vehicle.n_rotors} rotors",
+            f"**label** {label}",
+            f"**duration** {flight.duration:.1f} s",
+        ]
+        lines += [f"**warning** {w}" for w in flight.warnings]
+        rec.log(ent.FLIGHT_INFO, rr.TextDocument("\n\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
+        rec.set_time(ent.TIMELINE, duration=flight.t_start)
+        rec.log(
+            ent.EVENTS,
+            rr.TextLog(f"flight {flight.source.path or '(in memory)'}: {flight.vehicle.name}, label {label}", level=rr.TextLogLevel.INFO),
+        )
+
+    def _log_signals(self, flight: Flight) -> None:
+        rec = self._require()
+        for name, stream in flight.streams().items():
+            if name == "attitude":
+                continue
+            if name == "motors":
+                names = [f"motor {k + 1}" for k in range(stream.values.shape[1])]
+            else:
+                names = [ent.channel_suffix(c) for c in SIGNAL_CHANNELS[name]]
+            path = ent.signal_entity(name)
+            rec.log(path, rr.SeriesLines(names=names, widths=1.0), static=True)
+            rec.send_columns(
+                path,
+                indexes=[rr.TimeColumn(ent.TIMELINE, duration=stream.t)],
+                columns=rr.Scalars.columns(scalars=stream.values),
+            )
+
+    def _log_vehicle(self, flight: Flight) -> None:
+        rec = self._require()
+        v = flight.vehicle
+        self._n_rotors = v.n_rotors
+        self._centers = rotor_centers(v)
+        self._radius = rotor_radius(v)
+        self._labels = rotor_labels(v)
+        rec.log(ent.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
+        rec.log(ent.ARMS, rr.LineStrips3D(arm_strips(v), radii=0.008, colors=[150, 150, 160]), static=True)
+        arm = float(np.max(np.hypot(v.rotor_xy[:, 0], v.rotor_xy[:, 1])))
+        rec.log(
+            ent.NOSE,
+            rr.Arrows3D(vectors=[[0.6 * arm, 0.0, 0.0]], colors=[52, 152, 219], labels=["front"], radii=0.006),
+            static=True,
+        )
+        # Colours and labels change per window: they must not be static (static data hides
+        # temporal data of the same component), so the healthy look is logged at the start.
+        rec.log(
+            ent.ROTORS,
+            rr.Cylinders3D.from_fields(
+                lengths=np.full(v.n_rotors, 0.008),
+                radii=np.full(v.n_rotors, self._radius),
+                centers=self._centers,
+                show_labels=True,
+            ),
+            static=True,
+        )
+        rec.set_time(ent.TIMELINE, duration=flight.t_start)
+        rec.log(
+            ent.ROTORS,
+            rr.Cylinders3D.from_fields(colors=np.tile(damage_rgb(np.zeros(1)), (v.n_rotors, 1)), labels=self._labels),
+        )
+        t, q, origin = attitude(flight)
+        rec.send_columns(
+            ent.VEHICLE,
+            indexes=[rr.TimeColumn(ent.TIMELINE, duration=t)],
+            columns=rr.Transform3D.columns(quaternion=q),
+        )
+        log.debug("attitude from %s, %d samples", origin, len(t))
+
+    def _log_static_views(self, config: FeatureConfig) -> None:
+        rec = self._require()
+        rec.log(
+            ent.TYPE_PROBS,
+            rr.SeriesLines(names=[FAMILY_TITLES[f] for f in FAMILIES], colors=[[46, 204, 113], [231, 76, 60], [155, 89, 182]], widths=2.0),
+            static=True,
+        )
+        rec.log(ent.ROTOR_PROBS, rr.SeriesLines(names=[f"rotor {k + 1}" for k in range(self._n_rotors)], widths=2.0), static=True)
+        for path, what, color in ((ent.CUT_SUM, "cut sum", [230, 126, 34]), (ent.CUT_DIFF, "cut difference", [52, 152, 219])):
+            rec.log(
+                path,
+                rr.SeriesLines(names=[what, f"{what} -1σ", f"{what} +1σ"], colors=[color, color, color], widths=[2.0, 0.5, 0.5]),
+                static=True,
+            )
+        for s in ent.TORQUE_STATS if config.has_torque else ():
+            rec.log(ent.torque_stat_entity(s), rr.SeriesLines(names=list(SIGNAL_CHANNELS["torque"])), static=True)
+        for signal in config.signals:
+            channels = [c for c in config.channels if c in SIGNAL_CHANNELS[signal]]
+            abscissas, width = band_layout(config.bands, len(channels))
+            for k, (c, x) in enumerate(zip(channels, abscissas)):
+                # BarChart.from_fields cannot set the abscissa without values (its values
+                # converter fails on None in 0.41), so the static components go in as batches.
+                rec.log(
+                    ent.spectrum_entity(c),
+                    [
+                        rr.components.TensorDataBatch(rr.encodings.TensorData(array=x.astype(np.float32))).described(
+                            rr.BarChart.descriptor_abscissa()
+                        ),
+                        rr.components.LengthBatch([width]).described(rr.BarChart.descriptor_widths()),
+                        rr.components.ColorBatch([_CHANNEL_COLORS[k % 3]]).described(rr.BarChart.descriptor_color()),
+                    ],
+                    static=True,
+                )
+
+    # ---- per window ---------------------------------------------------------------------------
+    def add_estimates(self, estimates: Sequence[Estimate]) -> None:
+        """Send a batch of consecutive estimates (one row per window in every per-window view)."""
+        if not estimates:
+            return
+        rec = self._require()
+        t = np.array([e.t for e in estimates], dtype=np.float64)
+        index = [rr.TimeColumn(ent.TIMELINE, duration=t)]
+        type_probs = np.array([[e.type_probs[f] for f in FAMILIES] for e in estimates], dtype=np.float64)
+        rotor_probs = np.array([e.rotor_probs for e in estimates], dtype=np.float64)
+        rec.send_columns(ent.TYPE_PROBS, indexes=index, columns=rr.Scalars.columns(scalars=type_probs))
+        rec.send_columns(ent.ROTOR_PROBS, indexes=index, columns=rr.Scalars.columns(scalars=rotor_probs))
+        for path, key, attr in ((ent.CUT_SUM, "sum", "cut_sum_mm"), (ent.CUT_DIFF, "diff", "cut_diff_mm")):
+            values = self._with_spread(np.array([getattr(e, attr) for e in estimates], dtype=np.float64), key)
+            rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
+        self._log_rotors(index, type_probs[:, 0], rotor_probs)
+        self._log_windows(index, np.array([e.index for e in estimates]), np.stack([e.features for e in estimates]))
+
+    def add_event(self, e: Event) -> None:
+        """One damage declared / cleared line in the event log, at warning level."""
+        rec = self._require()
+        rec.set_time(ent.TIMELINE, duration=e.t)
+        rec.log(ent.EVENTS, rr.TextLog(event_text(e), level=rr.TextLogLevel.WARN))
+
+    def _with_spread(self, values: np.ndarray, key: str) -> np.ndarray:
+        """(W, 3): the estimate and the running mean -/+ std of the last SPREAD_WINDOWS finite
+        estimates (NaN where the estimate is NaN)."""
+        window = self._spread[key]
+        out = np.full((len(values), 3), np.nan)
+        for i, v in enumerate(values):
+            out[i, 0] = v
+            if math.isnan(v):
+                continue
+            window.append(float(v))
+            m, s = float(np.mean(window)), float(np.std(window))
+            out[i, 1:] = (m - s, m + s)
+        return out
+
+    def _log_rotors(self, index: list[rr.TimeColumn], p_none: np.ndarray, rotor_probs: np.ndarray) -> None:
+        rec = self._require()
+        w, n = rotor_probs.shape
+        damage = (1.0 - p_none)[:, None] * rotor_probs  # P(this rotor damaged)
+        located = (1.0 - p_none) > LOCATE_THRESHOLD
+        best = np.argmax(rotor_probs, axis=1)
+        labels = np.array(self._labels * w, dtype=object).reshape(w, n)
+        for i in np.flatnonzero(located):
+            labels[i, best[i]] = f"{self._labels[best[i]]}: damaged {100 * damage[i, best[i]]:.0f}%"
+        rec.send_columns(
+            ent.ROTORS,
+            indexes=index,
+            columns=[
+                rr.ComponentColumn(rr.Cylinders3D.descriptor_colors(), rr.components.ColorBatch(pack_rgba(damage_rgb(damage)).ravel()), lengths=np.full(w, n)),
+                rr.ComponentColumn(rr.Cylinders3D.descriptor_labels(), rr.components.TextBatch(list(labels.ravel())), lengths=np.full(w, n)),
+            ],
+        )
+        rows = np.flatnonzero(located)
+        strips = [ring(self._centers[best[i]], 1.25 * self._radius) for i in rows]
+        counts = located.astype(np.int32)
+        rec.send_columns(
+            ent.LOCATED,
+            indexes=index,
+            columns=[
+                rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), rr.components.LineStrip3DBatch(strips), lengths=counts),
+                rr.ComponentColumn(rr.LineStrips3D.descriptor_colors(), rr.components.ColorBatch(np.full(len(rows), pack_rgba(np.array([231, 76, 60])))), lengths=counts),
+                rr.ComponentColumn(rr.LineStrips3D.descriptor_radii(), rr.components.RadiusBatch(np.full(len(rows), 0.01, np.float32)), lengths=counts),
+            ],
+        )
+
+    def _log_windows(self, index: list[rr.TimeColumn], window_index: np.ndarray, features: np.ndarray) -> None:
+        """Band spectra, torque statistics and the spectrogram cursor of each window."""
+        config = self._config
+        if config is None:
+            return
+        rec = self._require()
+        energies = config.band_energies(features).astype(np.float32)  # (W, n_bands, C)
+        self._energies.append(energies)
+        for k, c in enumerate(config.channels):
+            rec.send_columns(ent.spectrum_entity(c), indexes=index, columns=[bar_chart_column(energies[:, :, k])])
+        stats = config.torque_stats(features)
+        if stats is not None:
+            moments = standardised_moments(stats)  # (W, 3 axes, 4)
+            for j, s in enumerate(ent.TORQUE_STATS):
+                rec.send_columns(ent.torque_stat_entity(s), indexes=index, columns=rr.Scalars.columns(scalars=moments[:, :, j]))
+        top = spectrogram_height(len(config.channels), config.n_bands)
+        x = window_index.astype(np.float32) + 0.5
+        strips = [np.array([[xi, 0.0], [xi, top]]) for xi in x]
+        rec.send_columns(
+            ent.SPECTROGRAM_CURSOR,
+            indexes=index,
+            columns=rr.LineStrips2D.columns(strips=strips, colors=np.full(len(x), pack_rgba(np.array([255, 255, 255]))), radii=np.full(len(x), 0.6, np.float32)),
+        )
+
+    def _log_spectrogram(self) -> None:
+        config = self._config
+        if config is None or not self._energies:
+            return
+        rec = self._require()
+        energies = np.concatenate(self._energies)
+        image, step = spectrogram(energies)
+        rec.log(ent.SPECTROGRAM_IMAGE, rr.Image(image, color_model="RGB"), static=True)
+        rec.log(ent.SPECTROGRAM_IMAGE, rr.Transform3D(scale=[float(step), BAND_HEIGHT, 1.0]), static=True)
+        lo, hi = config.bands[0][0], config.bands[-1][1]
+        rec.log(
+            ent.SPECTROGRAM_LABELS,
+            rr.Points2D(
+                block_label_positions(len(config.channels), config.n_bands),
+                labels=[f"{c} {lo:g}-{hi:g} Hz" for c in config.channels],
+                colors=[230, 230, 230],
+                radii=0.5,
+                show_labels=True,
+            ),
+            static=True,
+        )
+
+
+def event_text(e: Event) -> str:
+    """``DAMAGE DECLARED on rotor 1 (symmetric/asymmetric): cut sum 14.8 mm, difference 9.9 mm``."""
+    what = "DAMAGE DECLARED" if e.event == "damage_declared" else "damage cleared"
+    parts = [what]
+    if e.rotor is not None:
+        parts.append(f"on rotor {e.rotor}")
+    if e.family is not None:
+        parts.append(f"({FAMILY_TITLES.get(e.family, e.family)})")
+    text = " ".join(parts)
+    cuts = []
+    if e.cut_sum_mm is not None and not math.isnan(e.cut_sum_mm):
+        cuts.append(f"cut sum {e.cut_sum_mm:.1f} mm")
+    if e.cut_diff_mm is not None and not math.isnan(e.cut_diff_mm):
+        cuts.append(f"difference {e.cut_diff_mm:.1f} mm")
+    return f"{text}: {', '.join(cuts)}" if cuts else text

@@ -1,0 +1,72 @@
+"""RerunSink: the replay Sink that writes a Rerun recording (.rrd file and/or live viewer)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from propwatch.viz.recording import FlightRecording
+
+if TYPE_CHECKING:
+    from propwatch.flight import Flight
+    from propwatch.models.cascade import Cascade
+    from propwatch.replay.events import Estimate, Event, Summary
+
+#: Estimates are sent in batches of this many windows to a file (bounded memory, bulk sends)...
+FILE_BATCH = 256
+#: ... and one at a time to a live viewer, so it follows the replay.
+LIVE_BATCH = 1
+
+
+class RerunSink:
+    """Writes the replay to ``path`` (.rrd, atomically: nothing is left if the replay fails) and,
+    with ``live``, streams it to a Rerun viewer (spawned, or the one already running).
+
+    ``name`` is the recording's name in the viewer (default: the flight's file name).
+    """
+
+    #: The sink shows the raw signals, so the replay hands it the whole flight.
+    needs_samples = True
+
+    def __init__(self, path: str | os.PathLike[str] | None = None, live: bool = False, name: str | None = None) -> None:
+        self.path = Path(path) if path is not None else None
+        self.live = live
+        self.name = name
+        self._recording: FlightRecording | None = None
+        self._pending: list[Estimate] = []
+        self._batch = LIVE_BATCH if live else FILE_BATCH
+
+    def open(self, flight: Flight, model: Cascade) -> None:
+        name = self.name or (Path(flight.source.path).name if flight.source.path else None)
+        self._recording = FlightRecording(self.path, live=self.live, name=name)
+        self._recording.start(flight, model.feature_config)
+
+    def estimate(self, e: Estimate) -> None:
+        self._pending.append(e)
+        if len(self._pending) >= self._batch:
+            self._flush()
+
+    def event(self, e: Event) -> None:
+        self._flush()
+        self._rec().add_event(e)
+
+    def close(self, summary: Summary) -> None:
+        self._flush()
+        self._rec().finish(summary)
+        self._recording = None
+
+    def abort(self) -> None:
+        self._pending = []
+        if self._recording is not None:
+            self._recording.abort()
+            self._recording = None
+
+    def _flush(self) -> None:
+        if self._pending:
+            self._rec().add_estimates(self._pending)
+            self._pending = []
+
+    def _rec(self) -> FlightRecording:
+        assert self._recording is not None, "RerunSink used before open()"
+        return self._recording

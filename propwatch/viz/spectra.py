@@ -1,0 +1,75 @@
+"""Band spectra of the current window, the spectrogram of the whole flight, torque statistics.
+
+Nothing here computes features: the band energies and torque moments come from the model's
+feature vectors through ``FeatureConfig.band_energies`` / ``torque_stats``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from propwatch.viz.colors import viridis_rgb
+
+#: Spectrogram images wider than this are averaged down column-wise (long logs).
+MAX_SPECTROGRAM_COLUMNS = 4096
+#: Empty pixel rows between two channels' blocks in the spectrogram.
+BLOCK_GAP = 1
+#: Each band is drawn this many units tall (one unit per window horizontally).
+BAND_HEIGHT = 3.0
+
+
+def band_layout(bands: tuple[tuple[float, float], ...], n_axes: int) -> tuple[list[np.ndarray], float]:
+    """Bar positions for a signal with ``n_axes`` channels drawn side by side in each band.
+
+    Returns one abscissa array (band centres shifted per axis, Hz) per axis and the bar width.
+    """
+    lo = np.array([b[0] for b in bands])
+    hi = np.array([b[1] for b in bands])
+    centre = (lo + hi) / 2
+    width = float(np.min(hi - lo)) * 0.8 / n_axes
+    shifts = (np.arange(n_axes) - (n_axes - 1) / 2) * width
+    return [centre + s for s in shifts], width
+
+
+def standardised_moments(stats: np.ndarray) -> np.ndarray:
+    """(W, 3, 4) [mean, m2, m3, m4] per torque axis -> (W, 3, 4) [mean, variance, skewness,
+    kurtosis]: skewness m3 / m2^1.5, kurtosis m4 / m2^2 (NaN where the variance is zero)."""
+    mean, m2, m3, m4 = (stats[..., i] for i in range(4))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        skew = np.where(m2 > 0, m3 / np.power(m2, 1.5), np.nan)
+        kurt = np.where(m2 > 0, m4 / np.square(m2), np.nan)
+    return np.stack([mean, m2, skew, kurt], axis=-1)
+
+
+def spectrogram(energies: np.ndarray) -> tuple[np.ndarray, int]:
+    """RGB image of band energies (W, n_bands, C) over the flight and the column step.
+
+    One block of ``n_bands`` pixel rows per channel (channel 0 at the top, low frequencies at
+    the bottom of each block), one column per window (``step`` windows averaged per column when
+    the flight has more than MAX_SPECTROGRAM_COLUMNS windows). Values are the model's per-channel
+    normalised energies (largest band = 1), on a square-root scale so weak bands stay visible.
+    """
+    w, nb, c = energies.shape
+    step = max(1, -(-w // MAX_SPECTROGRAM_COLUMNS))
+    cols = -(-w // step)
+    e = np.full((cols * step, nb, c), np.nan, dtype=np.float32)
+    e[:w] = energies
+    e = np.nanmean(e.reshape(cols, step, nb, c), axis=1)  # (cols, nb, c)
+    blocks = np.sqrt(np.clip(e, 0.0, None))[:, ::-1, :].transpose(2, 1, 0)  # (c, nb, cols)
+    height = c * nb + (c - 1) * BLOCK_GAP
+    rgb = np.full((height, cols, 3), 24, dtype=np.uint8)
+    for k in range(c):
+        top = k * (nb + BLOCK_GAP)
+        rgb[top : top + nb] = viridis_rgb(blocks[k])
+    return rgb, step
+
+
+def spectrogram_height(n_channels: int, n_bands: int) -> float:
+    """Height of the spectrogram in view units (BAND_HEIGHT per pixel row)."""
+    return (n_channels * (n_bands + BLOCK_GAP) - BLOCK_GAP) * BAND_HEIGHT
+
+
+def block_label_positions(n_channels: int, n_bands: int) -> np.ndarray:
+    """(C, 2) points at the top-left of each channel's block (view units), where its label goes."""
+    top = np.arange(n_channels) * (n_bands + BLOCK_GAP) * BAND_HEIGHT
+    return np.column_stack([np.zeros(n_channels), top + 0.5 * BAND_HEIGHT]).astype(np.float32)
