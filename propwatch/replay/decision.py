@@ -50,8 +50,8 @@ class _Running:
         self.rotor += np.asarray(e.rotor_probs, dtype=np.float64)
         for f in DAMAGE_FAMILIES:
             self.family[f] += float(e.type_probs[f])
-        best = max(DAMAGE_FAMILIES, key=lambda f: e.type_probs[f])
-        self.cuts[best].append((float(e.cut_sum_mm), float(e.cut_diff_mm)))
+        if e.family in DAMAGE_FAMILIES:  # the window's cut estimates belong to its best family
+            self.cuts[e.family].append((float(e.cut_sum_mm), float(e.cut_diff_mm)))
 
     def extend(self, others: list[Estimate]) -> None:
         for e in others:
