@@ -62,7 +62,7 @@ class Table:
             except ValueError:
                 bad = next(i for i, v in enumerate(col) if not _is_float(v))
                 raise CorruptFileError(
-                    f"{self.path}: line {bad + 2}, column {name!r}: {col[bad]!r} is not a number"
+                    f"{self.path}: line {bad + 2}, column {name!r}: '{col[bad]}' is not a number"
                 ) from None
         return out
 
