@@ -1,0 +1,47 @@
+"""Physical simulator of multirotor flights with a damaged propeller.
+
+``simulate(vehicle="f450", label=None, duration=120.0, seed=0, wind=False)`` flies one flight;
+``campaign(name="paper", rotors="1", ...)`` flies the paper's 18 propellers together in one
+vectorised batch. Flights come as PX4 logs them: ``sensor_combined`` acc/gyro at 222 Hz
+(mean of 9 samples at 1998 Hz), torque/thrust commands, motor outputs and attitude at 333 Hz.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from propwatch.flight import Flight
+from propwatch.labels import DamageLabel
+from propwatch.sim.campaign import PAPER_PROPELLERS, campaign, paper_label
+from propwatch.sim.params import SIM_VEHICLES, SimParams, sim_vehicle
+from propwatch.sim.simulator import FlightSpec, simulate_batch
+from propwatch.vehicle import Vehicle
+
+
+def simulate(
+    vehicle: str | Vehicle = "f450",
+    label: DamageLabel | str | None = None,
+    duration: float = 120.0,
+    seed: int = 0,
+    wind: bool = False,
+    progress: Callable[[float], None] | None = None,
+) -> Flight:
+    """One simulated flight; ``label`` a DamageLabel or its text (``asymmetric:0:15@1``), None for healthy."""
+    if label is None:
+        label = DamageLabel.none()
+    elif isinstance(label, str):
+        label = DamageLabel.parse(label)
+    return simulate_batch(vehicle, [FlightSpec(label, int(seed), {})], duration, wind, progress)[0]
+
+
+__all__ = [
+    "PAPER_PROPELLERS",
+    "SIM_VEHICLES",
+    "FlightSpec",
+    "SimParams",
+    "campaign",
+    "paper_label",
+    "sim_vehicle",
+    "simulate",
+    "simulate_batch",
+]

@@ -1,0 +1,91 @@
+"""The paper's test campaign: 18 propellers, each flown on rotor 1 (or on every rotor).
+
+The table is the paper's Fig. 2 / ``paper_propellers.csv`` of its companion repository
+(propeller number, damage type, cut of each tip in mm); it is written out here so the simulator
+needs no data files.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from propwatch.errors import InvalidValueError
+from propwatch.flight import Flight
+from propwatch.labels import DamageLabel
+from propwatch.sim.params import sim_vehicle
+from propwatch.sim.simulator import FlightSpec, simulate_batch
+from propwatch.vehicle import Vehicle
+
+#: (propeller number, damage type, cut1 mm, cut2 mm) of the paper's 18 propellers.
+PAPER_PROPELLERS: tuple[tuple[int, str, float, float], ...] = (
+    (0, "none", 0, 0),
+    (1, "symmetric", 5, 5),
+    (2, "symmetric", 10, 10),
+    (3, "symmetric", 15, 15),
+    (4, "symmetric", 20, 20),
+    (5, "symmetric", 25, 25),
+    (6, "symmetric", 30, 30),
+    (7, "symmetric", 35, 35),
+    (8, "symmetric", 40, 40),
+    (11, "asymmetric", 0, 5),
+    (12, "asymmetric", 0, 10),
+    (13, "asymmetric", 0, 15),
+    (14, "asymmetric", 10, 15),
+    (15, "asymmetric", 10, 20),
+    (16, "longitudinal", 10, 10),
+    (17, "longitudinal", 20, 20),
+    (18, "longitudinal", 30, 30),
+    (19, "longitudinal", 40, 40),
+)
+CAMPAIGNS = ("paper",)
+#: Most flights simulated in one vectorised batch (bounds memory: about 8 MB per flight-minute).
+MAX_BATCH = 24
+
+
+def paper_label(propeller: int, rotor: int) -> DamageLabel:
+    """The label of one of the paper's propellers mounted on ``rotor``."""
+    for number, kind, c1, c2 in PAPER_PROPELLERS:
+        if number == propeller:
+            return DamageLabel.none() if kind == "none" else DamageLabel(kind, (c1, c2), rotor)
+    raise InvalidValueError(f"no propeller {propeller} in the paper's campaign")
+
+
+def campaign_specs(name: str, rotors: str, n_rotors: int, seed: int) -> list[FlightSpec]:
+    """One FlightSpec per flight of campaign ``name`` with the damage on rotor 1 or on every rotor."""
+    if name not in CAMPAIGNS:
+        raise InvalidValueError(f"unknown campaign {name!r}: use one of {', '.join(CAMPAIGNS)}")
+    if rotors not in ("1", "all"):
+        raise InvalidValueError(f"rotors must be '1' or 'all', got {rotors!r}")
+    on = [1] if rotors == "1" else list(range(1, n_rotors + 1))
+    specs = []
+    for rotor in on:
+        for number, kind, _, _ in PAPER_PROPELLERS:
+            if kind == "none" and rotor != on[0]:
+                continue  # one healthy flight per campaign
+            index = len(specs)
+            label = paper_label(number, rotor)
+            specs.append(FlightSpec(label, seed * 100_003 + index, {"campaign": name, "propeller": number}))
+    return specs
+
+
+def campaign(
+    name: str = "paper",
+    rotors: str = "1",
+    vehicle: str | Vehicle = "f450",
+    duration: float = 120.0,
+    seed: int = 0,
+    wind: bool = False,
+    progress: Callable[[float], None] | None = None,
+) -> list[Flight]:
+    """Simulate a whole campaign, batched; flights in table order (rotor by rotor for ``all``)."""
+    veh, _ = sim_vehicle(vehicle)
+    specs = campaign_specs(name, str(rotors), veh.n_rotors, seed)
+    flights: list[Flight] = []
+    batches = [specs[i : i + MAX_BATCH] for i in range(0, len(specs), MAX_BATCH)]
+    for bi, batch in enumerate(batches):
+        def part(f: float, bi: int = bi) -> None:
+            if progress is not None:
+                progress((bi + f) / len(batches))
+
+        flights.extend(simulate_batch(veh, batch, duration, wind, part))
+    return flights

@@ -1,0 +1,137 @@
+"""Propeller damage models: what a cut does to a rotor's thrust, torque and vibration.
+
+Each rotor of each simulated flight gets a :class:`RotorSet` row: thrust and drag-torque
+coefficients, a rotating mass imbalance (a complex phasor, kg m), an aerodynamic imbalance
+(one blade lifting more than the other) and, for longitudinal cuts, a blade-flapping level.
+
+Models and constants:
+
+- **Symmetric cut** (both tips shortened by ``c``): per blade, thrust falls as
+  ``(R'/R)**THRUST_RADIUS_EXPONENT`` and drag torque as ``(R'/R)**TORQUE_RADIUS_EXPONENT``.
+  Momentum theory with geometric similarity gives exponents 4 and 5, but a cut keeps the inboard
+  chord and pitch; the paper's observations fix a milder law: a 5 mm cut costs "around 3 %"
+  (exponent 2 gives 8 %, 4 gives 15 %), the damaged rotor's peak leaves the 111 Hz Nyquist
+  band only for cuts above 30 mm (exponent 2: 25 mm -> 106 Hz, 30 mm -> 111 Hz; exponent 4
+  would put a 20 mm cut past it), and the 0/15 mm propeller peaks at 84-88 Hz (exponent 4
+  predicts 95 Hz). Exponent 2 (thrust) and 3 (torque) fit all three. No cut is exact:
+  ``CUT_IMPRECISION`` makes the second tip 10 % longer than asked, leaving a small imbalance
+  that grows with the cut, so the damaged rotor's peak stands out as the paper shows.
+- **Asymmetric cut** (tips ``c1 != c2``): the same per-blade losses (the rotor's coefficient is
+  the blades' mean); a mass imbalance ``U = lambda * |m(c1) - m(c2)|`` with
+  ``m(c) = R c - c**2 / 2`` the first moment of a removed tip of uniform linear density
+  ``lambda`` (``blade_tip_density_kg_m``), rotating at 1/rev with force ``U w**2``; and an
+  aerodynamic imbalance: the blades' thrusts differ by ``T |f1 - f2| / (f1 + f2)`` at 0.7 R,
+  a hub moment rotating at 1/rev. For the real 0/15 mm propeller U = 2.7e-5 kg m, 7.5 N at hover.
+- **Longitudinal cut** (slits of depth ``c`` along both blades): no mass or area lost. The slit
+  blade twists to a higher pitch angle (the paper's conjecture for its lower peak frequency):
+  thrust and torque rise by ``LONG_TWIST_GAIN * s`` with ``s`` the mean slit depth over the blade
+  length, so the damaged rotor slows down a little (about 3 % for 40 mm slits); the loose strips
+  flap, a random dynamic imbalance ``LONG_FLAP_IMBALANCE * s**2`` (kg m, rms) plus a vertical 1/rev
+  force ``LONG_FLAP_THRUST * s`` times the rotor thrust, both with a narrowband random envelope
+  (``FLAP_BANDWIDTH_HZ``), so the peak grows with the slit and broadens.
+- **Every rotor** keeps a residual imbalance (``residual_imbalance_kg_m`` times a log-normal
+  spread of 30 %, random phase), a 1 % aerodynamic imbalance and a 2/rev vertical blade-passing
+  force of ``BLADE_PASS_THRUST`` of its thrust: a healthy flight also peaks at its rotor
+  frequencies (and the 2/rev aliases to about 50 Hz in a 222 Hz log).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from propwatch.errors import InvalidValueError
+from propwatch.labels import DamageLabel
+from propwatch.sim.params import SimParams
+
+THRUST_RADIUS_EXPONENT = 2.0
+TORQUE_RADIUS_EXPONENT = 3.0
+CUT_IMPRECISION = 0.10
+LONG_TWIST_GAIN = 0.20
+LONG_FLAP_IMBALANCE = 5.0e-5  # kg m at s = 1
+LONG_FLAP_THRUST = 0.10
+FLAP_BANDWIDTH_HZ = 2.0
+BLADE_PASS_THRUST = 0.02
+RESIDUAL_AERO = 0.01
+AERO_RADIUS_FRACTION = 0.7
+
+
+@dataclass(frozen=True)
+class RotorSet:
+    """Per-flight, per-rotor coefficients, arrays of shape (B, n)."""
+
+    kt: np.ndarray
+    kq: np.ndarray
+    imbalance: np.ndarray  # complex, kg m, phase = angle of the heavy side at rotor angle 0
+    aero: np.ndarray  # complex, thrust-difference fraction between the blades
+    flap_imbalance: np.ndarray  # kg m rms of the flapping dynamic imbalance
+    flap_thrust: np.ndarray  # rms fraction of thrust of the flapping vertical force
+    blade_pass: np.ndarray  # complex, 2/rev vertical force as a fraction of thrust
+
+
+def check_label(label: DamageLabel, n_rotors: int, p: SimParams) -> None:
+    """Raise InvalidValueError when ``label`` cannot be simulated on this vehicle."""
+    if not label.damaged:
+        return
+    if label.cut_mm is None:
+        raise InvalidValueError(
+            f"the simulator needs tip cuts in mm, got {label}: write e.g. 'asymmetric:0:15@1'"
+        )
+    if not 1 <= int(label.rotor) <= n_rotors:
+        raise InvalidValueError(f"damage on rotor {label.rotor}, but the vehicle has rotors 1 to {n_rotors}")
+    blade_mm = (p.prop_radius_m - p.prop_hub_radius_m) * 1000
+    if max(label.cut_mm) >= blade_mm:
+        raise InvalidValueError(
+            f"cut of {max(label.cut_mm):g} mm is not shorter than the {blade_mm:.0f} mm blade "
+            f"({p.prop_radius_m * 1000:.0f} mm radius, {p.prop_hub_radius_m * 1000:.0f} mm hub)"
+        )
+
+
+def _tip_moment(c: float, radius: float) -> float:
+    return radius * c - c * c / 2
+
+
+def rotor_set(labels: list[DamageLabel], n_rotors: int, p: SimParams, rngs: list[np.random.Generator]) -> RotorSet:
+    """Coefficients for a batch of flights, one label and one generator per flight."""
+    b = len(labels)
+    shape = (b, n_rotors)
+    kt = np.full(shape, p.kt)
+    kq = np.full(shape, p.kq)
+    imbalance = np.zeros(shape, complex)
+    aero = np.zeros(shape, complex)
+    flap_i = np.zeros(shape)
+    flap_t = np.zeros(shape)
+    blade_pass = np.zeros(shape, complex)
+    radius = p.prop_radius_m
+    blade = p.prop_radius_m - p.prop_hub_radius_m
+    for i, (label, rng) in enumerate(zip(labels, rngs)):
+        check_label(label, n_rotors, p)
+        phase = rng.uniform(0, 2 * np.pi, (3, n_rotors))
+        spread = np.exp(rng.normal(0.0, 0.3, n_rotors))
+        imbalance[i] = p.residual_imbalance_kg_m * spread * np.exp(1j * phase[0])
+        aero[i] = RESIDUAL_AERO * np.exp(1j * phase[1])
+        blade_pass[i] = BLADE_PASS_THRUST * np.exp(1j * phase[2])
+        if not label.damaged:
+            continue
+        r = int(label.rotor) - 1
+        c1, c2 = (c / 1000 for c in label.cut_mm)
+        if label.type == "longitudinal":
+            s = (c1 + c2) / 2 / blade
+            kt[i, r] *= 1 + LONG_TWIST_GAIN * s
+            kq[i, r] *= 1 + LONG_TWIST_GAIN * s
+            flap_i[i, r] = LONG_FLAP_IMBALANCE * s * s
+            flap_t[i, r] = LONG_FLAP_THRUST * s
+            continue
+        if label.type == "symmetric":
+            c2 = c2 * (1 + CUT_IMPRECISION)
+        f = np.array([((radius - c) / radius) ** THRUST_RADIUS_EXPONENT for c in (c1, c2)])
+        g = np.array([((radius - c) / radius) ** TORQUE_RADIUS_EXPONENT for c in (c1, c2)])
+        kt[i, r] *= f.mean()
+        kq[i, r] *= g.mean()
+        # The heavy side is the longer blade; its direction is random with respect to rotor angle 0.
+        heavy = np.exp(1j * rng.uniform(0, 2 * np.pi))
+        u = p.blade_tip_density_kg_m * abs(_tip_moment(c1, radius) - _tip_moment(c2, radius))
+        imbalance[i, r] += u * heavy
+        aero[i, r] += abs(f[0] - f[1]) / (f[0] + f[1]) * heavy
+    return RotorSet(kt, kq, imbalance, aero, flap_i, flap_t, blade_pass)

@@ -1,0 +1,257 @@
+"""Physical parameters of the simulated vehicles, in one place, with where each value comes from.
+
+A simulated vehicle is an ordinary :class:`~propwatch.vehicle.Vehicle` (geometry and rotor
+numbering) whose ``params`` dict holds every number below. :data:`SIM_VEHICLES` has the three
+built-in ones; a custom vehicle (TOML with a ``[params]`` table) can be simulated when it gives
+the same keys (see :class:`SimParams`; missing keys raise an error naming them).
+
+Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisition"):
+
+- mass 1.5 kg, 10x4.5 propellers, 920 KV motors, 4S battery (14.8 V): the paper.
+- arm 0.225 m: the 450 mm motor-to-motor diagonal of the DJI F450 frame.
+- inertia: summed from parts (four 65 g motors with propellers at the arm tips, 40 g arms,
+  25 g ESCs at mid-arm, 0.8 kg of plates, battery and electronics as a 15x15x6 cm box):
+  Ixx = Iyy ~ 0.011, Izz ~ 0.021 kg m^2.
+- thrust coefficient k_T = 1.32e-5 N/(rad/s)^2: the paper's hover point (0.375 kg per rotor at
+  about 85 Hz, i.e. 3.68 N at 528 rad/s), which also matches APC 10x4.7 static data (about
+  1 kg at 8000 rpm).
+- drag torque coefficient k_Q = 0.016 m * k_T: APC 10x4.7 static data (about 141 W at
+  8000 rpm and 9.3 N: Q/T = 0.018 m), rounded down for the thinner 1045 blade.
+- full-throttle loaded speed: 0.8 * KV * V (a loaded 920 KV motor on 4S turns about 80 % of
+  its no-load speed) = 1141 rad/s; idle speed 0.2 of that. With a linear speed-per-throttle
+  ESC this puts the hover thrust command at about 0.33, as the real ULog logs (0.32 mean
+  ``actuator_controls_0`` thrust in flight).
+- motor time constant 35 ms: typical step response of a 22xx motor with a 10-inch propeller.
+- rotor hub height 0.04 m above the centre of mass (motor plus propeller adapter).
+- propeller radius 0.127 m (10 in), hub radius 0.012 m, blade tip linear mass density
+  0.015 kg/m (tip chord about 12 mm, mean thickness about 1.1 mm, nylon/ABS 1.15 g/cm^3),
+  blade mass centre of the thrust at 0.7 R.
+- residual imbalance 2e-6 kg m (2 g mm) per rotor: a hobby-balanced propeller and motor bell
+  (about ISO 1940 grade G16 at hover speed for a 12 g propeller plus bell).
+- controller gains: the real ULog's parameters (MC_ROLLRATE_P 0.15, _I 0.05, _D 0.003,
+  MC_ROLL_P 7, MC_YAWRATE_P 0.3, _I 0.1, MC_YAW_P 2.8, MC_*_INT_LIM 0.3, rate limits
+  220/220/200 deg/s, IMU_GYRO_CUTOFF 40 Hz, IMU_DGYRO_CUTOFF 30 Hz).
+- IMU noise: MPU6000 datasheet densities (accelerometer 400 ug/sqrt(Hz), gyroscope
+  0.005 deg/s/sqrt(Hz)), the Pixhawk 2.4.8's main IMU.
+- frame transfer (``frame_*``): the IMU does not see the rigid-body response of a 1/rev force
+  but the frame's, which is much larger (the F450's arms and the controller's mount flex).
+  Modelled as one damped mode (natural frequency, damping ratio) with a gain per output axis,
+  calibrated so that ``asymmetric:0:15@1`` reproduces the real ULog's 1/rev peak heights
+  (acc-x Welch peak about 45 (m/s^2)^2/Hz, gyro x/y about 0.15-0.2 (rad/s)^2/Hz, gyro z two
+  orders lower). ``frame_acc_z_coupling``: part of an in-plane hub force that reaches the IMU
+  vertically through arm torsion (the real log's acc-z peak is as high as acc-x).
+- broadband airframe vibration (prop wash, motor ripple): white noise through the frame mode,
+  sized to the real log's spectrum floor away from the peak.
+
+The carbon quad (2.1 kg, 14x5.5 propellers) and the hexa (1.9 kg, 10x4.5) are scaled from the
+same reasoning; their values are estimates, not fits to logs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+
+from propwatch.errors import InvalidValueError
+from propwatch.vehicle import PRESETS, Vehicle
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Every physical and controller constant the simulator uses (SI units)."""
+
+    mass_kg: float
+    ixx: float
+    iyy: float
+    izz: float
+    kt: float  # N/(rad/s)^2
+    kq: float  # N m/(rad/s)^2
+    kv_rpm_per_v: float
+    battery_v: float
+    loaded_speed_ratio: float  # full-throttle speed / (KV * V)
+    idle_speed_ratio: float  # idle speed / full-throttle speed
+    motor_tau_s: float
+    hub_height_m: float
+    prop_radius_m: float
+    prop_hub_radius_m: float
+    blade_tip_density_kg_m: float
+    residual_imbalance_kg_m: float
+    drag_coeff_n_s_m: float  # linear translational drag
+    # frame transfer to the IMU (see module docstring)
+    frame_mode_hz: float
+    frame_damping: float
+    frame_acc_gain_xy: float
+    frame_acc_gain_z: float
+    frame_acc_z_coupling: float
+    frame_gyro_gain_xy: float
+    frame_gyro_gain_z: float
+    broadband_acc_m_s2: float  # std at hover of the broadband airframe vibration
+    broadband_gyro_rad_s: float
+    # sensor noise densities
+    acc_noise_density: float  # m/s^2/sqrt(Hz)
+    gyro_noise_density: float  # rad/s/sqrt(Hz)
+    # controller (PX4 parameter values)
+    att_p_roll: float
+    att_p_pitch: float
+    att_p_yaw: float
+    rate_p_rp: float
+    rate_i_rp: float
+    rate_d_rp: float
+    rate_p_yaw: float
+    rate_i_yaw: float
+    rate_int_lim: float
+    rate_max_rp_deg_s: float
+    rate_max_yaw_deg_s: float
+    gyro_cutoff_hz: float
+    dgyro_cutoff_hz: float
+    vz_p: float  # vertical velocity loop, m/s^2 per m/s
+    vz_i: float
+
+    @property
+    def weight_n(self) -> float:
+        return self.mass_kg * 9.80665
+
+    @property
+    def omega_max(self) -> float:
+        """Full-throttle loaded rotor speed, rad/s."""
+        return self.loaded_speed_ratio * self.kv_rpm_per_v * self.battery_v * 2 * math.pi / 60
+
+    @property
+    def omega_idle(self) -> float:
+        return self.idle_speed_ratio * self.omega_max
+
+    def hover_omega(self, n_rotors: int) -> float:
+        """Rotor speed at which healthy rotors carry the weight, rad/s."""
+        return math.sqrt(self.weight_n / (n_rotors * self.kt))
+
+    def hover_thrust(self, n_rotors: int) -> float:
+        """Normalised thrust command at hover for healthy rotors (motor output, linear ESC)."""
+        return (self.hover_omega(n_rotors) - self.omega_idle) / (self.omega_max - self.omega_idle)
+
+    def to_dict(self) -> dict[str, float]:
+        return {k: float(v) for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_vehicle(cls, vehicle: Vehicle) -> SimParams:
+        """Read the parameters from ``vehicle.params``; raises InvalidValueError naming what is missing."""
+        names = [f.name for f in fields(cls)]
+        missing = [n for n in names if n not in vehicle.params]
+        if missing:
+            raise InvalidValueError(
+                f"vehicle {vehicle.name!r} lacks simulator parameters {', '.join(missing)}: use one of "
+                f"{', '.join(SIM_VEHICLES)} or give them in the vehicle file's [params] table"
+            )
+        p = cls(**{n: float(vehicle.params[n]) for n in names})
+        bad = [n for n in names if not math.isfinite(getattr(p, n)) or getattr(p, n) < 0]
+        if bad:
+            raise InvalidValueError(f"vehicle {vehicle.name!r}: parameters must be finite and >= 0: {', '.join(bad)}")
+        if p.mass_kg <= 0 or p.kt <= 0 or p.prop_radius_m <= p.prop_hub_radius_m:
+            raise InvalidValueError(f"vehicle {vehicle.name!r}: mass, kt and a propeller longer than its hub are required")
+        if p.hover_thrust(vehicle.n_rotors) >= 0.9:
+            raise InvalidValueError(
+                f"vehicle {vehicle.name!r} cannot hover: needs {p.hover_omega(vehicle.n_rotors):.0f} rad/s per rotor, "
+                f"motors reach {p.omega_max:.0f} rad/s"
+            )
+        return p
+
+
+F450 = SimParams(
+    mass_kg=1.5,
+    ixx=0.011,
+    iyy=0.011,
+    izz=0.021,
+    kt=1.32e-5,
+    kq=0.016 * 1.32e-5,
+    kv_rpm_per_v=920.0,
+    battery_v=14.8,
+    loaded_speed_ratio=0.8,
+    idle_speed_ratio=0.2,
+    motor_tau_s=0.035,
+    hub_height_m=0.04,
+    prop_radius_m=0.127,
+    prop_hub_radius_m=0.012,
+    blade_tip_density_kg_m=0.015,
+    residual_imbalance_kg_m=2.0e-6,
+    drag_coeff_n_s_m=0.25,
+    frame_mode_hz=120.0,
+    frame_damping=0.35,
+    frame_acc_gain_xy=4.0,
+    frame_acc_gain_z=4.0,
+    frame_acc_z_coupling=1.0,
+    frame_gyro_gain_xy=20.0,
+    frame_gyro_gain_z=1.0,
+    broadband_acc_m_s2=0.6,
+    broadband_gyro_rad_s=0.01,
+    acc_noise_density=400e-6 * 9.80665,
+    gyro_noise_density=math.radians(0.005),
+    att_p_roll=7.0,
+    att_p_pitch=7.0,
+    att_p_yaw=2.8,
+    rate_p_rp=0.15,
+    rate_i_rp=0.05,
+    rate_d_rp=0.003,
+    rate_p_yaw=0.3,
+    rate_i_yaw=0.1,
+    rate_int_lim=0.3,
+    rate_max_rp_deg_s=220.0,
+    rate_max_yaw_deg_s=200.0,
+    gyro_cutoff_hz=40.0,
+    dgyro_cutoff_hz=30.0,
+    vz_p=4.0,
+    vz_i=2.0,
+)
+
+# 2.1 kg carbon quad, 650 mm diagonal, 14x5.5 propellers, 340 KV motors on 6S. k_T from C_T ~0.11
+# (k_T = C_T rho D^4 / (4 pi^2)); hover near 49 Hz. Inertia summed from parts like the F450.
+CARBON_QUAD = replace(
+    F450,
+    mass_kg=2.1,
+    ixx=0.032,
+    iyy=0.032,
+    izz=0.060,
+    kt=5.35e-5,
+    kq=0.022 * 5.35e-5,
+    kv_rpm_per_v=340.0,
+    battery_v=22.2,
+    motor_tau_s=0.06,
+    hub_height_m=0.05,
+    prop_radius_m=0.1778,
+    prop_hub_radius_m=0.015,
+    blade_tip_density_kg_m=0.02,
+    residual_imbalance_kg_m=4.0e-6,
+    frame_mode_hz=90.0,
+    frame_damping=0.3,
+    drag_coeff_n_s_m=0.35,
+)
+
+# 1.9 kg hexa-x, 550 mm diagonal, the F450's motors and propellers; hover near 77 Hz.
+HEXA = replace(F450, mass_kg=1.9, ixx=0.019, iyy=0.019, izz=0.034, frame_mode_hz=110.0, drag_coeff_n_s_m=0.3)
+
+
+def _with_params(v: Vehicle, p: SimParams, name: str | None = None) -> Vehicle:
+    return Vehicle(name or v.name, v.rotor_xy, v.spin, p.to_dict())
+
+
+def _sim_vehicles() -> dict[str, Vehicle]:
+    quad = PRESETS["paper-quad"]
+    # Same numbering and spins as the paper's quad, on 0.325 m arms.
+    carbon = Vehicle("carbon-quad", quad.rotor_xy * (0.325 / 0.225), quad.spin)
+    return {
+        # Geometry and numbering of the paper's quad (rotor 1 front-right, counter-clockwise).
+        "f450": _with_params(quad, F450),
+        "carbon-quad": _with_params(carbon, CARBON_QUAD),
+        "hexa": _with_params(PRESETS["hexa-x"], HEXA),
+    }
+
+
+#: Simulator vehicle name -> Vehicle with geometry and physical parameters.
+SIM_VEHICLES: dict[str, Vehicle] = _sim_vehicles()
+
+
+def sim_vehicle(vehicle: str | Vehicle) -> tuple[Vehicle, SimParams]:
+    """A simulator vehicle by name (``f450``, ``carbon-quad``, ``hexa``) or a Vehicle with params."""
+    if isinstance(vehicle, str):
+        if vehicle not in SIM_VEHICLES:
+            raise InvalidValueError(f"unknown simulator vehicle {vehicle!r}: use one of {', '.join(SIM_VEHICLES)}")
+        vehicle = SIM_VEHICLES[vehicle]
+    return vehicle, SimParams.from_vehicle(vehicle)

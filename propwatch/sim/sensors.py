@@ -1,0 +1,154 @@
+"""What the IMU sees and how PX4 logs it.
+
+**Vibration.** Each rotor's 1/rev excitation (mass imbalance force ``U w^2`` in the rotor
+plane, rotating with the rotor; the blades' thrust difference as a rotating hub moment; the
+flapping of slit blades) and its 2/rev blade-passing force reach the IMU through the frame,
+not as the rigid-body response: the F450's arms and the controller's mount make the IMU shake
+several times more than a rigid body would. The frame is one damped mode
+``H(f) = 1 / (1 - (f/fn)^2 + 2 j zeta f/fn)`` with a gain per output axis (see
+:mod:`propwatch.sim.params` for the calibration against the real log):
+
+    acc  = G_acc  * H(f) * (F + kappa (F . t) z) / m
+    gyro = G_gyro * H(f) * I^-1 (p x (F + kappa (F . t) z) + M) / (j w)
+
+with ``F``, ``M`` the hub force and moment phasors, ``p`` the hub position, ``t`` the in-plane
+unit vector across the arm and ``kappa`` the arm-torsion coupling into the vertical. Phasors
+rotate with the rotor angle ``psi`` (``e^{j psi}``, with ``(1, -j spin, 0)`` the in-plane
+direction), so a rotor's vibration frequency is its speed, and a speed change moves its peak.
+
+**Broadband vibration**: white noise through the same mode, scaled with the mean rotor thrust.
+
+**Sensor noise**: white, at the datasheet densities, sampled at the internal rate.
+
+**Logging**: PX4 integrates the IMU between publications and ``sensor_combined`` carries the
+mean over each logging interval; :func:`px4_average` takes means of ``PHYS_PER_LOG`` internal
+samples, so vibration above 111 Hz aliases into the log, as in a real log.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from propwatch.sim.damage import AERO_RADIUS_FRACTION, FLAP_BANDWIDTH_HZ, RotorSet
+from propwatch.sim.params import SimParams
+from propwatch.vehicle import Vehicle
+
+#: sensor_combined rate of the paper's Pixhawk (Hz) and internal samples per logged sample.
+LOG_HZ = 222.0
+PHYS_PER_LOG = 9
+PHYS_HZ = LOG_HZ * PHYS_PER_LOG  # 1998 Hz
+
+
+@dataclass(frozen=True)
+class VibrationModel:
+    """Complex output coefficients per flight and rotor, (B, n, 3) each; see the module docstring."""
+
+    acc1: np.ndarray  # 1/rev, multiplied by H(f) w^2 e^{j psi}
+    gyro1: np.ndarray  # 1/rev, multiplied by H(f) w e^{j psi} / j
+    acc_flap: np.ndarray  # 1/rev flapping part, also multiplied by the flap envelope
+    gyro_flap: np.ndarray
+    acc2: np.ndarray  # 2/rev, multiplied by H(2f) w^2 e^{2j psi}
+    gyro2: np.ndarray  # 2/rev, multiplied by H(2f) w e^{2j psi} / (2j)
+    mode_hz: float
+    damping: float
+
+    def select(self, i: int) -> VibrationModel:
+        """The model of flight ``i`` alone (batch of one)."""
+        pick = slice(i, i + 1)
+        return VibrationModel(
+            self.acc1[pick], self.gyro1[pick], self.acc_flap[pick], self.gyro_flap[pick],
+            self.acc2[pick], self.gyro2[pick], self.mode_hz, self.damping,
+        )
+
+    def _h(self, f: np.ndarray) -> np.ndarray:
+        r = f * (1.0 / self.mode_hz)
+        return 1.0 / (1.0 - r * r + (2j * self.damping) * r)
+
+    def gyro_1rev(self, wr: np.ndarray, psi: np.ndarray, env: np.ndarray | None) -> np.ndarray:
+        """The 1/rev part of :meth:`gyro` for one time step, (B, n) -> (B, 3): what the controller
+        loop needs (the 2/rev part, above 150 Hz, is left out there: the 40 Hz gyro filter
+        removes it)."""
+        r = wr * (1.0 / (2 * np.pi * self.mode_hz))
+        one = wr * np.exp(1j * psi) / (1.0 - r * r + (2j * self.damping) * r)
+        coeff = self.gyro1 if env is None else self.gyro1 + env[:, None, None] * self.gyro_flap
+        return np.matmul(one[:, None, :], coeff)[:, 0].real
+
+    def outputs(self, wr: np.ndarray, psi: np.ndarray, env: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Vibration acceleration and angular rate, (T, 3) each, of a one-flight model
+        (:meth:`select`) for rotor speeds and angles (T, n) and the flap envelope (T,) or None."""
+        f = wr * (1.0 / (2 * np.pi))
+        rot = np.exp(1j * psi)
+        one = self._h(f) * wr * rot  # gyro scaling; acc gets another factor wr
+        two = self._h(2 * f) * wr * (rot * rot)
+        one_a, two_a = one * wr, two * wr
+        acc = one_a @ self.acc1[0] + two_a @ self.acc2[0]
+        gyro = one @ self.gyro1[0] + two @ self.gyro2[0]
+        if env is not None:
+            acc += (one_a * env[:, None]) @ self.acc_flap[0]
+            gyro += (one * env[:, None]) @ self.gyro_flap[0]
+        return acc.real, gyro.real
+
+
+def vibration_model(vehicle: Vehicle, p: SimParams, rotors: RotorSet) -> VibrationModel:
+    """Output coefficients for a batch of flights (see the module docstring)."""
+    n = vehicle.n_rotors
+    spin = vehicle.spin.astype(float)
+    xy = vehicle.rotor_xy
+    pos = np.column_stack([xy, np.full(n, -p.hub_height_m)])  # hub above the centre of mass
+    arm = xy / np.linalg.norm(xy, axis=1, keepdims=True)
+    across = np.column_stack([-arm[:, 1], arm[:, 0], np.zeros(n)])
+    inplane = np.stack([np.ones(n), -1j * spin, np.zeros(n)], axis=1)  # (n, 3)
+    hub_moment_dir = np.stack([1j * spin, np.ones(n), np.zeros(n)], axis=1)
+    z = np.array([0.0, 0.0, 1.0])
+    inv_i = 1.0 / np.array([p.ixx, p.iyy, p.izz])
+    g_acc = np.array([p.frame_acc_gain_xy, p.frame_acc_gain_xy, p.frame_acc_gain_z])
+    g_gyro = np.array([p.frame_gyro_gain_xy, p.frame_gyro_gain_xy, p.frame_gyro_gain_z])
+    r_c = AERO_RADIUS_FRACTION * p.prop_radius_m
+
+    def outputs(force: np.ndarray, moment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # force, moment: (B, n, 3) complex phasors per unit w^2
+        coupled = force + p.frame_acc_z_coupling * np.einsum("bnk,nk->bn", force, across)[..., None] * z
+        acc = g_acc * coupled / p.mass_kg
+        gyro = g_gyro * inv_i * (np.cross(pos[None], coupled) + moment) / 1j
+        return acc, gyro
+
+    zeros = np.zeros((*rotors.kt.shape, 3), complex)
+    f1 = rotors.imbalance[..., None] * inplane
+    m1 = (r_c * rotors.kt * rotors.aero)[..., None] * hub_moment_dir
+    acc1, gyro1 = outputs(f1, m1)
+    ff = rotors.flap_imbalance[..., None] * inplane + (rotors.kt * rotors.flap_thrust)[..., None] * z
+    acc_f, gyro_f = outputs(ff, zeros)
+    f2 = (rotors.kt * rotors.blade_pass)[..., None] * z
+    acc2, gyro2 = outputs(f2, zeros)
+    return VibrationModel(acc1, gyro1, acc_f, gyro_f, acc2, gyro2 / 2, p.frame_mode_hz, p.frame_damping)
+
+
+def flap_envelope(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Unit-rms complex narrowband envelope of ``n`` internal samples (first-order, FLAP_BANDWIDTH_HZ)."""
+    a = np.exp(-2 * np.pi * FLAP_BANDWIDTH_HZ / PHYS_HZ)
+    white = rng.standard_normal((n, 2)).view(np.complex128)[:, 0]
+    env = signal.lfilter([np.sqrt(1 - a * a)], [1.0, -a], white / np.sqrt(2))
+    return env
+
+
+def broadband(rng: np.random.Generator, n: int, p: SimParams) -> np.ndarray:
+    """Unit-rms white noise through the frame mode, (n, 6): acc xyz then gyro xyz."""
+    wn = 2 * np.pi * p.frame_mode_hz
+    b, a = signal.bilinear([wn * wn], [1.0, 2 * p.frame_damping * wn, wn * wn], fs=PHYS_HZ)
+    x = signal.lfilter(b, a, rng.standard_normal((n, 6)), axis=0)
+    return x / x.std(axis=0, keepdims=True)
+
+
+def sensor_noise(rng: np.random.Generator, n: int, p: SimParams) -> np.ndarray:
+    """White IMU noise at the datasheet densities sampled at PHYS_HZ, (n, 6)."""
+    scale = np.sqrt(PHYS_HZ / 2) * np.repeat([p.acc_noise_density, p.gyro_noise_density], 3)
+    return rng.standard_normal((n, 6)) * scale
+
+
+def px4_average(x: np.ndarray) -> np.ndarray:
+    """Means over consecutive groups of PHYS_PER_LOG samples along axis 0 (the sensor_combined record)."""
+    m = x.shape[0] // PHYS_PER_LOG
+    return x[: m * PHYS_PER_LOG].reshape(m, PHYS_PER_LOG, *x.shape[1:]).mean(axis=1)

@@ -1,0 +1,309 @@
+"""The simulation loop: B flights at once, then the PX4-style log.
+
+Rates: rotors and body rates advance at ``PHYS_HZ`` (1998 Hz, 9 per logged sample); the
+controller runs every ``CTRL_DIV`` internal steps (666 Hz, the paper's "high logging rate");
+attitude and translation advance at the controller rate. After the loop the recorded states are
+brought back to the internal rate (linear interpolation inside a 1.5 ms controller step), the
+vibration, broadband and sensor noise are added there, and ``sensor_combined`` is the mean over
+each 1/222 s (aliasing included). Commands (torque, thrust, motor outputs) and the attitude are
+sampled every ``CMD_DIV`` controller steps (333 Hz, like the real log's 290-330 Hz).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from propwatch.errors import InvalidValueError
+from propwatch.flight import Flight, Source, Stream
+from propwatch.labels import DamageLabel
+from propwatch.sim import sensors
+from propwatch.sim.controller import Controller
+from propwatch.sim.damage import check_label, rotor_set
+from propwatch.sim.dynamics import GRAVITY, Body, quat_from_euler
+from propwatch.sim.params import SimParams, sim_vehicle
+from propwatch.sim.profile import setpoints
+from propwatch.sim.sensors import LOG_HZ, PHYS_HZ, PHYS_PER_LOG
+from propwatch.vehicle import Vehicle
+
+log = logging.getLogger(__name__)
+
+CTRL_DIV = 3
+CTRL_HZ = PHYS_HZ / CTRL_DIV  # 666 Hz
+CMD_DIV = 2
+CMD_HZ = CTRL_HZ / CMD_DIV  # 333 Hz
+MIN_DURATION_S = 2.0
+MAX_DURATION_S = 3600.0
+_CHUNK_LOG = 2220  # logged samples per post-processing chunk (10 s)
+SIM_VERSION = 1
+
+
+@dataclass(frozen=True)
+class FlightSpec:
+    """One flight to simulate: its damage, seed and extra metadata."""
+
+    label: DamageLabel
+    seed: int
+    metadata: dict
+
+
+def _rngs(seed: int) -> dict[str, np.random.Generator]:
+    names = ("damage", "profile", "broadband", "noise", "flap", "wind")
+    children = np.random.SeedSequence(seed).spawn(len(names))
+    return {n: np.random.default_rng(c) for n, c in zip(names, children)}
+
+
+def _trim(vehicle: Vehicle, p: SimParams, kt: np.ndarray, kq: np.ndarray) -> np.ndarray:
+    """Rotor speeds (B, n) that hold the weight with zero moments (least-norm for n > 4)."""
+    xy = vehicle.rotor_xy
+    out = np.empty_like(kt)
+    for i in range(kt.shape[0]):
+        a = np.vstack([np.ones(len(xy)), -xy[:, 1], xy[:, 0], -vehicle.spin * kq[i] / kt[i]])
+        thrusts = np.linalg.lstsq(a, np.array([p.weight_n, 0.0, 0.0, 0.0]), rcond=None)[0]
+        if np.any(thrusts <= 0) or np.any(thrusts > kt[i] * p.omega_max**2 * 0.9):
+            raise InvalidValueError(
+                "the damaged rotor cannot carry its share of the weight at full throttle: "
+                "the vehicle could not fly with this damage"
+            )
+        out[i] = np.sqrt(thrusts / kt[i])
+    return out
+
+
+def _wind(rng: np.random.Generator, k: int, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Outdoor wind: a mean of 1-4 m/s from a random direction plus gusts (first-order, tau 2 s,
+    1 m/s rms per axis) in NED, and turbulence torques (tau 0.2 s, 0.01 N m rms), (k, 3) each."""
+    from scipy import signal
+
+    heading = rng.uniform(0, 2 * np.pi)
+    mean = rng.uniform(1.0, 4.0) * np.array([np.cos(heading), np.sin(heading), 0.0])
+    a = math.exp(-1.0 / (2.0 * fs))
+    gust = signal.lfilter([math.sqrt(1 - a * a)], [1.0, -a], rng.standard_normal((k, 3)), axis=0)
+    gust[:, 2] *= 0.3
+    a2 = math.exp(-1.0 / (0.2 * fs))
+    torque = 0.01 * signal.lfilter([math.sqrt(1 - a2 * a2)], [1.0, -a2], rng.standard_normal((k, 3)), axis=0)
+    return mean + gust, torque
+
+
+def n_log_samples(duration: float) -> int:
+    """Logged IMU samples for a flight of ``duration`` seconds (validates the duration)."""
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration)) or not (
+        MIN_DURATION_S <= duration <= MAX_DURATION_S
+    ):
+        raise InvalidValueError(
+            f"duration must be between {MIN_DURATION_S:g} and {MAX_DURATION_S:g} s, got {duration!r}"
+        )
+    return int(round(duration * LOG_HZ))
+
+
+def simulate_batch(
+    vehicle: str | Vehicle,
+    specs: list[FlightSpec],
+    duration: float,
+    wind: bool = False,
+    progress: Callable[[float], None] | None = None,
+) -> list[Flight]:
+    """Simulate ``specs`` together (one vectorised loop) and return one Flight each.
+
+    ``progress`` is called now and then with the fraction done (0 to 1). BLAS runs
+    single-threaded here: the matrices are tiny and threads only add contention.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _simulate_batch(vehicle, specs, duration, wind, progress)
+
+
+def _simulate_batch(
+    vehicle: str | Vehicle,
+    specs: list[FlightSpec],
+    duration: float,
+    wind: bool,
+    progress: Callable[[float], None] | None,
+) -> list[Flight]:
+    veh, p = sim_vehicle(vehicle)
+    sim_name = vehicle if isinstance(vehicle, str) else veh.name
+    n_log = n_log_samples(duration)
+    if not specs:
+        return []
+    n = veh.n_rotors
+    for s in specs:
+        check_label(s.label, n, p)
+    rngs = [_rngs(s.seed) for s in specs]
+    b = len(specs)
+    k_steps = n_log * PHYS_PER_LOG // CTRL_DIV
+    n_phys = n_log * PHYS_PER_LOG
+    rotors = rotor_set([s.label for s in specs], n, p, [r["damage"] for r in rngs])
+    vib = sensors.vibration_model(veh, p, rotors)
+    sp = setpoints([r["profile"] for r in rngs], k_steps, CTRL_HZ)
+    # Time-major setpoints for cheap per-step reads; the yaw setpoint integrates the yaw rate.
+    yaw_sp = np.cumsum(sp.yaw_rate, axis=1) / CTRL_HZ
+    q_sp = quat_from_euler(sp.roll.T, sp.pitch.T, yaw_sp.T).copy()  # (K, B, 4)
+    yaw_rate = sp.yaw_rate.T.copy()
+    vz_sp = sp.vz.T.copy()
+    env = None
+    if np.any(rotors.flap_imbalance > 0) or np.any(rotors.flap_thrust > 0):
+        env = np.stack([sensors.flap_envelope(r["flap"], n_phys) for r in rngs])  # (B, N) complex
+    env_ctrl = None if env is None else env[:, ::CTRL_DIV].T.copy()  # (K, B)
+    # The broadband gyro vibration the controller sees; _postprocess regenerates the same series.
+    bb_gyro = np.stack([sensors.broadband(_rngs(s.seed)["broadband"], n_phys, p)[::CTRL_DIV, 3:] for s in specs], axis=1)
+    bb_gyro *= p.broadband_gyro_rad_s  # (K, B, 3)
+    wind_v = wind_t = None
+    if wind:
+        w = [_wind(r["wind"], k_steps, CTRL_HZ) for r in rngs]
+        wind_v = np.stack([x[0] for x in w], axis=1)  # (K, B, 3)
+        wind_t = np.stack([x[1] for x in w], axis=1)
+
+    body = Body(veh, p, rotors.kt, rotors.kq, 1.0 / PHYS_HZ)
+    body.set_substeps(CTRL_DIV)
+    ctrl = Controller(veh, p, b, CTRL_HZ)
+    body.wr = _trim(veh, p, rotors.kt, rotors.kq)
+    u0 = (body.wr - p.omega_idle) / (p.omega_max - p.omega_idle)
+    c0 = u0 @ veh.allocation.T
+    ctrl.start(np.zeros((b, 3)), c0[:, :3])
+    ctrl.vz_integ = GRAVITY * (1.0 - c0[:, 3] / ctrl.hover)
+
+    rec_sf = np.empty((k_steps, b, 3), np.float32)
+    rec_w = np.empty((k_steps, b, 3), np.float32)
+    rec_wr = np.empty((k_steps, b, n), np.float32)
+    rec_psi = np.empty((k_steps, b, n))
+    n_cmd = (k_steps + CMD_DIV - 1) // CMD_DIV
+    rec_torque = np.empty((n_cmd, b, 3), np.float32)
+    rec_thrust = np.empty((n_cmd, b), np.float32)
+    rec_u = np.empty((n_cmd, b, n), np.float32)
+    rec_q = np.empty((n_cmd, b, 4))
+
+    dt_c = 1.0 / CTRL_HZ
+    inv_weight = 1.0 / p.weight_n
+    thrust_total = (rotors.kt * body.wr**2).sum(axis=1)
+    report_every = max(1, k_steps // 100)
+    for k in range(k_steps):
+        # The controller's gyro: rigid-body rate + frame vibration + broadband vibration.
+        gyro = vib.gyro_1rev(body.wr, body.psi, None if env_ctrl is None else env_ctrl[k])
+        gyro += body.w
+        gyro += bb_gyro[k] * (thrust_total * inv_weight)[:, None]
+        q = body.q
+        tilt_cos = 1.0 - 2.0 * (q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2])
+        torque, thrust, u = ctrl.step(gyro, q, q_sp[k], tilt_cos, body.v[:, 2], yaw_rate[k], vz_sp[k])
+        rec_w[k] = body.w
+        rec_wr[k] = body.wr
+        rec_psi[k] = body.psi
+        if k % CMD_DIV == 0:
+            j = k // CMD_DIV
+            rec_torque[j] = torque
+            rec_thrust[j] = thrust
+            rec_u[j] = u
+            rec_q[j] = q
+        wr_cmd = ctrl.rotor_command(u)
+        ext = body.gyroscopic()
+        if wind_t is not None:
+            ext += wind_t[k]
+        w_mean, thrust_total = body.control_step(wr_cmd, ext, CTRL_DIV)
+        rec_sf[k] = body.advance(w_mean, thrust_total, None if wind_v is None else wind_v[k], dt_c)
+        if progress is not None and k % report_every == 0:
+            progress(0.85 * k / k_steps)
+    records = _Records(rec_sf, rec_w, rec_wr, rec_psi, rec_torque, rec_thrust, rec_u, rec_q)
+    flights = []
+    for i, spec in enumerate(specs):
+        flights.append(_flight(veh, p, sim_name, spec, i, records, vib, env, rotors.kt[i], n_log, duration, wind))
+        if progress is not None:
+            progress(0.85 + 0.15 * (i + 1) / b)
+    return flights
+
+
+@dataclass(frozen=True)
+class _Records:
+    sf: np.ndarray  # (K, B, 3) specific force, body
+    w: np.ndarray  # (K, B, 3) body rates
+    wr: np.ndarray  # (K, B, n) rotor speeds
+    psi: np.ndarray  # (K, B, n) rotor angles
+    torque: np.ndarray  # (C, B, 3)
+    thrust: np.ndarray  # (C, B)
+    u: np.ndarray  # (C, B, n)
+    q: np.ndarray  # (C, B, 4)
+
+
+def _to_phys(x: np.ndarray) -> np.ndarray:
+    """Controller-rate samples (K, d) -> internal rate (K * CTRL_DIV, d), linear in between."""
+    nxt = np.concatenate([x[1:], x[-1:]])
+    frac = np.arange(CTRL_DIV) / CTRL_DIV
+    out = x[:, None, :] + (nxt - x)[:, None, :] * frac[None, :, None]
+    return out.reshape(-1, x.shape[1])
+
+
+def _flight(
+    veh: Vehicle,
+    p: SimParams,
+    sim_name: str,
+    spec: FlightSpec,
+    i: int,
+    rec: _Records,
+    vib: sensors.VibrationModel,
+    env: np.ndarray | None,
+    kt: np.ndarray,
+    n_log: int,
+    duration: float,
+    wind: bool,
+) -> Flight:
+    """Bring flight ``i`` to the internal rate, add vibration and noise, and log it as PX4 does."""
+    rngs = _rngs(spec.seed)
+    n_phys = n_log * PHYS_PER_LOG
+    bb = sensors.broadband(rngs["broadband"], n_phys, p)
+    bb[:, :3] *= p.broadband_acc_m_s2
+    bb[:, 3:] *= p.broadband_gyro_rad_s
+    noise = sensors.sensor_noise(rngs["noise"], n_phys, p)
+    one = vib.select(i)
+    acc = np.empty((n_log, 3))
+    gyro = np.empty((n_log, 3))
+    step = _CHUNK_LOG * PHYS_PER_LOG // CTRL_DIV  # controller steps per chunk
+    k_total = rec.wr.shape[0]
+    for k0 in range(0, k_total, step):
+        k1 = min(k_total, k0 + step)
+        # one extra step for the interpolation at the chunk's end
+        ke = min(k_total, k1 + 1)
+        m = (k1 - k0) * CTRL_DIV
+        wr = _to_phys(rec.wr[k0:ke, i].astype(np.float64))[:m]
+        psi = _to_phys(rec.psi[k0:ke, i])[:m]
+        j0, j1 = k0 * CTRL_DIV, k0 * CTRL_DIV + m
+        e = None if env is None else env[i, j0:j1]
+        scale = ((kt * wr * wr).sum(axis=1) / p.weight_n)[:, None]
+        vib_acc, vib_gyro = one.outputs(wr, psi, e)
+        a = _to_phys(rec.sf[k0:ke, i].astype(np.float64))[:m] + vib_acc
+        a += bb[j0:j1, :3] * scale + noise[j0:j1, :3]
+        g = _to_phys(rec.w[k0:ke, i].astype(np.float64))[:m] + vib_gyro
+        g += bb[j0:j1, 3:] * scale + noise[j0:j1, 3:]
+        l0 = j0 // PHYS_PER_LOG
+        acc[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(a)
+        gyro[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(g)
+    t_log = (np.arange(n_log) + 1) / LOG_HZ
+    n_cmd = rec.thrust.shape[0]
+    t_cmd = np.arange(n_cmd) * (CMD_DIV / CTRL_HZ)
+    meta = {
+        "simulator": {
+            "version": SIM_VERSION,
+            "vehicle": sim_name,
+            "seed": int(spec.seed),
+            "duration_s": float(duration),
+            "wind": bool(wind),
+            "internal_hz": PHYS_HZ,
+            "controller_hz": CTRL_HZ,
+            "log_hz": LOG_HZ,
+            "command_hz": CMD_HZ,
+            "phases_s": [0.0, duration / 3, 2 * duration / 3, float(duration)],
+        },
+        **spec.metadata,
+    }
+    return Flight(
+        acc=Stream(t_log, acc),
+        gyro=Stream(t_log, gyro),
+        torque=Stream(t_cmd, rec.torque[:, i].astype(np.float64)),
+        thrust=Stream(t_cmd, rec.thrust[:, i].astype(np.float64)),
+        motors=Stream(t_cmd, rec.u[:, i].astype(np.float64)),
+        attitude=Stream(t_cmd, rec.q[:, i]),
+        vehicle=veh,
+        label=spec.label,
+        source=Source(path="", format="sim", converter="propwatch.sim"),
+        metadata=meta,
+    )
