@@ -250,12 +250,14 @@ def convert(
     with Progress(console=err_console, transient=True) as progress:
         task = progress.add_task("converting", total=len(job_list))
         results = convert_many(job_list, workers=jobs, on_result=lambda r: progress.advance(task), **kwargs)
-    table = Table("input", "output", "duration (s)", "warnings / reason")
+    table = Table()
+    for name in ("input", "output", "duration (s)", "warnings / reason"):
+        table.add_column(name, overflow="fold")
     for r in results:
         if r.ok:
-            table.add_row(_shown(r.job.source), _shown(r.job.output), f"{r.duration_s:.1f}", str(len(r.warnings)))
+            table.add_row(r.job.name, _shown(r.job.output), f"{r.duration_s:.1f}", str(len(r.warnings)))
         else:
-            table.add_row(_shown(r.job.source), "[red]failed[/red]", "", r.error or "")
+            table.add_row(r.job.name, "[red]failed[/red]", "", r.error or "")
     console.print(table)
     failed = sum(not r.ok for r in results)
     console.print(f"{len(results) - failed} converted, {failed} failed (propwatch info FILE shows a flight's warnings)")

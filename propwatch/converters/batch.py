@@ -36,6 +36,7 @@ class Job:
     source: Path
     output: Path
     label: str | None = None
+    name: str = ""  # the source as shown to the user: relative to the folder it was found in
 
 
 @dataclass(frozen=True)
@@ -96,7 +97,7 @@ def plan(
     file; otherwise files under the ``out`` folder mirroring the input names with ``.mcap``.
     ``any_csv``: see :func:`find_logs`."""
     out = Path(out)
-    pairs: list[tuple[Path, Path]] = []  # (source, relative output)
+    pairs: list[tuple[Path, Path, str]] = []  # (source, relative output, shown name)
     for item in inputs:
         p = Path(item)
         if not p.exists():
@@ -105,13 +106,13 @@ def plan(
             logs = find_logs(p, any_csv)
             if not logs:
                 raise InputNotFoundError(f"no logs found under {p} (looked for {', '.join(sorted(LOG_SUFFIXES))})")
-            pairs.extend((f, f.relative_to(p).with_suffix(".mcap")) for f in logs)
+            pairs.extend((f, f.relative_to(p).with_suffix(".mcap"), f.relative_to(p).as_posix()) for f in logs)
         else:
-            pairs.append((p, Path(p.name).with_suffix(".mcap")))
+            pairs.append((p, Path(p.name).with_suffix(".mcap"), str(item)))
     single_file = len(pairs) == 1 and not Path(inputs[0]).is_dir() and not out.is_dir() and out.suffix == ".mcap"
     if not single_file and out.suffix == ".mcap" and not out.is_dir():
         raise InvalidValueError(f"{len(pairs)} inputs: the output must be a folder, not the file {out}")
-    jobs = [Job(src, out if single_file else out / rel) for src, rel in pairs]
+    jobs = [Job(src, out if single_file else out / rel, None, name) for src, rel, name in pairs]
     seen: dict[Path, Path] = {}
     for j in jobs:
         if j.output in seen:
@@ -120,7 +121,7 @@ def plan(
             raise InvalidValueError(f"{j.source} would overwrite itself; choose another output")
         seen[j.output] = j.source
     if labels:
-        jobs = [Job(j.source, j.output, _lookup(labels, j.source)) for j in jobs]
+        jobs = [Job(j.source, j.output, _lookup(labels, j.source), j.name) for j in jobs]
     return jobs
 
 

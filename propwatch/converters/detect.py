@@ -47,6 +47,7 @@ def detect(path: Path) -> str:
         (usec,) = struct.unpack(">Q", head[:8])
         if _TLOG_USEC[0] <= usec <= _TLOG_USEC[1]:
             return "tlog"
+    hint = {".ulg": "ulog", ".bag": "rosbag", ".tlog": "tlog", ".bin": "dataflash", ".mat": "uavfd"}.get(path.suffix.lower())
     text = _text_head(head)
     if text is not None:
         first = text.lstrip("\ufeff").splitlines()[0] if text.strip() else ""
@@ -55,9 +56,8 @@ def detect(path: Path) -> str:
         cols = {c.strip() for c in first.split(",")}
         if {"TimeUS", "GyrX", "AccX"} <= cols or {"TimeUS", "C9"} <= cols or {"TimeUS", "Roll"} <= cols:
             return "uavfd"
-        if "," in first or path.suffix.lower() == ".csv":
+        if path.suffix.lower() == ".csv" or ("," in first and hint is None):
             return "csv"
-    hint = {".ulg": "ulog", ".bag": "rosbag", ".tlog": "tlog", ".bin": "dataflash", ".mat": "uavfd"}.get(path.suffix.lower())
     if hint:
         raise CorruptFileError(f"{path} has a {path.suffix} name but its content is not a {hint} log (damaged or mislabelled)")
     raise UnsupportedFormatError(
