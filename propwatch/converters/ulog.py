@@ -3,8 +3,9 @@
 acc and gyro from ``sensor_combined``; torque from ``vehicle_torque_setpoint`` ``xyz[0..2]``
 (PX4 >= 1.13; the paper's published features use it) else ``actuator_controls_0``
 ``control[0..2]``; thrust from minus ``vehicle_thrust_setpoint`` ``xyz[2]`` else ``control[3]``;
-motor outputs from ``actuator_motors`` (normalised) else ``actuator_outputs`` (PWM). Times are the
-topics' ``timestamp`` fields, seconds from the log's start.
+motor outputs from ``actuator_motors`` (normalised) else ``actuator_outputs`` (PWM); attitude
+from ``vehicle_attitude`` ``q`` (w, x, y, z; FRD body -> NED). Times are the topics'
+``timestamp`` fields, seconds from the log's start.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ TOPICS = (
     "actuator_controls_0",
     "actuator_motors",
     "actuator_outputs",
+    "vehicle_attitude",
 )
 #: Parameters worth keeping with the flight (filters shape the spectrum; the profile sets rates).
 PARAM_PREFIXES = ("IMU_", "SDLOG_PROFILE", "SYS_AUTOSTART", "CA_AIRFRAME", "MAV_TYPE", "CA_ROTOR_COUNT")
@@ -93,6 +95,10 @@ def read(
         d = data["actuator_controls_0"]
         streams["thrust"] = (_seconds(d["timestamp"], start), d["control[3]"].astype(np.float64)[:, None])
         topics["thrust"] = "actuator_controls_0"
+    if "vehicle_attitude" in data:
+        d = data["vehicle_attitude"]
+        streams["attitude"] = (_seconds(d["timestamp"], start), _cols(d, "q", 4))
+        topics["attitude"] = "vehicle_attitude"
     motors = _motors(data, pwm_range, start)
     if motors is not None:
         topic, t_m, m = motors

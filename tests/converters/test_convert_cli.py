@@ -102,3 +102,11 @@ def test_bad_options_one_error_line(tmp_path):
     assert_one_error_line(propwatch("convert", data_file(F450), "-o", tmp_path / "x.mcap", "--start", "abc"), "bad time")
     assert_one_error_line(propwatch("convert", data_file(F450), "-o", tmp_path / "x.mcap", "--label", "cut@9"), "bad damage label")
     assert not any(tmp_path.iterdir())
+
+
+def test_low_rate_log_converts_with_warnings_on_stderr(tmp_path):
+    out = tmp_path / "erle.mcap"
+    r = propwatch("convert", data_file("dataflash/arducopter_erle_7.BIN"), "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "warning: IMU logged at 23.6 Hz: too low for spectral analysis" in r.stderr
+    assert any("too low for spectral analysis" in w for w in read_flight(out).warnings)

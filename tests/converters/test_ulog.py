@@ -62,6 +62,8 @@ def test_sitl_log_newer_topics_low_rate_warning_and_motors():
     assert flight.motors.values.shape[1] == 4 and flight.vehicle.name == "px4-quad-x"
     m = u.get_dataset("actuator_motors").data
     np.testing.assert_allclose(flight.motors.values[:, 2], np.clip(m["control[2]"], 0, 1))
+    assert flight.source.topics["attitude"] == "vehicle_attitude"
+    np.testing.assert_allclose(np.linalg.norm(flight.attitude.values, axis=1), 1.0, atol=1e-6)
 
 
 def test_old_topic_set_takes_torque_and_thrust_from_actuator_controls():
