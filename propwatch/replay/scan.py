@@ -10,11 +10,11 @@ from __future__ import annotations
 import csv
 import logging
 import math
+import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, fields
-from multiprocessing import get_context
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -98,16 +98,19 @@ _MODELS: dict[str | None, Any] = {}
 
 def _model(spec: str | None) -> Cascade:
     """The model for ``spec`` (a model file path, or None for the default), loaded once per
-    process."""
+    process and warmed up (the feature extractor builds its filter tables on first use)."""
     if spec not in _MODELS:
         if spec is None:
             from propwatch.models.default import default_model
 
-            _MODELS[spec] = default_model()
+            m = default_model()
         else:
             from propwatch.models.modelfile import load_model
 
-            _MODELS[spec] = load_model(spec)
+            m = load_model(spec)
+        cfg = m.feature_config
+        m.predict_windows(np.zeros((1, cfg.window, len(cfg.channels))))
+        _MODELS[spec] = m
     return _MODELS[spec]
 
 
@@ -183,8 +186,12 @@ def scan(
 
 
 def _on_pool(files: list[str], spec: str | None, jobs: int) -> Iterator[tuple[int, ScanRow]]:
-    # spawn: workers start clean (no inherited threads or locks from a rich progress bar)
-    with ProcessPoolExecutor(max_workers=min(jobs, len(files)), mp_context=get_context("spawn")) as pool:
+    # fork where there is one: workers inherit the loaded, warmed-up model instead of each
+    # loading it and rebuilding the feature tables (seconds per worker); they use no lock or
+    # thread of the parent (its progress bar thread only touches the parent's console).
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    with ProcessPoolExecutor(max_workers=min(jobs, len(files)), mp_context=ctx) as pool:
         futures = {pool.submit(scan_file, f, spec): i for i, f in enumerate(files)}
         for fut in as_completed(futures):
             yield futures[fut], fut.result()
