@@ -272,3 +272,59 @@ def _shown(path: object) -> str:
     text = str(path)
     rel = os.path.relpath(text)
     return text if rel.startswith("..") else rel
+
+
+# ---- simulate -----------------------------------------------------------------------------
+@app.command()
+def simulate(
+    output: Annotated[str, typer.Option("--output", "-o", help="Output folder for the .mcap flight files.")],
+    vehicle: Annotated[str, typer.Option("--vehicle", help="f450, carbon-quad, hexa, or a TOML file with [params].")] = "f450",
+    damage: Annotated[str, typer.Option("--damage", help="Damage label, e.g. none, asymmetric:0:15@1.")] = "none",
+    duration: Annotated[float, typer.Option("--duration", help="Flight length in seconds.")] = 120.0,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed (same seed, same flight).")] = 0,
+    wind: Annotated[bool, typer.Option("--wind", help="Outdoor flight with wind gusts.")] = False,
+    campaign: Annotated[
+        str | None, typer.Option("--campaign", help="Simulate a whole campaign instead ('paper': its 18 propellers).")
+    ] = None,
+    rotors: Annotated[str, typer.Option("--rotors", help="Campaign damage on rotor '1' or on 'all' rotors.")] = "1",
+) -> None:
+    """Simulate flights with a damaged propeller and write them as propwatch MCAP files."""
+    from pathlib import Path
+
+    from rich.progress import Progress
+
+    from propwatch.errors import InvalidValueError
+    from propwatch.flightfile import write_flight
+    from propwatch.labels import DamageLabel
+    from propwatch.sim import SIM_VEHICLES
+    from propwatch.sim import campaign as run_campaign
+    from propwatch.sim import simulate as run_simulate
+    from propwatch.vehicle import load_vehicle
+
+    out = Path(output)
+    if out.exists() and not out.is_dir():
+        raise InvalidValueError(f"output {out} exists and is not a folder")
+    veh = vehicle if vehicle in SIM_VEHICLES else load_vehicle(vehicle)
+    name = vehicle if vehicle in SIM_VEHICLES else Path(vehicle).stem
+    if campaign is not None and damage != "none":
+        raise InvalidValueError("give either --damage or --campaign, not both")
+    label = DamageLabel.parse(damage)
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task("simulating", total=1.0)
+        tick = lambda f: bar.update(task, completed=f)  # noqa: E731
+        if campaign is None:
+            flights = [run_simulate(veh, label, duration, seed, wind, progress=tick)]
+            names = [f"{name}_{_label_slug(label)}_s{seed}.mcap"]
+        else:
+            flights = run_campaign(campaign, rotors, veh, duration, seed, wind, progress=tick)
+            names = [
+                f"{name}_{campaign}_p{f.metadata['propeller']:02d}_{_label_slug(f.label)}_s{seed}.mcap" for f in flights
+            ]
+    for flight, file_name in zip(flights, names):
+        path = write_flight(flight, out / file_name)
+        console.print(f"{path}  ({flight.label}, {flight.duration:.1f} s)", markup=False, highlight=False, soft_wrap=True)
+
+
+def _label_slug(label: object) -> str:
+    """A file-name-safe form of a damage label: asymmetric:0:15@1 -> asymmetric_0_15_r1."""
+    return str(label).replace("@", "_r").replace(":", "_").replace(".", "p")

@@ -7,13 +7,17 @@ needs no data files.
 
 from __future__ import annotations
 
+import math
+import multiprocessing
+import os
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
 from propwatch.sim.params import sim_vehicle
-from propwatch.sim.simulator import FlightSpec, simulate_batch
+from propwatch.sim.simulator import FlightSpec, n_log_samples, simulate_batch
 from propwatch.vehicle import Vehicle
 
 #: (propeller number, damage type, cut1 mm, cut2 mm) of the paper's 18 propellers.
@@ -40,6 +44,8 @@ PAPER_PROPELLERS: tuple[tuple[int, str, float, float], ...] = (
 CAMPAIGNS = ("paper",)
 #: Most flights simulated in one vectorised batch (bounds memory: about 8 MB per flight-minute).
 MAX_BATCH = 24
+#: Fewest batches a campaign is split into, so that two cores share the work.
+PARALLEL_BATCHES = 2
 
 
 def paper_label(propeller: int, rotor: int) -> DamageLabel:
@@ -68,6 +74,17 @@ def campaign_specs(name: str, rotors: str, n_rotors: int, seed: int) -> list[Fli
     return specs
 
 
+def partition(specs: list[FlightSpec]) -> list[list[FlightSpec]]:
+    """Split a campaign into batches: at least ``PARALLEL_BATCHES`` (one per core of a 2-core
+    machine), at most ``MAX_BATCH`` flights each. The split depends only on the number of flights,
+    so a campaign's flights are the same bit for bit whatever the number of workers."""
+    if not specs:
+        return []
+    count = max(min(PARALLEL_BATCHES, len(specs)), math.ceil(len(specs) / MAX_BATCH))
+    size = math.ceil(len(specs) / count)
+    return [specs[i : i + size] for i in range(0, len(specs), size)]
+
+
 def campaign(
     name: str = "paper",
     rotors: str = "1",
@@ -76,16 +93,41 @@ def campaign(
     seed: int = 0,
     wind: bool = False,
     progress: Callable[[float], None] | None = None,
+    workers: int | None = None,
 ) -> list[Flight]:
-    """Simulate a whole campaign, batched; flights in table order (rotor by rotor for ``all``)."""
-    veh, _ = sim_vehicle(vehicle)
-    specs = campaign_specs(name, str(rotors), veh.n_rotors, seed)
-    flights: list[Flight] = []
-    batches = [specs[i : i + MAX_BATCH] for i in range(0, len(specs), MAX_BATCH)]
-    for bi, batch in enumerate(batches):
-        def part(f: float, bi: int = bi) -> None:
-            if progress is not None:
-                progress((bi + f) / len(batches))
+    """Simulate a whole campaign, batched; flights in table order (rotor by rotor for ``all``).
 
-        flights.extend(simulate_batch(veh, batch, duration, wind, part))
-    return flights
+    Batches run in ``workers`` processes (default: one per CPU, at most the number of batches);
+    the first batch runs in this process and reports ``progress`` (0 to 1).
+    """
+    veh, _ = sim_vehicle(vehicle)
+    n_log_samples(duration)  # validate before starting workers
+    specs = campaign_specs(name, str(rotors), veh.n_rotors, seed)
+    batches = partition(specs)
+    if workers is None:
+        workers = os.cpu_count() or 1
+    # fork: workers inherit the imported modules (no re-import of the caller's __main__, which
+    # spawn would need guarded); where there is no fork, batches run here one after the other.
+    if "fork" not in multiprocessing.get_all_start_methods():
+        workers = 1
+    workers = max(1, min(int(workers), len(batches)))
+
+    def report(done: int, fraction: float) -> None:
+        if progress is not None:
+            progress((done + fraction) / len(batches))
+
+    results: list[list[Flight] | None] = [None] * len(batches)
+    if workers == 1:
+        for i, batch in enumerate(batches):
+            results[i] = simulate_batch(veh, batch, duration, wind, lambda f, i=i: report(i, f))
+    else:
+        ctx = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(max_workers=workers - 1, mp_context=ctx) as pool:
+            futures = {pool.submit(simulate_batch, veh, b, duration, wind): i for i, b in enumerate(batches) if i > 0}
+            results[0] = simulate_batch(veh, batches[0], duration, wind, lambda f: report(0, f))
+            done = 1
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                done += 1
+                report(done, 0.0)
+    return [f for r in results if r is not None for f in r]

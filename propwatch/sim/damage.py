@@ -26,7 +26,7 @@ Models and constants:
   blade twists to a higher pitch angle (the paper's conjecture for its lower peak frequency):
   thrust and torque rise by ``LONG_TWIST_GAIN * s`` with ``s`` the mean slit depth over the blade
   length, so the damaged rotor slows down a little (about 3 % for 40 mm slits); the loose strips
-  flap, a random dynamic imbalance ``LONG_FLAP_IMBALANCE * s**2`` (kg m, rms) plus a vertical 1/rev
+  flap, a random dynamic imbalance ``LONG_FLAP_IMBALANCE * s`` (kg m, rms) plus a vertical 1/rev
   force ``LONG_FLAP_THRUST * s`` times the rotor thrust, both with a narrowband random envelope
   (``FLAP_BANDWIDTH_HZ``), so the peak grows with the slit and broadens.
 - **Every rotor** keeps a residual imbalance (``residual_imbalance_kg_m`` times a log-normal
@@ -49,7 +49,7 @@ THRUST_RADIUS_EXPONENT = 2.0
 TORQUE_RADIUS_EXPONENT = 3.0
 CUT_IMPRECISION = 0.10
 LONG_TWIST_GAIN = 0.20
-LONG_FLAP_IMBALANCE = 5.0e-5  # kg m at s = 1
+LONG_FLAP_IMBALANCE = 6.0e-5  # kg m rms per unit slit fraction
 LONG_FLAP_THRUST = 0.10
 FLAP_BANDWIDTH_HZ = 2.0
 BLADE_PASS_THRUST = 0.02
@@ -120,7 +120,7 @@ def rotor_set(labels: list[DamageLabel], n_rotors: int, p: SimParams, rngs: list
             s = (c1 + c2) / 2 / blade
             kt[i, r] *= 1 + LONG_TWIST_GAIN * s
             kq[i, r] *= 1 + LONG_TWIST_GAIN * s
-            flap_i[i, r] = LONG_FLAP_IMBALANCE * s * s
+            flap_i[i, r] = LONG_FLAP_IMBALANCE * s
             flap_t[i, r] = LONG_FLAP_THRUST * s
             continue
         if label.type == "symmetric":

@@ -12,8 +12,9 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
 - inertia: summed from parts (four 65 g motors with propellers at the arm tips, 40 g arms,
   25 g ESCs at mid-arm, 0.8 kg of plates, battery and electronics as a 15x15x6 cm box):
   Ixx = Iyy ~ 0.011, Izz ~ 0.021 kg m^2.
-- thrust coefficient k_T = 1.32e-5 N/(rad/s)^2: the paper's hover point (0.375 kg per rotor at
-  about 85 Hz, i.e. 3.68 N at 528 rad/s), which also matches APC 10x4.7 static data (about
+- thrust coefficient k_T = 1.352e-5 N/(rad/s)^2: the paper's hover point (0.375 kg per rotor,
+  3.68 N, at its measured healthy peak of 83 Hz, 521 rad/s), which also matches APC 10x4.7
+  static data (about
   1 kg at 8000 rpm).
 - drag torque coefficient k_Q = 0.016 m * k_T: APC 10x4.7 static data (about 141 W at
   8000 rpm and 9.3 N: Q/T = 0.018 m), rounded down for the thinner 1045 blade.
@@ -85,7 +86,8 @@ class SimParams:
     frame_acc_z_coupling: float
     frame_gyro_gain_xy: float
     frame_gyro_gain_z: float
-    broadband_acc_m_s2: float  # std at hover of the broadband airframe vibration
+    broadband_acc_m_s2: float  # std at hover of the broadband airframe vibration, x and y
+    broadband_acc_z_m_s2: float
     broadband_gyro_rad_s: float
     # sensor noise densities
     acc_noise_density: float  # m/s^2/sqrt(Hz)
@@ -160,8 +162,8 @@ F450 = SimParams(
     ixx=0.011,
     iyy=0.011,
     izz=0.021,
-    kt=1.32e-5,
-    kq=0.016 * 1.32e-5,
+    kt=1.352e-5,
+    kq=0.016 * 1.352e-5,
     kv_rpm_per_v=920.0,
     battery_v=14.8,
     loaded_speed_ratio=0.8,
@@ -175,12 +177,13 @@ F450 = SimParams(
     drag_coeff_n_s_m=0.25,
     frame_mode_hz=120.0,
     frame_damping=0.35,
-    frame_acc_gain_xy=4.0,
-    frame_acc_gain_z=4.0,
+    frame_acc_gain_xy=2.8,
+    frame_acc_gain_z=2.8,
     frame_acc_z_coupling=1.0,
-    frame_gyro_gain_xy=20.0,
-    frame_gyro_gain_z=1.0,
-    broadband_acc_m_s2=0.6,
+    frame_gyro_gain_xy=3.0,
+    frame_gyro_gain_z=0.5,
+    broadband_acc_m_s2=2.5,
+    broadband_acc_z_m_s2=6.0,
     broadband_gyro_rad_s=0.01,
     acc_noise_density=400e-6 * 9.80665,
     gyro_noise_density=math.radians(0.005),

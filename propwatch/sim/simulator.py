@@ -251,7 +251,7 @@ def _flight(
     rngs = _rngs(spec.seed)
     n_phys = n_log * PHYS_PER_LOG
     bb = sensors.broadband(rngs["broadband"], n_phys, p)
-    bb[:, :3] *= p.broadband_acc_m_s2
+    bb[:, :3] *= np.array([p.broadband_acc_m_s2, p.broadband_acc_m_s2, p.broadband_acc_z_m_s2])
     bb[:, 3:] *= p.broadband_gyro_rad_s
     noise = sensors.sensor_noise(rngs["noise"], n_phys, p)
     one = vib.select(i)
