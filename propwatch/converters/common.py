@@ -163,17 +163,26 @@ def build_flight(
         if required not in streams or len(streams[required][0]) == 0:
             raise MissingSignalError(f"{path}: no {'accelerometer' if required == 'acc' else 'gyroscope'} data found ({fmt} log without IMU)")
     checked: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    sorted_n: dict[str, int] = {}
+    dropped_n: dict[str, int] = {}
     for name, (t, v) in streams.items():
         t, v, dropped, reordered = timed(path, name, t, v, reorder_s)
         if reordered:
-            warnings.append(f"{name}: sorted {reordered} samples that arrived out of order")
+            sorted_n[name] = reordered
         if dropped:
-            warnings.append(f"{name}: dropped {dropped} samples with repeated timestamps or non-finite values")
+            dropped_n[name] = dropped
         if len(t) == 0:
             if name in ("acc", "gyro"):
                 raise MissingSignalError(f"{path}: {name} has no valid samples")
             continue
         checked[name] = (t, v)
+    if sorted_n:
+        warnings.append("sorted samples that arrived out of order: " + ", ".join(f"{k} {n}" for k, n in sorted_n.items()))
+    if dropped_n:
+        warnings.append(
+            "dropped samples with repeated timestamps or non-finite values: "
+            + ", ".join(f"{k} {n}" for k, n in dropped_n.items())
+        )
     if "motors" in checked and checked["motors"][1].shape[1] != vehicle.n_rotors:
         n = checked["motors"][1].shape[1]
         raise InvalidValueError(
@@ -187,7 +196,7 @@ def build_flight(
         checked.setdefault("thrust", (tm, thrust[:, None]))
         metadata["torque_source"] = "motors through the mixer pseudo-inverse"
         topics["torque"] = f"{topics.get('motors', 'motors')} (mixer pseudo-inverse)"
-        warnings.append(f"torque commands computed from motor outputs through vehicle {vehicle.name!r}'s mixer pseudo-inverse")
+        warnings.append(f"torque commands computed from motor outputs through the mixer pseudo-inverse of vehicle {vehicle.name!r}")
     if "torque" not in checked and "thrust" not in checked:
         warnings.append("no command stream (torque/thrust/motor outputs) found: IMU only")
     origin = min(t[0] for t, _ in checked.values()) if t0 is None else t0

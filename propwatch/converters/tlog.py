@@ -45,6 +45,9 @@ IMU_MESSAGES = ("HIGHRES_IMU", "SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3", "RAW_
 OTHER_MESSAGES = ("ACTUATOR_CONTROL_TARGET", "SERVO_OUTPUT_RAW", "ATTITUDE", "HEARTBEAT")
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_TYPE_GCS = 6
+#: MAV_TYPE values of multirotors (quad, coaxial, hexa, octo, tri, dodeca, deca...); others
+#: (planes, VTOLs) may drive control surfaces on the first servo outputs.
+MULTIROTOR_TYPES = {2, 3, 13, 14, 15, 29, 35}
 REORDER_S = 5.0
 
 
@@ -92,6 +95,12 @@ def read(
         streams["torque"], streams["thrust"] = (t, c[:, :3]), (t, c[:, 3:])
         topics["torque"] = topics["thrust"] = "ACTUATOR_CONTROL_TARGET"
     servo = [m for m in msgs.get("SERVO_OUTPUT_RAW", []) if m.port == 0]
+    warnings: list[str] = []
+    if servo and "torque" not in streams and motor_channels is None and heartbeat is not None and heartbeat.type not in MULTIROTOR_TYPES:
+        warnings.append(
+            f"vehicle type {heartbeat.type} is not a multirotor: servo outputs 1-{veh.n_rotors} may not be its lift "
+            "motors (ArduPilot quadplanes use 5-8); choose them with --motor-channels"
+        )
     if servo:
         chans = parse_channels(motor_channels, veh.n_rotors)
         pwm = np.array([[getattr(m, f"servo{c}_raw", np.nan) for c in chans] for m in servo], dtype=np.float64)
@@ -106,7 +115,7 @@ def read(
     start_time = float(imu[0]._timestamp) - (t_imu[0] - t0)
     return build_flight(
         p, "tlog", "propwatch.converters.tlog", streams,
-        vehicle=veh, label=resolve_label(label), topics=topics,
+        vehicle=veh, label=resolve_label(label), topics=topics, warnings=warnings,
         metadata={"system_id": int(sysid), "autopilot": autopilot}, start_time=start_time, reorder_s=REORDER_S,
     )
 
