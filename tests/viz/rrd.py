@@ -1,0 +1,71 @@
+"""Reading an .rrd back with Rerun's own reader (rerun.chunk.RrdReader, the catalog extra)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from rerun.chunk import RrdReader
+
+TIMELINE = "flight_time"
+
+
+class Entity:
+    """Rows of one entity: ``static`` components and temporal ``rows`` sorted by flight time."""
+
+    def __init__(self) -> None:
+        self.static: dict[str, list] = {}
+        self.times: list[float] = []
+        self.columns: dict[str, list] = {}
+
+    def column(self, component: str) -> list:
+        """One list per temporal row (the component's instances), in time order."""
+        order = np.argsort(self.times, kind="stable")
+        values = self.columns[component]
+        return [values[i] for i in order]
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.sort(np.array(self.times))
+
+
+def read(path: Path) -> dict[str, Entity]:
+    """Every entity of the first recording in ``path``."""
+    out: dict[str, Entity] = {}
+    for chunk in RrdReader(path).stream():
+        ent = out.setdefault(chunk.entity_path, Entity())
+        batch = chunk.to_record_batch().to_pydict()
+        comps = [k for k in batch if ":" in k and not k.startswith("rerun.")]
+        if chunk.is_static:
+            for k in comps:
+                ent.static[k] = batch[k][-1]
+            continue
+        n = chunk.num_rows
+        ent.times += [td.total_seconds() for td in batch[TIMELINE]]
+        for k in list(ent.columns) + [c for c in comps if c not in ent.columns]:
+            ent.columns.setdefault(k, [None] * (len(ent.times) - n))
+            ent.columns[k] += batch[k] if k in batch else [None] * n
+    return out
+
+
+def blueprint_entities(path: Path) -> set[str]:
+    """Entity paths of the first blueprint store in ``path`` (empty when there is none)."""
+    reader = RrdReader(path)
+    stores = reader.blueprints()
+    if not stores:
+        return set()
+    return {c.entity_path for c in reader.stream(store=stores[0])}
+
+
+def blueprint_texts(path: Path) -> list[str]:
+    """Every string value stored in the blueprint (view names, origins...)."""
+    reader = RrdReader(path)
+    out: list[str] = []
+    for chunk in reader.stream(store=reader.blueprints()[0]):
+        for values in chunk.to_record_batch().to_pydict().values():
+            for v in values:
+                if isinstance(v, list):
+                    out += [x for x in v if isinstance(x, str)]
+                elif isinstance(v, str):
+                    out.append(v)
+    return out

@@ -1,0 +1,138 @@
+"""The .rrd a replay writes, read back with rerun.chunk.RrdReader and checked against the replay."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from propwatch.labels import FAMILIES
+from propwatch.viz import entities as ent
+
+from .rrd import blueprint_texts, read
+
+
+@pytest.fixture(scope="module")
+def rrd(replayed):
+    return read(replayed["rrd"])
+
+
+def estimate_lines(replayed) -> list[dict]:
+    return [line for line in replayed["lines"] if line["kind"] == "estimate"]
+
+
+def test_every_entity_exists(rrd, replayed):
+    cfg = replayed["model"].feature_config
+    expected = {
+        ent.FLIGHT_INFO, ent.EVENTS, ent.WORLD, ent.VEHICLE, ent.ARMS, ent.NOSE, ent.ROTORS, ent.LOCATED,
+        ent.TYPE_PROBS, ent.ROTOR_PROBS, ent.CUT_SUM, ent.CUT_DIFF,
+        ent.SPECTROGRAM_IMAGE, ent.SPECTROGRAM_LABELS, ent.SPECTROGRAM_CURSOR,
+        *(ent.signal_entity(s) for s in ("acc", "gyro", "torque", "thrust", "motors")),
+        *(ent.spectrum_entity(c) for c in cfg.channels),
+        *(ent.torque_stat_entity(s) for s in ent.TORQUE_STATS),
+    }
+    assert expected <= set(rrd), sorted(expected - set(rrd))
+
+
+def test_raw_series_have_one_row_per_sample_with_the_flight_values(rrd, replayed):
+    flight = replayed["flight"]
+    for name, stream in flight.streams().items():
+        e = rrd[ent.signal_entity(name)]
+        rows = np.array(e.column("Scalars:scalars"))
+        assert rows.shape == stream.values.shape, name
+        np.testing.assert_allclose(rows, stream.values)
+        np.testing.assert_allclose(e.t, stream.t, atol=1e-9)  # ns resolution
+    names = rrd[ent.signal_entity("motors")].static["SeriesLines:names"]
+    assert names == ["motor 1", "motor 2", "motor 3", "motor 4"]
+
+
+def _nan(v):
+    return math.nan if v is None else v
+
+
+def test_estimate_series_have_one_row_per_window_equal_to_the_json_lines(rrd, replayed):
+    lines = estimate_lines(replayed)
+    assert len(lines) > 10
+    t = np.array([line["t"] for line in lines])
+    types = rrd[ent.TYPE_PROBS]
+    np.testing.assert_allclose(types.t, t, atol=1e-9)
+    np.testing.assert_allclose(
+        np.array(types.column("Scalars:scalars")), [[line["type_probs"][f] for f in FAMILIES] for line in lines]
+    )
+    np.testing.assert_allclose(
+        np.array(rrd[ent.ROTOR_PROBS].column("Scalars:scalars")), [line["rotor_probs"] for line in lines]
+    )
+    for path, key in ((ent.CUT_SUM, "cut_sum_mm"), (ent.CUT_DIFF, "cut_diff_mm")):
+        got = np.array(rrd[path].column("Scalars:scalars"))
+        assert got.shape == (len(lines), 3)
+        np.testing.assert_allclose(got[:, 0], [_nan(line[key]) for line in lines])
+        finite = ~np.isnan(got[:, 0])
+        assert np.all(got[finite, 1] <= got[finite, 0] + 1e-9) or np.all(got[finite, 1] <= got[finite, 2])
+    for path in [ent.ROTORS, ent.LOCATED, ent.SPECTROGRAM_CURSOR, *(ent.spectrum_entity(c) for c in ("acc_x", "thrust"))]:
+        assert len(rrd[path].t) >= len(lines), path
+
+
+def test_spectra_are_the_model_band_energies(rrd, replayed):
+    cfg = replayed["model"].feature_config
+    flight = replayed["flight"]
+    _, features = cfg.flight_features(flight)  # same windows as the replay (stride-aligned from the start)
+    bars = rrd[ent.spectrum_entity("gyro_z")].column("BarChart:values")
+    assert len(bars) == features.shape[0]
+    k = cfg.channels.index("gyro_z")
+    got = np.array([row[0]["buffer"] for row in bars])
+    assert bars[0][0]["shape"] == [cfg.n_bands]
+    np.testing.assert_allclose(got, cfg.band_energies(features)[:, :, k], rtol=1e-4, atol=1e-5)
+
+
+def test_rotor_colours_follow_the_damage_probabilities(rrd, replayed):
+    lines = estimate_lines(replayed)
+    colors = rrd[ent.ROTORS].column("Cylinders3D:colors")[1:]  # row 0: the healthy look at t=0
+    assert len(colors) == len(lines)
+    for line, row in zip(lines, colors):
+        damage = (1 - line["type_probs"]["none"]) * np.array(line["rotor_probs"])
+        green = np.array([(c >> 16) & 0xFF for c in row])
+        # the map runs green -> amber -> red: its green channel falls as the probability rises
+        order = np.argsort(damage)
+        assert np.all(np.diff(green[order]) <= 1), (damage, green)
+
+
+def test_located_rotor_is_labelled_when_damage_is_likely(rrd, replayed):
+    lines = estimate_lines(replayed)
+    labels = rrd[ent.ROTORS].column("Cylinders3D:labels")[1:]
+    rings = rrd[ent.LOCATED].column("LineStrips3D:strips")
+    assert any(1 - line["type_probs"]["none"] > 0.5 for line in lines), "fixture should look damaged"
+    for line, names, ring in zip(lines, labels, rings):
+        damaged = 1 - line["type_probs"]["none"] > 0.5
+        best = int(np.argmax(line["rotor_probs"]))
+        assert ("damaged" in names[best]) == damaged
+        assert sum("damaged" in n for n in names) == int(damaged)
+        assert len(ring or []) == int(damaged)
+
+
+def test_events_are_logged_at_warning_level(rrd, replayed):
+    events = [line for line in replayed["lines"] if line["kind"] == "event"]
+    e = rrd[ent.EVENTS]
+    levels = [v[0] for v in e.column("TextLog:level")]
+    texts = [v[0] for v in e.column("TextLog:text")]
+    warn = [t for t, lv in zip(texts, levels) if lv == "WARN"]
+    assert len(warn) == len(events)
+    for ev, text in zip(events, warn):
+        assert ("DAMAGE DECLARED" in text) == (ev["event"] == "damage_declared")
+        if ev["rotor"] is not None:
+            assert f"rotor {ev['rotor']}" in text
+    assert texts[-1].startswith("summary: ") and replayed["summary"].sentence() in texts[-1]
+
+
+def test_one_timeline_in_flight_seconds(replayed):
+    from rerun.chunk import RrdReader
+
+    timelines = {tl for c in RrdReader(replayed["rrd"]).stream() for tl in c.timeline_names}
+    assert timelines == {ent.TIMELINE}
+
+
+def test_default_blueprint_is_in_the_file(replayed):
+    texts = blueprint_texts(replayed["rrd"])
+    for view in ("Vehicle: rotor colour = damage probability", "Events", "Damage type probability",
+                 "Spectrogram: band energy over the flight", "Accelerometer (m/s²)", "acc band spectrum (Hz)"):
+        assert view in texts, view
