@@ -266,7 +266,6 @@ def _fast_tables(
     if n % 2 == 0:
         fold[-1] = 1.0
     ones = np.ones(n)
-    centre = np.eye(n) - np.outer(ones, ones) / n
     impulse = np.zeros(n)
     impulse[0] = 1.0
     weights, cross, vecs, vals, step = [], [], [], [], []
@@ -281,7 +280,9 @@ def _fast_tables(
         step.append(ones @ exact @ ones)
         if rank:
             circular = scipy.linalg.toeplitz(np.fft.irfft(h2, n=n))
-            ev, u = np.linalg.eigh(centre @ (exact - circular) @ centre)
+            d = exact - circular
+            d = d - d.mean(axis=0, keepdims=True) - d.mean(axis=1, keepdims=True) + d.mean()  # C d C
+            ev, u = np.linalg.eigh(d)
             top = np.argsort(-np.abs(ev))[:rank]
             vecs.append(u[:, top])
             vals.append(ev[top])

@@ -1,0 +1,77 @@
+"""Moving a flight's damage to another rotor: the Vehicle's symmetries, or the paper's rotation.
+
+``symmetry`` uses the isometry that carries the damaged rotor onto the target rotor with spins
+consistent (``Vehicle.symmetries``): acceleration (a polar vector) transforms by R, angular rate
+and torque (axial vectors) by det(R) R. ``rotation`` is what the paper did: rotate every vector
+about z by the angle between the rotors, which keeps the yaw sign even where the target rotor
+spins the other way. Thrust is a scalar and never changes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from propwatch.errors import InvalidValueError
+from propwatch.labels import DamageLabel
+from propwatch.vehicle import Vehicle
+
+AUGMENTS = ("symmetry", "rotation", "none")
+_POLAR = ("acc",)
+_AXIAL = ("gyro", "torque")
+
+
+def rotor_transform(vehicle: Vehicle, src: int, dst: int, method: str) -> tuple[np.ndarray, float]:
+    """(R (3, 3), axial sign) carrying damage on rotor ``src`` to rotor ``dst`` (1-based)."""
+    n = vehicle.n_rotors
+    if not (1 <= src <= n and 1 <= dst <= n):
+        raise InvalidValueError(f"rotor numbers must be 1..{n} for vehicle {vehicle.name!r}, got {src} -> {dst}")
+    if method == "symmetry":
+        sym = vehicle.symmetries
+        m = sym[dst - 1].matrix @ sym[src - 1].matrix.T
+        return m, float(np.sign(np.linalg.det(m)))
+    if method == "rotation":
+        a = np.arctan2(vehicle.rotor_xy[:, 1], vehicle.rotor_xy[:, 0])
+        d = float(a[dst - 1] - a[src - 1])
+        c, s = math.cos(d), math.sin(d)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), 1.0
+    raise InvalidValueError(f"unknown augmentation {method!r}: use one of {', '.join(AUGMENTS)}")
+
+
+def transform_signals(matrix: np.ndarray, signals: tuple[str, ...], r: np.ndarray, axial_sign: float) -> np.ndarray:
+    """Apply (R, axial sign) to an (N, C) signal matrix whose columns follow ``signals``."""
+    out = np.array(matrix, dtype=np.float64, copy=True)
+    col = 0
+    for s in signals:
+        if s in _POLAR or s in _AXIAL:
+            scale = axial_sign if s in _AXIAL else 1.0
+            out[:, col : col + 3] = scale * (matrix[:, col : col + 3] @ r.T)
+            col += 3
+        else:  # thrust
+            col += 1
+    return out
+
+
+def augment(
+    matrix: np.ndarray, signals: tuple[str, ...], vehicle: Vehicle, label: DamageLabel, method: str
+) -> list[tuple[np.ndarray, DamageLabel]]:
+    """The flight itself plus one copy per other rotor (nothing added for ``none``).
+
+    A healthy flight's copies are healthy flights seen through each symmetry, so they are
+    kept (more healthy data of the same vehicle); damage moves to the target rotor.
+    """
+    if method not in AUGMENTS:
+        raise InvalidValueError(f"unknown augmentation {method!r}: use one of {', '.join(AUGMENTS)}")
+    out = [(matrix, label)]
+    if method == "none":
+        return out
+    src = label.rotor if label.damaged else 1
+    if src is None or not 1 <= src <= vehicle.n_rotors:
+        raise InvalidValueError(f"label {label} names rotor {src}, but vehicle {vehicle.name!r} has {vehicle.n_rotors}")
+    for dst in range(1, vehicle.n_rotors + 1):
+        if dst == src:
+            continue
+        r, sign = rotor_transform(vehicle, src, dst, method)
+        out.append((transform_signals(matrix, signals, r, sign), label.on_rotor(dst)))
+    return out

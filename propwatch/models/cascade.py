@@ -1,0 +1,248 @@
+"""The detection cascade: damage type, then per family the cut size and the damaged rotor.
+
+Stage 1, a linear SVM with probabilities, classifies each window as ``none``, ``sym_asym`` or
+``longitudinal`` (FAMILIES). For each damage family the data supports, an MLP estimates the
+cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for ``longitudinal``)
+and a linear SVM locates the rotor. Classes are balanced by K-means centroids, as in the paper.
+A family without training data is recorded as missing and always gets probability 0.
+
+Per window, the estimates follow the most probable family: ``none`` gives 0 mm; a family
+without a size estimate (no mm labels, or longitudinal's difference) gives NaN.
+``rotor_probs[:, k]`` is the probability that rotor k+1 is damaged: the sum over damage
+families of P(family) * P(rotor | family); it sums to P(damaged).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from propwatch.errors import InvalidValueError, ModelError
+from propwatch.flight import Flight
+from propwatch.labels import FAMILIES
+from propwatch.models.augment import AUGMENTS
+from propwatch.models.balance import kmeans_balance, kmeans_cap
+from propwatch.models.dataset import Dataset, Progress, build_dataset, check_vehicles
+from propwatch.models.features import FeatureConfig
+from propwatch.models.linear import LinearProb, fit_linear_svm
+from propwatch.models.mlp import MLP, train_mlp
+from propwatch.vehicle import Vehicle
+
+log = logging.getLogger(__name__)
+
+#: Estimator outputs per damage family.
+ESTIMATES: dict[str, tuple[str, ...]] = {"sym_asym": ("sum", "diff"), "longitudinal": ("sum",)}
+
+
+@dataclass(frozen=True)
+class Predictions:
+    """Per-window cascade output; ``type_probs`` columns follow FAMILIES."""
+
+    t_end: np.ndarray  # (W,) seconds, time of each window's last sample
+    type_probs: np.ndarray  # (W, 3)
+    cut_sum_mm: np.ndarray  # (W,)
+    cut_diff_mm: np.ndarray  # (W,) NaN where the family has no estimate
+    rotor_probs: np.ndarray  # (W, n_rotors)
+    features: np.ndarray  # (W, F)
+
+    def __len__(self) -> int:
+        return int(self.t_end.shape[0])
+
+    @property
+    def family(self) -> np.ndarray:
+        """(W,) index into FAMILIES of the most probable family."""
+        return np.argmax(self.type_probs, axis=1)
+
+    @property
+    def rotor(self) -> np.ndarray:
+        """(W,) 1-based most probable damaged rotor."""
+        return np.argmax(self.rotor_probs, axis=1) + 1
+
+
+class Cascade:
+    """Damage type, size and rotor from flight windows; ``fit`` then ``predict``."""
+
+    def __init__(
+        self,
+        feature_config: FeatureConfig | None = None,
+        augment: str = "symmetry",
+        seed: int = 0,
+        epochs: int = 200,
+        max_per_class: int = 1500,
+        max_per_cut: int = 400,
+        val_fraction: float = 0.3,
+        hidden: tuple[int, ...] = (32, 8, 4),
+    ) -> None:
+        self.feature_config = feature_config or FeatureConfig()
+        self.augment = augment
+        self.seed = seed
+        self.epochs = epochs
+        self.max_per_class = max_per_class
+        self.max_per_cut = max_per_cut
+        self.val_fraction = val_fraction
+        self.hidden = tuple(hidden)
+        if augment not in AUGMENTS:
+            raise InvalidValueError(f"unknown augmentation {augment!r}: use one of {', '.join(AUGMENTS)}")
+
+    # ---- fitted state -------------------------------------------------------------------------
+    vehicle: Vehicle
+    families: tuple[str, ...]  # families the type classifier was trained on
+    type_model_: LinearProb
+    estimators_: dict[str, MLP]
+    rotor_models_: dict[str, LinearProb | int]  # an int: the one rotor seen for that family
+    summary_: dict[str, Any]
+
+    @property
+    def fitted(self) -> bool:
+        return hasattr(self, "type_model_")
+
+    @property
+    def missing_families(self) -> tuple[str, ...]:
+        self._check_fitted()
+        return tuple(f for f in FAMILIES if f not in self.families)
+
+    def params(self) -> dict[str, Any]:
+        return {
+            "augment": self.augment,
+            "seed": self.seed,
+            "epochs": self.epochs,
+            "max_per_class": self.max_per_class,
+            "max_per_cut": self.max_per_cut,
+            "val_fraction": self.val_fraction,
+            "hidden": list(self.hidden),
+        }
+
+    # ---- training ---------------------------------------------------------------------------
+    def fit(self, flights: Sequence[Flight], progress: Progress | None = None) -> Cascade:
+        """Build the dataset (features, augmentation) from labelled flights and fit every stage."""
+        vehicle = check_vehicles(flights)
+        ds = build_dataset(flights, self.feature_config, self.augment, progress)
+        return self.fit_dataset(ds, vehicle)
+
+    def fit_dataset(self, ds: Dataset, vehicle: Vehicle) -> Cascade:
+        """Fit every stage the data supports on a built dataset."""
+        if ds.features.shape[1] != self.feature_config.n_features:
+            raise InvalidValueError("dataset features do not match this cascade's feature config")
+        present = ds.families_present
+        if len(present) < 2:
+            only = present[0] if present else "no"
+            raise InvalidValueError(
+                f"training data has only {only!r} windows ({len(ds.flight_names)} flights); the damage-type "
+                f"classifier needs at least two of {', '.join(FAMILIES)}"
+            )
+        x, fam = kmeans_balance(ds.features, ds.family, self.max_per_class, self.seed)
+        type_model = fit_linear_svm(x, fam, self.seed)
+        summary: dict[str, Any] = {
+            "windows": len(ds),
+            "flights": len(ds.flight_names),
+            "type_samples": int(x.shape[0]),
+            "families": list(present),
+            "missing_families": [f for f in FAMILIES if f not in present],
+            "estimators": {},
+            "rotor": {},
+        }
+        estimators: dict[str, MLP] = {}
+        rotor_models: dict[str, LinearProb | int] = {}
+        for name in present:
+            if name == "none":
+                continue
+            sel = ds.family == FAMILIES.index(name)
+            rotor_models[name], summary["rotor"][name] = self._fit_rotor(ds.features[sel], ds.rotor[sel])
+            mlp = self._fit_estimator(name, ds.subset(sel))
+            if mlp is not None:
+                estimators[name], summary["estimators"][name] = mlp
+        self.vehicle = vehicle
+        self.families = tuple(FAMILIES[int(c)] for c in type_model.classes)
+        self.type_model_ = type_model
+        self.estimators_ = estimators
+        self.rotor_models_ = rotor_models
+        self.summary_ = summary
+        return self
+
+    def _fit_rotor(self, x: np.ndarray, rotor: np.ndarray) -> tuple[LinearProb | int, dict[str, Any]]:
+        rotors = np.unique(rotor)
+        if rotors.size == 1:
+            log.warning("damage seen on rotor %d only: the rotor stage always answers it", int(rotors[0]))
+            return int(rotors[0]), {"rotors": [int(rotors[0])], "samples": int(x.shape[0])}
+        xb, rb = kmeans_balance(x, rotor, self.max_per_class, self.seed)
+        return fit_linear_svm(xb, rb, self.seed), {"rotors": rotors.tolist(), "samples": int(xb.shape[0])}
+
+    def _fit_estimator(self, name: str, ds: Dataset) -> tuple[MLP, dict[str, Any]] | None:
+        cols = [ds.cut_sum, ds.cut_diff][: len(ESTIMATES[name])]
+        y = np.column_stack(cols)
+        ok = np.all(np.isfinite(y), axis=1)
+        if not ok.any():
+            log.warning("no %s windows with cut sizes in mm: no size estimate for that family", name)
+            return None
+        x, y = ds.features[ok], y[ok]
+        # one K-means group per distinct cut, so each centroid keeps its target
+        key = np.unique(y, axis=0, return_inverse=True)[1].ravel()
+        xb, kb = kmeans_cap(x, key, self.max_per_cut, self.seed)
+        first = np.array([np.flatnonzero(key == k)[0] for k in range(int(key.max()) + 1)])
+        yb = y[first[kb]]
+        mlp, info = train_mlp(
+            xb, yb, self.hidden, self.epochs, val_fraction=self.val_fraction, seed=self.seed
+        )
+        info["outputs"] = list(ESTIMATES[name])
+        return mlp, info
+
+    # ---- prediction ---------------------------------------------------------------------------
+    def _check_fitted(self) -> None:
+        if not self.fitted:
+            raise ModelError("this cascade is not fitted: call fit(flights) or load a model file")
+
+    def predict(self, flight: Flight) -> Predictions:
+        """Predictions for every window of a flight (the flight must have the model's signals)."""
+        self._check_fitted()
+        if flight.vehicle.n_rotors != self.vehicle.n_rotors:
+            raise ModelError(
+                f"model is for vehicle {self.vehicle.name!r} ({self.vehicle.n_rotors} rotors); the flight's "
+                f"vehicle {flight.vehicle.name!r} has {flight.vehicle.n_rotors}"
+            )
+        t_end, windows = self.feature_config.windows(flight)
+        return self.predict_windows(windows, t_end)
+
+    def predict_windows(self, windows: np.ndarray, t_end: np.ndarray | None = None) -> Predictions:
+        """Predictions for (W, window, C) windows in the model's channel order."""
+        self._check_fitted()
+        features = self.feature_config.extract(windows)
+        t = np.arange(features.shape[0], dtype=float) if t_end is None else np.asarray(t_end, dtype=float)
+        return self.predict_features(features, t)
+
+    def predict_features(self, features: np.ndarray, t_end: np.ndarray) -> Predictions:
+        """Predictions for precomputed (W, F) features."""
+        self._check_fitted()
+        f = np.asarray(features, dtype=np.float64)
+        if f.ndim != 2 or f.shape[1] != self.feature_config.n_features:
+            raise ModelError(f"features of shape {f.shape} do not fit the model ({self.feature_config.n_features} per window)")
+        n = f.shape[0]
+        probs = np.zeros((n, len(FAMILIES)))
+        if n:
+            p = self.type_model_.predict_proba(f)
+            for j, c in enumerate(self.type_model_.classes):
+                probs[:, int(c)] = p[:, j]
+        best = np.argmax(probs, axis=1)
+        cut_sum = np.full(n, np.nan)
+        cut_diff = np.full(n, np.nan)
+        healthy = best == 0
+        cut_sum[healthy] = 0.0
+        cut_diff[healthy] = 0.0
+        rotor_probs = np.zeros((n, self.vehicle.n_rotors))
+        for name, model in self.rotor_models_.items():
+            fi = FAMILIES.index(name)
+            if isinstance(model, int):
+                rotor_probs[:, model - 1] += probs[:, fi]
+            elif n:
+                pr = model.predict_proba(f)
+                for j, r in enumerate(model.classes):
+                    rotor_probs[:, int(r) - 1] += probs[:, fi] * pr[:, j]
+            sel = best == fi
+            if name in self.estimators_ and sel.any():
+                est = np.maximum(self.estimators_[name].predict(f[sel]), 0.0)
+                cut_sum[sel] = est[:, 0]
+                if est.shape[1] > 1:
+                    cut_diff[sel] = np.minimum(est[:, 1], est[:, 0])
+        return Predictions(t_end, probs, cut_sum, cut_diff, rotor_probs, f)

@@ -1,0 +1,159 @@
+"""Windows and labels from many flights, with augmentation and splits that respect flights."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from propwatch.errors import InvalidValueError
+from propwatch.flight import Flight
+from propwatch.labels import FAMILIES, DamageLabel
+from propwatch.models.augment import augment
+from propwatch.models.features import FeatureConfig, sliding_windows, window_times
+from propwatch.vehicle import Vehicle
+
+#: progress(done, total, description): called once per flight.
+Progress = Callable[[int, int, str], None]
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """One row per window. ``family`` indexes FAMILIES; ``rotor`` is 1-based (0 when healthy);
+    ``cut_sum``/``cut_diff`` are mm (NaN where the label has no mm); ``flight`` indexes
+    ``flight_names``/``labels`` (the source flight: augmented copies keep their source's
+    index so a split by flight never separates them); ``copy`` is 0 for the recorded flight
+    and k for its k-th augmented copy."""
+
+    features: np.ndarray
+    t_end: np.ndarray
+    family: np.ndarray
+    rotor: np.ndarray
+    cut_sum: np.ndarray
+    cut_diff: np.ndarray
+    flight: np.ndarray
+    copy: np.ndarray
+    flight_names: tuple[str, ...]
+    labels: tuple[DamageLabel, ...]
+
+    def __len__(self) -> int:
+        return int(self.features.shape[0])
+
+    def subset(self, mask: np.ndarray) -> Dataset:
+        """The rows selected by a boolean mask or index array (flight tables kept)."""
+        kw = {f.name: getattr(self, f.name) for f in fields(self)}
+        for k, v in kw.items():
+            if isinstance(v, np.ndarray):
+                kw[k] = v[mask]
+        return Dataset(**kw)
+
+    @property
+    def families_present(self) -> tuple[str, ...]:
+        return tuple(FAMILIES[i] for i in sorted(set(self.family.tolist())))
+
+
+def flight_name(flight: Flight, index: int) -> str:
+    """A flight's display name: its source path's file name, else ``flight-<index>``."""
+    path = flight.source.path
+    return path.replace("\\", "/").rsplit("/", 1)[-1] if path else f"flight-{index}"
+
+
+def check_vehicles(flights: Sequence[Flight]) -> Vehicle:
+    """The one vehicle layout all flights share; InvalidValueError naming the odd one out."""
+    if not flights:
+        raise InvalidValueError("no flights to build a dataset from")
+    v = flights[0].vehicle
+    for i, f in enumerate(flights[1:], 1):
+        if f.vehicle.n_rotors != v.n_rotors or not np.allclose(f.vehicle.rotor_xy, v.rotor_xy) or not np.array_equal(
+            f.vehicle.spin, v.spin
+        ):
+            raise InvalidValueError(
+                f"flight {flight_name(f, i)} is of vehicle {f.vehicle.name!r}, the others of {v.name!r}: "
+                "train one model per vehicle layout"
+            )
+    return v
+
+
+def build_dataset(
+    flights: Sequence[Flight],
+    config: FeatureConfig,
+    augmentation: str = "symmetry",
+    progress: Progress | None = None,
+) -> Dataset:
+    """Features and labels of every window of every flight, plus augmented copies.
+
+    Each flight needs a damage label (``Flight.label``) and the config's signals.
+    """
+    vehicle = check_vehicles(flights)
+    names = tuple(flight_name(f, i) for i, f in enumerate(flights))
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("features", "t_end", "family", "rotor", "sum", "diff", "flight", "copy")}
+    for i, fl in enumerate(flights):
+        if fl.label is None:
+            raise InvalidValueError(
+                f"flight {names[i]} has no damage label; set one when converting (--label none, "
+                "--label asymmetric:0:15@1) so it can be used for training or evaluation"
+            )
+        matrix, t = config.signal_matrix(fl)
+        t_end = window_times(t, config.window, config.stride)
+        for k, (m, label) in enumerate(augment(matrix, config.signals, vehicle, fl.label, augmentation)):
+            f = config.extract(sliding_windows(m, config.window, config.stride))
+            n = f.shape[0]
+            parts["features"].append(f)
+            parts["t_end"].append(t_end)
+            parts["family"].append(np.full(n, FAMILIES.index(label.family)))
+            parts["rotor"].append(np.full(n, label.rotor or 0))
+            s, d = label.cut_sum_mm, label.cut_diff_mm
+            parts["sum"].append(np.full(n, np.nan if s is None else s))
+            parts["diff"].append(np.full(n, np.nan if d is None else d))
+            parts["flight"].append(np.full(n, i))
+            parts["copy"].append(np.full(n, k))
+        if progress is not None:
+            progress(i + 1, len(flights), names[i])
+    cat = {k: np.concatenate(v) for k, v in parts.items()}
+    return Dataset(
+        cat["features"],
+        cat["t_end"],
+        cat["family"].astype(np.int64),
+        cat["rotor"].astype(np.int64),
+        cat["sum"],
+        cat["diff"],
+        cat["flight"].astype(np.int64),
+        cat["copy"].astype(np.int64),
+        names,
+        tuple(f.label for f in flights),  # type: ignore[misc]
+    )
+
+
+def split_by_flight(
+    ds: Dataset, fractions: Sequence[float] = (0.4, 0.3, 0.3), seed: int = 0
+) -> tuple[Dataset, ...]:
+    """Split whole flights (with their augmented copies) into parts of about ``fractions``.
+
+    Flights are shuffled within each damage family so every part gets each family when it
+    has enough flights.
+    """
+    fr = np.asarray(fractions, dtype=float)
+    if fr.ndim != 1 or fr.size < 2 or np.any(fr < 0) or not np.isclose(fr.sum(), 1.0):
+        raise InvalidValueError(f"split fractions must be >= 0 and sum to 1, got {list(fractions)}")
+    rng = np.random.default_rng(seed)
+    part_of = np.zeros(len(ds.flight_names), dtype=np.int64)
+    for fam in FAMILIES:
+        ids = np.array([i for i, lab in enumerate(ds.labels) if lab.family == fam])
+        if ids.size == 0:
+            continue
+        ids = rng.permutation(ids)
+        edges = np.round(np.cumsum(fr)[:-1] * ids.size).astype(int)
+        for p, chunk in enumerate(np.split(ids, edges)):
+            part_of[chunk] = p
+    return tuple(ds.subset(part_of[ds.flight] == p) for p in range(fr.size))
+
+
+def split_by_window(ds: Dataset, fractions: Sequence[float] = (0.4, 0.3, 0.3), seed: int = 0) -> tuple[Dataset, ...]:
+    """Split windows at random regardless of flight (the paper's split)."""
+    fr = np.asarray(fractions, dtype=float)
+    if fr.ndim != 1 or fr.size < 2 or np.any(fr < 0) or not np.isclose(fr.sum(), 1.0):
+        raise InvalidValueError(f"split fractions must be >= 0 and sum to 1, got {list(fractions)}")
+    order = np.random.default_rng(seed).permutation(len(ds))
+    edges = np.round(np.cumsum(fr)[:-1] * len(ds)).astype(int)
+    return tuple(ds.subset(np.sort(chunk)) for chunk in np.split(order, edges))

@@ -1,0 +1,99 @@
+"""The cascade on synthetic flights: what it predicts, what it refuses, what it never predicts."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
+from propwatch.labels import FAMILIES
+from propwatch.models.cascade import Cascade
+from propwatch.models.features import FeatureConfig
+
+
+def test_predictions_shapes_and_probabilities(fitted, synth) -> None:
+    flight = synth("asymmetric:0:10@3", seed=50)
+    p = fitted.predict(flight)
+    n = (int(20 * 222) - 256) // 32 + 1
+    assert len(p) == n and p.type_probs.shape == (n, 3) and p.rotor_probs.shape == (n, 4)
+    assert p.features.shape == (n, 222)
+    np.testing.assert_allclose(p.type_probs.sum(axis=1), 1.0, atol=1e-9)
+    # rotor probabilities sum to the probability of damage
+    np.testing.assert_allclose(p.rotor_probs.sum(axis=1), 1 - p.type_probs[:, 0], atol=1e-9)
+    assert p.t_end[0] == pytest.approx(255 / 222)
+
+
+def test_held_out_flights_are_classified_and_located(fitted, synth) -> None:
+    cases = {"none": None, "symmetric:25:25@4": 4, "asymmetric:0:15@2": 2, "longitudinal:30:30@1": 1}
+    for i, (label, rotor) in enumerate(cases.items()):
+        p = fitted.predict(synth(label, seed=200 + i))
+        want = FAMILIES.index(synth(label, duration=2).label.family)
+        assert np.mean(p.family == want) > 0.7, label
+        if rotor is not None and want == 1:
+            assert np.mean(p.rotor == rotor) > 0.8, label
+
+
+def test_estimates_follow_family(fitted, synth) -> None:
+    p = fitted.predict(synth("longitudinal:30:30@1", seed=7))
+    lon = p.family == 2
+    assert lon.any() and np.all(np.isnan(p.cut_diff_mm[lon])) and np.all(np.isfinite(p.cut_sum_mm[lon]))
+    h = fitted.predict(synth("none", seed=8))
+    assert np.all(h.cut_sum_mm[h.family == 0] == 0.0)
+    s = fitted.predict(synth("asymmetric:0:15@2", seed=9))
+    sa = s.family == 1
+    assert np.all(s.cut_diff_mm[sa] <= s.cut_sum_mm[sa] + 1e-12)
+
+
+def test_missing_family_is_never_predicted(synth) -> None:
+    flights = [synth("none", seed=1), synth("asymmetric:0:10@1", seed=2), synth("asymmetric:10:20@3", seed=3)]
+    c = Cascade(epochs=5, max_per_class=100, max_per_cut=50).fit(flights)
+    assert c.families == ("none", "sym_asym") and c.missing_families == ("longitudinal",)
+    assert c.summary_["missing_families"] == ["longitudinal"]
+    p = c.predict(synth("longitudinal:40:40@1", seed=4))
+    assert np.all(p.type_probs[:, 2] == 0.0) and not np.any(p.family == 2)
+
+
+def test_signal_subset_and_missing_signal(synth) -> None:
+    flights = [synth("none", seed=1, duration=10), synth("symmetric:30:30@2", seed=2, duration=10)]
+    c = Cascade(FeatureConfig(signals=("acc", "gyro")), epochs=5, max_per_class=100).fit(flights)
+    no_torque = dataclasses.replace(flights[0], torque=None, thrust=None)
+    assert c.predict(no_torque).features.shape[1] == 126
+    full = Cascade(epochs=5, max_per_class=100).fit(flights)
+    with pytest.raises(MissingSignalError, match="torque"):
+        full.predict(no_torque)
+
+
+def test_one_class_and_unlabelled_are_refused(synth) -> None:
+    with pytest.raises(InvalidValueError, match="only 'none'"):
+        Cascade(epochs=1).fit([synth("none", seed=1, duration=5), synth("none", seed=2, duration=5)])
+    unlabelled = dataclasses.replace(synth("none", duration=5), label=None)
+    with pytest.raises(InvalidValueError, match="no damage label"):
+        Cascade(epochs=1).fit([unlabelled])
+
+
+def test_seeded_fit_is_reproducible(synth) -> None:
+    flights = [synth("none", seed=1, duration=6), synth("asymmetric:0:10@1", seed=2, duration=6)]
+    a = Cascade(epochs=3, max_per_class=40, max_per_cut=20, seed=5).fit(flights)
+    b = Cascade(epochs=3, max_per_class=40, max_per_cut=20, seed=5).fit(flights)
+    test = synth("asymmetric:0:10@2", seed=3, duration=6)
+    pa, pb = a.predict(test), b.predict(test)
+    np.testing.assert_array_equal(pa.type_probs, pb.type_probs)
+    np.testing.assert_array_equal(pa.cut_sum_mm, pb.cut_sum_mm)
+
+
+def test_predict_windows_checks_shape_and_fit(fitted) -> None:
+    with pytest.raises(ModelError, match="do not fit"):
+        fitted.predict_windows(np.zeros((2, 256, 6)))
+    with pytest.raises(ModelError, match="not fitted"):
+        Cascade().predict_windows(np.zeros((2, 256, 10)))
+    p = fitted.predict_windows(np.random.default_rng(0).normal(size=(3, 256, 10)))
+    assert len(p) == 3
+
+
+def test_unknown_augment_is_refused() -> None:
+    with pytest.raises(InvalidValueError, match="augmentation"):
+        Cascade(augment="mirror")

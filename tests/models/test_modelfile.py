@@ -1,0 +1,101 @@
+"""Model files: round trip, no pickle, version and corruption errors, inference without torch."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from propwatch.errors import InputNotFoundError, ModelError
+from propwatch.models.modelfile import load_model, read_model_meta, save_model
+
+
+@pytest.fixture(scope="module")
+def model_path(fitted, tmp_path_factory) -> Path:
+    return save_model(fitted, tmp_path_factory.mktemp("m") / "model.pwm")
+
+
+def _rewrite(src: Path, dst: Path, member: str, data: bytes) -> Path:
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            zout.writestr(item, data if item.filename == member else zin.read(item.filename))
+    return dst
+
+
+def test_round_trip_predicts_the_same(fitted, model_path, synth) -> None:
+    loaded = load_model(model_path)
+    flight = synth("symmetric:20:20@3", seed=77, duration=6)
+    a, b = fitted.predict(flight), loaded.predict(flight)
+    np.testing.assert_array_equal(a.type_probs, b.type_probs)
+    np.testing.assert_array_equal(a.cut_sum_mm, b.cut_sum_mm)
+    np.testing.assert_array_equal(a.rotor_probs, b.rotor_probs)
+    assert loaded.feature_config == fitted.feature_config
+    assert loaded.vehicle == fitted.vehicle
+    assert loaded.families == fitted.families
+
+
+def test_file_holds_no_pickle(model_path) -> None:
+    with zipfile.ZipFile(model_path) as z:
+        names = set(z.namelist())
+        assert names == {"model.json", "arrays.npz"}
+        with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
+            assert all(npz[k].dtype != object for k in npz.files)  # loads without pickle
+    meta = read_model_meta(model_path)
+    assert meta["format_version"] == 1 and meta["feature_config"]["extractor"] == "fast"
+
+
+def test_other_version_is_refused(model_path, tmp_path) -> None:
+    meta = read_model_meta(model_path)
+    meta["format_version"] = 99
+    bad = _rewrite(model_path, tmp_path / "v99.pwm", "model.json", json.dumps(meta).encode())
+    with pytest.raises(ModelError, match="format version 99"):
+        load_model(bad)
+
+
+def test_truncated_and_foreign_files(model_path, tmp_path) -> None:
+    data = model_path.read_bytes()
+    (tmp_path / "cut.pwm").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ModelError, match="truncated|corrupt"):
+        load_model(tmp_path / "cut.pwm")
+    (tmp_path / "text.pwm").write_text("hello")
+    with pytest.raises(ModelError, match="not a propwatch model"):
+        load_model(tmp_path / "text.pwm")
+    with pytest.raises(InputNotFoundError):
+        load_model(tmp_path / "absent.pwm")
+
+
+def test_pickled_arrays_are_refused(model_path, tmp_path) -> None:
+    buf = io.BytesIO()
+    np.savez(buf, **{"type/classes": np.array([object()], dtype=object)})
+    bad = _rewrite(model_path, tmp_path / "evil.pwm", "arrays.npz", buf.getvalue())
+    with pytest.raises(ModelError, match="corrupt"):
+        load_model(bad)
+
+
+def test_inconsistent_arrays_are_refused(model_path, tmp_path) -> None:
+    with zipfile.ZipFile(model_path) as z, np.load(io.BytesIO(z.read("arrays.npz"))) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays["type/coef"] = arrays["type/coef"][:, :, :5]
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    with pytest.raises(ModelError, match="inconsistent"):
+        load_model(_rewrite(model_path, tmp_path / "bad.pwm", "arrays.npz", buf.getvalue()))
+
+
+def test_inference_does_not_import_torch(model_path) -> None:
+    code = (
+        "import sys, numpy as np\n"
+        "from propwatch.models.modelfile import load_model\n"
+        f"m = load_model({str(model_path)!r})\n"
+        "p = m.predict_windows(np.random.default_rng(0).normal(size=(4, 256, 10)))\n"
+        "assert len(p) == 4\n"
+        "print('torch' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
