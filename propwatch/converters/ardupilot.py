@@ -12,8 +12,8 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from propwatch.converters import attitude
 from propwatch.converters.common import parse_channels, parse_pwm_range, pwm_to_unit
 from propwatch.errors import MissingSignalError
 
@@ -84,8 +84,8 @@ def streams(
             raise MissingSignalError(f"{source}: RCOU has no columns {', '.join(n for n in names if n not in rcou)}")
     att = tables.get("ATT")
     if att is not None and all(c in att for c in ("TimeUS", "Roll", "Pitch", "Yaw")):
-        euler = np.column_stack([np.asarray(att[c], dtype=np.float64) for c in ("Yaw", "Pitch", "Roll")])
-        q = Rotation.from_euler("ZYX", euler, degrees=True).as_quat(scalar_first=True)
+        roll, pitch, yaw = (np.radians(np.asarray(att[c], dtype=np.float64)) for c in ("Roll", "Pitch", "Yaw"))
+        q = attitude.from_euler(roll, pitch, yaw)
         out["attitude"] = (np.asarray(att["TimeUS"], dtype=np.float64) / 1e6, q)
         topics["attitude"] = "ATT"
     return out, topics

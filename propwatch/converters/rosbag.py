@@ -25,8 +25,8 @@ import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.interfaces import Connection
 from rosbags.typesys import Stores, get_typestore
-from scipy.spatial.transform import Rotation
 
+from propwatch.converters import attitude
 from propwatch.converters.common import (
     build_flight,
     check_input,
@@ -51,9 +51,6 @@ PX4_THRUST = "px4_msgs/msg/VehicleThrustSetpoint"
 PX4_MOTORS = "px4_msgs/msg/ActuatorMotors"
 #: FLU -> FRD for vectors: y and z flip.
 FLU_TO_FRD = np.array([1.0, -1.0, -1.0])
-#: ENU world -> NED world and FRD body -> FLU body, for the orientation.
-_ENU_TO_NED = Rotation.from_matrix([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-_FRD_TO_FLU = Rotation.from_matrix(np.diag(FLU_TO_FRD))
 
 
 def read(
@@ -129,8 +126,7 @@ def _convert(
     if len(has_q) == len(imu_msgs) and imu_msgs:
         q = np.array([[m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w] for _, m in imu_msgs])
         if np.all(np.abs(np.linalg.norm(q, axis=1) - 1.0) < 1e-3):
-            ned = (_ENU_TO_NED * Rotation.from_quat(q) * _FRD_TO_FLU).as_quat(scalar_first=True)
-            streams["attitude"] = (t_imu, ned)
+            streams["attitude"] = (t_imu, attitude.from_ros(q))
             bag_times["attitude"] = bag_imu
             topics["attitude"] = imu.topic
 

@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 from pymavlink import mavutil
-from scipy.spatial.transform import Rotation
 
+from propwatch.converters import attitude
 from propwatch.converters.common import (
     build_flight,
     check_input,
@@ -108,8 +108,8 @@ def read(
         topics["motors"] = "SERVO_OUTPUT_RAW." + ",".join(f"servo{c}_raw" for c in chans)
     att = msgs.get("ATTITUDE", [])
     if att:
-        e = np.array([[m.yaw, m.pitch, m.roll] for m in att], dtype=np.float64)
-        streams["attitude"] = (_boot_seconds(att), Rotation.from_euler("ZYX", e).as_quat(scalar_first=True))
+        e = np.array([[m.roll, m.pitch, m.yaw] for m in att], dtype=np.float64)
+        streams["attitude"] = (_boot_seconds(att), attitude.from_euler(e[:, 0], e[:, 1], e[:, 2]))
         topics["attitude"] = "ATTITUDE"
     t0 = min(s[0][0] for s in streams.values() if len(s[0]))
     start_time = float(imu[0]._timestamp) - (t_imu[0] - t0)
