@@ -106,10 +106,12 @@ def plan(
             logs = find_logs(p, any_csv)
             if not logs:
                 raise InputNotFoundError(f"no logs found under {p} (looked for {', '.join(sorted(LOG_SUFFIXES))})")
-            pairs.extend((f, f.relative_to(p).with_suffix(".mcap"), f.relative_to(p).as_posix()) for f in logs)
+            pairs.extend((f, _mcap_name(f.relative_to(p), f.is_dir()), f.relative_to(p).as_posix()) for f in logs)
         else:
-            pairs.append((p, Path(p.name).with_suffix(".mcap"), str(item)))
-    single_file = len(pairs) == 1 and not Path(inputs[0]).is_dir() and not out.is_dir() and out.suffix == ".mcap"
+            pairs.append((p, _mcap_name(Path(p.name), p.is_dir()), str(item)))
+    single_file = (
+        len(pairs) == 1 and len(inputs) == 1 and pairs[0][0] == Path(inputs[0]) and out.suffix == ".mcap" and not out.is_dir()
+    )
     if not single_file and out.suffix == ".mcap" and not out.is_dir():
         raise InvalidValueError(f"{len(pairs)} inputs: the output must be a folder, not the file {out}")
     jobs = [Job(src, out if single_file else out / rel, None, name) for src, rel, name in pairs]
@@ -123,6 +125,11 @@ def plan(
     if labels:
         jobs = [Job(j.source, j.output, _lookup(labels, j.source), j.name) for j in jobs]
     return jobs
+
+
+def _mcap_name(rel: Path, is_dir: bool) -> Path:
+    """``a/b.ulg`` -> ``a/b.mcap``; a ROS 2 bag folder ``a/run.2024`` -> ``a/run.2024.mcap``."""
+    return rel.with_name(rel.name + ".mcap") if is_dir else rel.with_suffix(".mcap")
 
 
 def load_labels(path: str | Path) -> dict[str, str]:

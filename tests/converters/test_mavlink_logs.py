@@ -68,6 +68,20 @@ def test_tlog_raw_imu_of_an_unknown_autopilot_is_refused(tmp_path, signals):
         tlog.read(tmp_path / "raw.tlog")
 
 
+def test_tlog_ardupilot_raw_imu_is_in_mg_and_mrad_per_s(tmp_path, signals):
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    enc = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    with open(tmp_path / "raw.tlog", "wb") as f:
+        f.write(int(1.7e15).to_bytes(8, "big") + enc.heartbeat_encode(2, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 0).pack(enc))
+        for t in signals.t_imu[:50]:
+            msg = enc.raw_imu_encode(int(t * 1e6), 10, -20, -1000, 5, -6, 7, 0, 0, 0)
+            f.write(int(1.7e15 + t * 1e6).to_bytes(8, "big") + msg.pack(enc))
+    flight = tlog.read(tmp_path / "raw.tlog")
+    np.testing.assert_allclose(flight.acc.values[0], np.array([10, -20, -1000]) * 9.80665e-3)
+    np.testing.assert_allclose(flight.gyro.values[0], [0.005, -0.006, 0.007])
+
+
 def test_tlog_without_imu_and_without_commands(tmp_path, signals):
     path = write_tlog(tmp_path / "imu_only.tlog", signals, commands=False)
     flight = tlog.read(path)

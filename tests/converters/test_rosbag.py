@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rosbags.typesys import Stores, get_typestore
 
 from conftest import data_file
 from converters.writers import write_ros1_bag, write_ros2_bag
@@ -28,6 +29,8 @@ def _assert_same_signals(flight, s):
 
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
 def test_ros2_bag_round_trip_with_px4_messages(tmp_path, signals, storage):
+    # px4_msgs are unknown to rosbags' stores: they decode from the definitions in the bag
+    assert "px4_msgs/msg/VehicleTorqueSetpoint" not in get_typestore(Stores.ROS2_HUMBLE).types
     bag = write_ros2_bag(tmp_path / f"bag_{storage}", signals, storage)
     assert detect_format(bag) == "rosbag"
     flight = read_log(bag)
