@@ -1,0 +1,38 @@
+"""propwatch simulate: files written, labels kept, bad input refused without output."""
+
+from __future__ import annotations
+
+from cli_helpers import assert_one_error_line, propwatch
+from propwatch.flightfile import read_flight
+from propwatch.labels import DamageLabel
+
+
+def test_simulate_writes_one_labelled_flight_file(tmp_path):
+    r = propwatch("simulate", "-o", tmp_path, "--damage", "asymmetric:0:15@1", "--duration", "3", "--seed", "2")
+    assert r.returncode == 0, r.stderr
+    files = list(tmp_path.glob("*.mcap"))
+    assert [f.name for f in files] == ["f450_asymmetric_0_15_r1_s2.mcap"]
+    flight = read_flight(files[0])
+    assert flight.label == DamageLabel.parse("asymmetric:0:15@1")
+    assert flight.metadata["simulator"]["seed"] == 2
+    assert len(flight.acc) == 666 and flight.vehicle.params["mass_kg"] == 1.5
+
+
+def test_simulate_campaign_writes_the_papers_flights(tmp_path):
+    r = propwatch("simulate", "-o", tmp_path, "--campaign", "paper", "--duration", "2")
+    assert r.returncode == 0, r.stderr
+    names = sorted(f.name for f in tmp_path.glob("*.mcap"))
+    assert len(names) == 18
+    assert "f450_paper_p13_asymmetric_0_15_r1_s0.mcap" in names and "f450_paper_p00_none_s0.mcap" in names
+
+
+def test_impossible_damage_fails_with_one_error_line_and_no_output(tmp_path):
+    out = tmp_path / "out"
+    r = propwatch("simulate", "-o", out, "--damage", "asymmetric:0:15@7", "--duration", "2")
+    assert_one_error_line(r, "rotor 7")
+    assert not out.exists() or not any(out.iterdir())
+    r = propwatch("simulate", "-o", out, "--damage", "symmetric:200:200@1", "--duration", "2")
+    assert_one_error_line(r, "200 mm", "blade")
+    r = propwatch("simulate", "-o", out, "--vehicle", "octo", "--duration", "2")
+    assert_one_error_line(r, "octo")
+    assert not out.exists() or not any(out.iterdir())

@@ -1,0 +1,65 @@
+"""Damage models: coefficients against hand calculations, and impossible damage."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from propwatch.errors import InvalidValueError
+from propwatch.labels import DamageLabel
+from propwatch.sim.damage import rotor_set
+from propwatch.sim.params import F450
+
+R = 0.127  # the F450's 10-inch propeller radius, m
+
+
+def _set(text: str):
+    return rotor_set([DamageLabel.parse(text)], 4, F450, [np.random.default_rng(0)])
+
+
+def test_healthy_rotors_keep_nominal_coefficients_and_a_small_residual_imbalance():
+    rs = _set("none")
+    assert np.allclose(rs.kt, F450.kt) and np.allclose(rs.kq, F450.kq)
+    assert np.all(np.abs(rs.imbalance) > 0)
+    assert np.all(np.abs(rs.imbalance) < 5 * 2e-6)
+
+
+def test_symmetric_cut_scales_thrust_with_the_radius_squared():
+    rs = _set("symmetric:20:20@2")
+    # 20 mm off each tip; the simulator cuts the second tip 10 % longer (22 mm)
+    expected = (((R - 0.020) / R) ** 2 + ((R - 0.022) / R) ** 2) / 2
+    assert rs.kt[0, 1] == pytest.approx(F450.kt * expected, rel=1e-9)
+    assert np.allclose(rs.kt[0, [0, 2, 3]], F450.kt)
+    assert rs.kq[0, 1] < F450.kq * expected  # torque falls faster than thrust
+
+
+def test_asymmetric_cut_adds_the_removed_tip_mass_moment():
+    rs = _set("asymmetric:0:15@1")
+    # 0.015 kg/m of blade tip, 15 mm removed at the tip of a 127 mm blade:
+    # first moment 0.015 * (0.127 * 0.015 - 0.015**2 / 2) = 2.69e-5 kg m
+    u = 0.015 * (R * 0.015 - 0.015**2 / 2)
+    assert abs(rs.imbalance[0, 0]) == pytest.approx(u, abs=1e-5 * u + 1e-5)
+    assert abs(rs.imbalance[0, 0]) > 5 * abs(rs.imbalance[0, 1])
+    assert abs(rs.aero[0, 0]) > 0.1  # one blade lifts clearly more
+
+
+def test_longitudinal_cut_loses_no_mass_but_flaps_and_lifts_a_little_more():
+    rs = _set("longitudinal:30:30@1")
+    assert abs(rs.imbalance[0, 0]) < 1e-5  # only the residual
+    assert rs.kt[0, 0] > F450.kt
+    assert rs.flap_imbalance[0, 0] > 0 and np.all(rs.flap_imbalance[0, 1:] == 0)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("asymmetric:0:120@1", "not shorter than the 115 mm blade"),
+        ("symmetric:116:116@2", "not shorter than"),
+        ("asymmetric:0:15@7", "rotor 7, but the vehicle has rotors 1 to 4"),
+        ("longitudinal:10:10@5", "rotor 5"),
+        ("asymmetric:severity=10%@1", "needs tip cuts in mm"),
+    ],
+)
+def test_impossible_damage_is_refused(text, message):
+    with pytest.raises(InvalidValueError, match=message):
+        _set(text)

@@ -1,0 +1,63 @@
+"""The paper's "Propeller damage and effects", each as a check on simulated flights."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from propwatch.sim.dynamics import quat_to_euler
+
+from .helpers import acc_peak
+
+
+def test_symmetric_cuts_move_the_peak_up_as_the_cut_grows(effect_flights):
+    freqs = [acc_peak(effect_flights[f"symmetric:{c}:{c}@1"])[0] for c in (10, 15, 20, 25)]
+    assert all(a < b for a, b in zip(freqs, freqs[1:])), freqs
+    healthy = acc_peak(effect_flights["none"])[0]
+    assert freqs[1] > healthy + 5  # a 15 mm cut spins its rotor clearly faster
+
+
+def test_symmetric_cut_torque_bias_follows_the_rotor_position(effect_flights):
+    xy = effect_flights["none"].vehicle.rotor_xy
+    spin = effect_flights["none"].vehicle.spin
+    for rotor in range(1, 5):
+        tq = effect_flights[f"symmetric:20:20@{rotor}"].torque.values.mean(axis=0)
+        x, y = xy[rotor - 1]
+        # the weak rotor must be pushed harder: roll away from it (-y), pitch towards it (+x),
+        # and yaw against the missing drag torque of its spin (-spin)
+        assert np.sign(tq[0]) == -np.sign(y) and np.sign(tq[1]) == np.sign(x), (rotor, tq)
+        assert np.sign(tq[2]) == -spin[rotor - 1], (rotor, tq)
+        assert min(abs(tq[0]), abs(tq[1])) > 0.01
+    healthy = effect_flights["none"].torque.values.mean(axis=0)
+    assert np.all(np.abs(healthy) < 0.005)
+
+
+def test_asymmetric_peak_energy_grows_with_the_tip_difference(effect_flights):
+    p = {t: acc_peak(effect_flights[t])[1] for t in ("asymmetric:0:5@1", "asymmetric:0:10@1", "asymmetric:0:15@1")}
+    assert p["asymmetric:0:5@1"] < p["asymmetric:0:10@1"] < p["asymmetric:0:15@1"], p
+    # 10/15 mm (difference 5) vibrates far less than 0/15 mm (difference 15)
+    assert acc_peak(effect_flights["asymmetric:10:15@1"])[1] < p["asymmetric:0:15@1"] / 3
+    assert p["asymmetric:0:5@1"] > 2 * acc_peak(effect_flights["none"])[1]
+
+
+def test_longitudinal_cut_lowers_the_peak_slightly_and_raises_its_energy(effect_flights):
+    f0, p0 = acc_peak(effect_flights["none"])
+    f10, p10 = acc_peak(effect_flights["longitudinal:10:10@1"])
+    f40, p40 = acc_peak(effect_flights["longitudinal:40:40@1"])
+    assert f0 - 6 < f40 < f0  # lower, but only slightly
+    assert p40 > 3 * p0 and p40 > p10
+
+
+def test_healthy_flight_hovers_at_the_hover_thrust_with_a_stable_attitude(effect_flights):
+    f = effect_flights["none"]
+    p = f.vehicle.params
+    hover = f.thrust.t < 8.0  # the first third of a 24 s flight is the hover phase
+    # thrust command that makes four healthy rotors carry 1.5 kg (linear speed-per-throttle ESC)
+    w_max = p["loaded_speed_ratio"] * p["kv_rpm_per_v"] * p["battery_v"] * 2 * math.pi / 60
+    w_idle = p["idle_speed_ratio"] * w_max
+    u_hover = (math.sqrt(p["mass_kg"] * 9.80665 / (4 * p["kt"])) - w_idle) / (w_max - w_idle)
+    assert abs(np.mean(f.thrust.values[hover]) - u_hover) < 0.03 * u_hover
+    tilt = np.degrees(np.abs(quat_to_euler(f.attitude.values[hover])[:, :2]))
+    assert tilt.max() < 3.0
+    assert np.std(f.gyro.values[f.gyro.t < 8.0], axis=0).max() < 0.2  # rad/s: calm hover
