@@ -54,9 +54,11 @@ class Dataset:
 
 
 def flight_name(flight: Flight, index: int) -> str:
-    """A flight's display name: its source path's file name, else ``flight-<index>``."""
+    """A flight's display name: its source path's file name, else ``<index>:<label>``."""
     path = flight.source.path
-    return path.replace("\\", "/").rsplit("/", 1)[-1] if path else f"flight-{index}"
+    if path:
+        return path.replace("\\", "/").rsplit("/", 1)[-1]
+    return f"{index:02d}:{flight.label}" if flight.label is not None else f"flight-{index}"
 
 
 def check_vehicles(flights: Sequence[Flight]) -> Vehicle:
@@ -83,10 +85,14 @@ def build_dataset(
 ) -> Dataset:
     """Features and labels of every window of every flight, plus augmented copies.
 
-    Each flight needs a damage label (``Flight.label``) and the config's signals.
+    Each flight needs a damage label (``Flight.label``) and the config's signals. A damaged
+    flight's copy onto a rotor is skipped when the set already holds a recorded flight with
+    that damage on that rotor (a campaign flown on every rotor needs no augmentation);
+    healthy flights are always copied.
     """
     vehicle = check_vehicles(flights)
     names = tuple(flight_name(f, i) for i, f in enumerate(flights))
+    recorded = {str(f.label) for f in flights if f.label is not None}
     parts: dict[str, list[np.ndarray]] = {k: [] for k in ("features", "t_end", "family", "rotor", "sum", "diff", "flight", "copy")}
     for i, fl in enumerate(flights):
         if fl.label is None:
@@ -97,6 +103,8 @@ def build_dataset(
         matrix, t = config.signal_matrix(fl)
         t_end = window_times(t, config.window, config.stride)
         for k, (m, label) in enumerate(augment(matrix, config.signals, vehicle, fl.label, augmentation)):
+            if k and label.damaged and str(label) in recorded:
+                continue
             f = config.extract(sliding_windows(m, config.window, config.stride))
             n = f.shape[0]
             parts["features"].append(f)

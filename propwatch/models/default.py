@@ -1,0 +1,85 @@
+"""The built-in model: trained once on a small simulated F450 campaign, then cached on disk.
+
+The cache folder is ``$PROPWATCH_CACHE`` when set, else ``~/.cache/propwatch``; the model is
+``default-f450-<key>.pwm`` there, where ``<key>`` changes with the model format version, the
+propwatch version and the training recipe, so an upgrade retrains instead of loading a stale
+file. Delete the file (or the folder) to force retraining. Within a process the model is
+also kept in memory after the first call.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+from propwatch import __version__
+from propwatch.errors import ModelError
+from propwatch.models.cascade import Cascade
+from propwatch.models.features import FeatureConfig
+from propwatch.models.modelfile import FORMAT_VERSION, load_model, save_model
+
+log = logging.getLogger(__name__)
+
+CACHE_ENV = "PROPWATCH_CACHE"
+#: The default model's training recipe: the paper's 18 propellers on rotor 1, 60 s flights,
+#: symmetry augmentation to the other rotors, the fast extractor on all signals.
+RECIPE = {"campaign": "paper", "rotors": "1", "vehicle": "f450", "duration": 60.0, "seed": 0, "augment": "symmetry"}
+
+#: progress(stage, fraction): stage "simulate" or "train", fraction 0..1.
+StageProgress = Callable[[str, float], None]
+
+_memory: dict[Path, Cascade] = {}
+
+
+def cache_dir() -> Path:
+    """``$PROPWATCH_CACHE`` or ``~/.cache/propwatch`` (not created here)."""
+    env = os.environ.get(CACHE_ENV)
+    return Path(env).expanduser() if env else Path.home() / ".cache" / "propwatch"
+
+
+def default_model_path() -> Path:
+    """Where the default model is cached (it may not exist yet)."""
+    key = json.dumps({"recipe": RECIPE, "format": FORMAT_VERSION, "propwatch": __version__}, sort_keys=True)
+    return cache_dir() / f"default-f450-{hashlib.sha256(key.encode()).hexdigest()[:12]}.pwm"
+
+
+def train_default(progress: StageProgress | None = None) -> Cascade:
+    """Simulate the recipe's campaign and train a cascade on it (about a minute on 2 cores)."""
+    from propwatch.sim import campaign
+
+    flights = campaign(
+        RECIPE["campaign"],
+        rotors=RECIPE["rotors"],
+        vehicle=RECIPE["vehicle"],
+        duration=RECIPE["duration"],
+        seed=RECIPE["seed"],
+        progress=(lambda f: progress("simulate", f)) if progress else None,
+    )
+    cascade = Cascade(FeatureConfig(), augment=RECIPE["augment"], seed=RECIPE["seed"])
+    return cascade.fit(flights, progress=(lambda d, n, _: progress("train", d / n)) if progress else None)
+
+
+def default_model(progress: StageProgress | None = None) -> Cascade:
+    """The built-in F450 model: from memory, else the cache file, else trained and cached."""
+    path = default_model_path()
+    if path in _memory:
+        return _memory[path]
+    model = None
+    if path.is_file():
+        try:
+            model = load_model(path)
+        except ModelError as exc:
+            log.warning("cached default model %s is unusable (%s); retraining", path, exc)
+    if model is None:
+        log.info("training the default model (cached at %s)", path)
+        model = train_default(progress)
+        try:
+            save_model(model, path)
+        except OSError as exc:
+            log.warning("could not cache the default model at %s: %s", path, exc)
+    _memory[path] = model
+    return model

@@ -1,0 +1,243 @@
+"""Evaluation: the paper's tables as one JSON-ready report, and leave-one-group-out.
+
+Report keys (used by automated checks): ``windows``; ``type.accuracy``, ``type.labels``,
+``type.confusion`` (rows true, columns predicted, window counts), ``type.per_flight[]``
+(``flight``, ``true``, ``fractions``); ``rotor.accuracy``, ``rotor.confusion`` (over windows of
+damaged flights, null when there are none); ``estimate.mae_sum_mm``, ``estimate.mae_diff_mm``
+(over windows of damaged flights with cuts in mm where the cascade gave an estimate),
+``estimate.per_flight[]`` (``flight``, ``true_sum``, ``mean_sum``, ``std_sum``, ``true_diff``,
+``mean_diff``, ``std_diff``). Numbers that do not exist (no windows) are null.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from propwatch.errors import InvalidValueError
+from propwatch.flight import Flight
+from propwatch.labels import FAMILIES, DamageLabel
+from propwatch.models.cascade import Cascade, Predictions
+from propwatch.models.dataset import flight_name
+
+#: progress(done, total, description)
+Progress = Callable[[int, int, str], None]
+
+
+def _num(x: float) -> float | None:
+    return None if x is None or not math.isfinite(float(x)) else float(x)
+
+
+def predict_all(
+    cascade: Cascade, flights: Sequence[Flight], progress: Progress | None = None
+) -> list[Predictions]:
+    """Predictions for each flight (every flight needs a label for evaluation)."""
+    out = []
+    for i, f in enumerate(flights):
+        if f.label is None:
+            raise InvalidValueError(
+                f"flight {flight_name(f, i)} has no damage label; evaluation needs labelled flights"
+            )
+        out.append(cascade.predict(f))
+        if progress is not None:
+            progress(i + 1, len(flights), flight_name(f, i))
+    return out
+
+
+def report(
+    predictions: Sequence[Predictions], labels: Sequence[DamageLabel], names: Sequence[str], n_rotors: int
+) -> dict[str, Any]:
+    """The evaluation report of per-flight predictions against their labels."""
+    n_f = len(FAMILIES)
+    conf = np.zeros((n_f, n_f), dtype=np.int64)
+    rconf = np.zeros((n_rotors, n_rotors), dtype=np.int64)
+    per_type, per_est = [], []
+    err_sum: list[np.ndarray] = []
+    err_diff: list[np.ndarray] = []
+    for p, lab, name in zip(predictions, labels, names):
+        true_f = FAMILIES.index(lab.family)
+        fam = p.family
+        np.add.at(conf, (np.full(len(p), true_f), fam), 1)
+        counts = np.bincount(fam, minlength=n_f)
+        per_type.append(
+            {
+                "flight": name,
+                "true": lab.family,
+                "label": str(lab),
+                "windows": len(p),
+                "fractions": {f: _num(counts[i] / max(len(p), 1)) for i, f in enumerate(FAMILIES)},
+            }
+        )
+        if lab.damaged and lab.rotor is not None and lab.rotor <= n_rotors:
+            np.add.at(rconf, (np.full(len(p), lab.rotor - 1), p.rotor - 1), 1)
+        if lab.damaged and lab.cut_sum_mm is not None:
+            s, d = p.cut_sum_mm, p.cut_diff_mm
+            fs, fd = s[np.isfinite(s)], d[np.isfinite(d)]
+            err_sum.append(fs - lab.cut_sum_mm)
+            err_diff.append(fd - lab.cut_diff_mm)
+            per_est.append(
+                {
+                    "flight": name,
+                    "label": str(lab),
+                    "windows": int(fs.size),
+                    "true_sum": lab.cut_sum_mm,
+                    "mean_sum": _num(fs.mean()) if fs.size else None,
+                    "std_sum": _num(fs.std()) if fs.size else None,
+                    "error_sum": _num(fs.mean() - lab.cut_sum_mm) if fs.size else None,
+                    "true_diff": lab.cut_diff_mm,
+                    "mean_diff": _num(fd.mean()) if fd.size else None,
+                    "std_diff": _num(fd.std()) if fd.size else None,
+                    "error_diff": _num(fd.mean() - lab.cut_diff_mm) if fd.size else None,
+                }
+            )
+    total = int(conf.sum())
+    es = np.concatenate(err_sum) if err_sum else np.empty(0)
+    ed = np.concatenate(err_diff) if err_diff else np.empty(0)
+    r_total = int(rconf.sum())
+    return {
+        "windows": total,
+        "flights": len(names),
+        "type": {
+            "accuracy": _num(np.trace(conf) / total) if total else None,
+            "labels": list(FAMILIES),
+            "confusion": conf.tolist(),
+            "per_flight": per_type,
+        },
+        "rotor": {
+            "accuracy": _num(np.trace(rconf) / r_total) if r_total else None,
+            "labels": [f"M{i + 1}" for i in range(n_rotors)],
+            "confusion": rconf.tolist() if r_total else None,
+        },
+        "estimate": {
+            "mae_sum_mm": _num(np.abs(es).mean()) if es.size else None,
+            "mae_diff_mm": _num(np.abs(ed).mean()) if ed.size else None,
+            "mse_sum_mm2": _num((es**2).mean()) if es.size else None,
+            "mse_diff_mm2": _num((ed**2).mean()) if ed.size else None,
+            "per_flight": per_est,
+        },
+    }
+
+
+def evaluate(cascade: Cascade, flights: Sequence[Flight], progress: Progress | None = None) -> dict[str, Any]:
+    """Predict every flight and build the report."""
+    preds = predict_all(cascade, flights, progress)
+    names = [flight_name(f, i) for i, f in enumerate(flights)]
+    return report(preds, [f.label for f in flights], names, cascade.vehicle.n_rotors)  # type: ignore[misc]
+
+
+_GROUP = re.compile(r"^(?:(?P<type>[a-z]+):)?(?P<c1>[0-9.]+)-(?P<c2>[0-9.]+)$")
+
+
+def parse_group(text: str) -> tuple[str | None, tuple[float, float]]:
+    """``20-20`` or ``symmetric:20-20`` -> (type or None, (20.0, 20.0))."""
+    m = _GROUP.match(text.strip().lower())
+    if not m:
+        raise InvalidValueError(f"bad leave-one-out group {text!r}: expected CUT1-CUT2 such as 20-20 (or TYPE:20-20)")
+    return m["type"], (float(m["c1"]), float(m["c2"]))
+
+
+def in_group(label: DamageLabel | None, group: tuple[str | None, tuple[float, float]]) -> bool:
+    kind, cut = group
+    if label is None or label.cut_mm is None or (kind is not None and label.type != kind):
+        return False
+    return sorted(label.cut_mm) == sorted(cut)
+
+
+def leave_one_group_out(
+    template: Cascade, flights: Sequence[Flight], group: str, progress: Progress | None = None
+) -> dict[str, Any]:
+    """Retrain ``template``'s configuration without the flights of one damage and estimate it.
+
+    As in the paper's baseline comparison, the left-out flights' windows all go through the
+    estimator of their damage family (whatever the type stage says); the report gives the
+    mean sum and difference and the implied tips d1 >= d2 with their errors.
+    """
+    g = parse_group(group)
+    out_f = [f for f in flights if in_group(f.label, g)]
+    train = [f for f in flights if not in_group(f.label, g)]
+    if not out_f:
+        raise InvalidValueError(f"no flight has damage {group}; nothing to leave out")
+    family = out_f[0].label.family  # type: ignore[union-attr]
+    params = template.params()
+    cascade = Cascade(
+        template.feature_config,
+        augment=params["augment"],
+        seed=params["seed"],
+        epochs=params["epochs"],
+        max_per_class=params["max_per_class"],
+        max_per_cut=params["max_per_cut"],
+        val_fraction=params["val_fraction"],
+        hidden=tuple(params["hidden"]),
+    ).fit(train, progress)
+    if family not in cascade.estimators_:
+        raise InvalidValueError(f"without {group} the training flights have no {family} damage to learn sizes from")
+    est = cascade.estimators_[family]
+    sums, diffs, fam_counts = [], [], np.zeros(len(FAMILIES))
+    for f in out_f:
+        p = cascade.predict(f)
+        e = np.maximum(est.predict(p.features), 0.0)
+        sums.append(e[:, 0])
+        if e.shape[1] > 1:
+            diffs.append(np.minimum(e[:, 1], e[:, 0]))
+        fam_counts += np.bincount(p.family, minlength=len(FAMILIES))
+    s = np.concatenate(sums)
+    d = np.concatenate(diffs) if diffs else np.zeros_like(s)
+    true = out_f[0].label
+    c_hi, c_lo = max(true.cut_mm), min(true.cut_mm)  # type: ignore[arg-type,union-attr]
+    ms, md = float(s.mean()), float(d.mean())
+    d1, d2 = (ms + md) / 2, (ms - md) / 2
+    return {
+        "group": group,
+        "family": family,
+        "flights": len(out_f),
+        "train_flights": len(train),
+        "windows": int(s.size),
+        "true_sum": c_hi + c_lo,
+        "true_diff": c_hi - c_lo,
+        "mean_sum": ms,
+        "std_sum": float(s.std()),
+        "mean_diff": md if diffs else None,
+        "std_diff": float(d.std()) if diffs else None,
+        "d1": d1,
+        "d2": d2,
+        "error_d1": d1 - c_hi,
+        "error_d2": d2 - c_lo,
+        "type_fractions": {f: float(fam_counts[i] / fam_counts.sum()) for i, f in enumerate(FAMILIES)},
+    }
+
+
+def time_split(flights: Sequence[Flight], fraction: float) -> tuple[list[Flight], list[Flight]]:
+    """Each flight cut at ``fraction`` of its duration: (first parts, last parts)."""
+    if not 0 < fraction < 1:
+        raise InvalidValueError(f"split fraction must be in (0, 1), got {fraction}")
+    first, last = [], []
+    for i, f in enumerate(flights):
+        cut = f.t_start + fraction * f.duration
+        name = f.source.path or flight_name(f, i)
+        first.append(replace(f.slice(f.t_start, cut), source=replace(f.source, path=f"{name}[:{fraction:g}]")))
+        last.append(replace(f.slice(cut, f.t_end + 1.0), source=replace(f.source, path=f"{name}[{fraction:g}:]")))
+    return first, last
+
+
+def write_report(rep: dict[str, Any], path: str | Path) -> Path:
+    """Write a report as JSON (temporary file, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(rep, fh, indent=1)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
