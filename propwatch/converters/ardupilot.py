@@ -17,7 +17,7 @@ from propwatch.converters import attitude
 from propwatch.converters.common import parse_channels, parse_pwm_range, pwm_to_unit
 from propwatch.errors import MissingSignalError
 
-Table = Mapping[str, np.ndarray]
+Columns = Mapping[str, np.ndarray]
 
 #: Parameters kept in the flight's metadata (filters shape the spectrum; frame sets numbering).
 PARAM_PREFIXES = ("INS_GYRO_FILTER", "INS_ACCEL_FILTER", "INS_HNTCH_", "INS_LOG_", "FRAME", "SCHED_LOOP_RATE", "LOG_BITMASK")
@@ -34,7 +34,7 @@ def default_vehicle(params: Mapping[str, float], n_motors: int | None = None) ->
     return "px4-quad-x"
 
 
-def imu_rows(table: Table, source: str) -> np.ndarray:
+def imu_rows(table: Columns, source: str) -> np.ndarray:
     """Row mask of the first IMU instance (``I`` == 0 where the column exists)."""
     missing = [c for c in ("TimeUS", *IMU_COLUMNS) if c not in table]
     if missing:
@@ -45,7 +45,7 @@ def imu_rows(table: Table, source: str) -> np.ndarray:
 
 
 def streams(
-    tables: Mapping[str, Table],
+    tables: Mapping[str, Columns],
     source: str,
     *,
     n_rotors: int,
