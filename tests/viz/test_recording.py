@@ -102,6 +102,7 @@ def test_located_rotor_is_labelled_when_damage_is_likely(rrd, replayed):
     labels = rrd[ent.ROTORS].column("Cylinders3D:labels")[1:]
     rings = rrd[ent.LOCATED].column("LineStrips3D:strips")
     assert any(1 - line["type_probs"]["none"] > 0.5 for line in lines), "fixture should look damaged"
+    assert any(1 - line["type_probs"]["none"] <= 0.5 for line in lines), "and healthy somewhere"
     for line, names, ring in zip(lines, labels, rings):
         damaged = 1 - line["type_probs"]["none"] > 0.5
         best = int(np.argmax(line["rotor_probs"]))

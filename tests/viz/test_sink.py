@@ -1,0 +1,79 @@
+"""RerunSink and FlightRecording failure paths: nothing partial is ever left behind."""
+
+from __future__ import annotations
+
+import pytest
+
+from propwatch.errors import InvalidValueError
+from propwatch.viz import FlightRecording, RerunSink
+
+from .conftest import tone_flight
+
+
+class Boom(Exception):
+    pass
+
+
+class FailingSink:
+    """Raises on the n-th estimate."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+
+    def open(self, flight, model) -> None:
+        pass
+
+    def estimate(self, e) -> None:
+        if e.index == self.n:
+            raise Boom("sink failed")
+
+    def event(self, e) -> None:
+        pass
+
+    def close(self, summary) -> None:
+        pass
+
+
+def test_a_failed_replay_leaves_no_rrd_and_no_temporary_file(tmp_path, stub_model):
+    from propwatch.replay.engine import Replayer
+
+    out = tmp_path / "x.rrd"
+    flight = tone_flight("none", duration=4.0)
+    with pytest.raises(Boom):
+        Replayer(flight, stub_model, speed="max", sinks=[RerunSink(out), FailingSink(3)]).run()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_missing_output_folder_is_one_clear_error(tmp_path, stub_model):
+    sink = RerunSink(tmp_path / "nope" / "x.rrd")
+    with pytest.raises(InvalidValueError, match="folder .*nope does not exist"):
+        sink.open(tone_flight("none", duration=2.0), stub_model)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_recording_needs_somewhere_to_go():
+    with pytest.raises(InvalidValueError, match="file path or live"):
+        FlightRecording()
+
+
+def test_finish_before_start_is_an_error(tmp_path):
+    with pytest.raises(Exception, match="not started"):
+        FlightRecording(tmp_path / "x.rrd").finish()
+
+
+def test_a_flight_alone_records_signals_and_vehicle_without_estimate_views(tmp_path):
+    from propwatch.viz import entities as ent
+
+    from .rrd import blueprint_texts, read
+
+    out = tmp_path / "f.rrd"
+    flight = tone_flight("none", duration=3.0, motors=False)
+    rec = FlightRecording(out)
+    rec.start(flight)
+    assert rec.finish() == out
+    got = read(out)
+    assert ent.signal_entity("acc") in got and ent.VEHICLE in got and ent.ROTORS in got
+    assert ent.signal_entity("motors") not in got and ent.TYPE_PROBS not in got
+    assert len(got[ent.signal_entity("gyro")].t) == len(flight.gyro)
+    texts = blueprint_texts(out)
+    assert "Gyroscope (rad/s)" in texts and "Damage type probability" not in texts
