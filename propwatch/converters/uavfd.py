@@ -82,6 +82,8 @@ def _mat_tables(p: Path) -> dict[str, dict[str, np.ndarray]]:
         if f"{name}_label" not in mat:
             raise MissingSignalError(f"{p}: matrix {name} has no {name}_label cell array of column names")
         cols = _names(mat[f"{name}_label"])
+        if cols is None:
+            raise CorruptFileError(f"{p}: {name}_label is not a cell array of column-name strings")
         data = np.atleast_2d(np.asarray(mat[name], dtype=np.float64))
         if data.shape[1] != len(cols):
             raise CorruptFileError(f"{p}: {name} has {data.shape[1]} columns but {name}_label names {len(cols)}")
@@ -92,15 +94,17 @@ def _mat_tables(p: Path) -> dict[str, dict[str, np.ndarray]]:
     return tables
 
 
-def _names(cell: np.ndarray) -> list[str]:
-    """Column names from a MATLAB cell array of strings as loadmat returns it."""
+def _names(cell: np.ndarray) -> list[str] | None:
+    """Column names from a MATLAB cell array of strings as loadmat returns it (None if not strings)."""
     out = []
     for item in np.ravel(cell):
         while isinstance(item, np.ndarray):
             if item.size != 1 and item.dtype.kind != "U":
-                raise CorruptFileError(f"column-name cell holds a non-string {item!r}")
+                return None
             item = item.item() if item.size == 1 else "".join(item.ravel())
-        out.append(str(item).strip())
+        if not isinstance(item, str):
+            return None
+        out.append(item.strip())
     return out
 
 

@@ -75,17 +75,17 @@ def read(
     start = int(ulog.start_timestamp)
     t_imu = _seconds(sc["timestamp"], start)
     streams: dict[str, tuple[np.ndarray, np.ndarray]] = {
-        "acc": (t_imu, _cols(sc, "accelerometer_m_s2", 3)),
-        "gyro": (t_imu, _cols(sc, "gyro_rad", 3)),
+        "acc": (t_imu, _cols(sc, "accelerometer_m_s2", 3, f"{p}: sensor_combined")),
+        "gyro": (t_imu, _cols(sc, "gyro_rad", 3, f"{p}: sensor_combined")),
     }
     topics = {"acc": "sensor_combined", "gyro": "sensor_combined"}
     if "vehicle_torque_setpoint" in data:
         d = data["vehicle_torque_setpoint"]
-        streams["torque"] = (_seconds(d["timestamp"], start), _cols(d, "xyz", 3))
+        streams["torque"] = (_seconds(d["timestamp"], start), _cols(d, "xyz", 3, f"{p}: vehicle_torque_setpoint"))
         topics["torque"] = "vehicle_torque_setpoint"
     elif "actuator_controls_0" in data:
         d = data["actuator_controls_0"]
-        streams["torque"] = (_seconds(d["timestamp"], start), _cols(d, "control", 3))
+        streams["torque"] = (_seconds(d["timestamp"], start), _cols(d, "control", 3, f"{p}: actuator_controls_0"))
         topics["torque"] = "actuator_controls_0"
     if "vehicle_thrust_setpoint" in data:
         d = data["vehicle_thrust_setpoint"]
@@ -97,7 +97,7 @@ def read(
         topics["thrust"] = "actuator_controls_0"
     if "vehicle_attitude" in data:
         d = data["vehicle_attitude"]
-        streams["attitude"] = (_seconds(d["timestamp"], start), _cols(d, "q", 4))
+        streams["attitude"] = (_seconds(d["timestamp"], start), _cols(d, "q", 4, f"{p}: vehicle_attitude"))
         topics["attitude"] = "vehicle_attitude"
     motors = _motors(data, pwm_range, start)
     if motors is not None:
@@ -159,11 +159,11 @@ def _seconds(ts: np.ndarray, start_us: int) -> np.ndarray:
     return (ts.astype(np.int64) - np.int64(start_us)) / 1e6
 
 
-def _cols(d: dict[str, np.ndarray], field: str, n: int) -> np.ndarray:
+def _cols(d: dict[str, np.ndarray], field: str, n: int, where: str) -> np.ndarray:
     try:
         return np.column_stack([d[f"{field}[{i}]"] for i in range(n)]).astype(np.float64)
     except KeyError as exc:
-        raise CorruptFileError(f"topic field {exc} missing: not the PX4 message layout propwatch knows") from exc
+        raise MissingSignalError(f"{where} lacks field {exc}: not a PX4 message layout propwatch knows") from exc
 
 
 def _motors(

@@ -110,3 +110,25 @@ def test_low_rate_log_converts_with_warnings_on_stderr(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "warning: IMU logged at 23.6 Hz: too low for spectral analysis" in r.stderr
     assert any("too low for spectral analysis" in w for w in read_flight(out).warnings)
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "fragment"),
+    [
+        ("empty.bag", b"", "empty"),
+        ("head.bag", b"#ROSBAG V2.0\nE\x00\x00\x00", "cannot read the bag"),
+        ("cut.tlog", None, "MAVLink"),
+        ("head.BIN", None, "no DataFlash messages"),
+        ("FAULT_M1_5.mat", b"MATLAB 5.0 MAT-file" + b"\x00" * 150, "cannot read MATLAB"),
+        ("cut_inertial.csv", b"timestamp,accelerometer_m_s2_1,accelerometer_m_s2_2\n00:00:01.0,1", "fields, the header has 3"),
+    ],
+)
+def test_bad_input_of_each_format_one_error_line_no_output(tmp_path, name, content, fragment):
+    if content is None:
+        real = data_file("tlog/arduplane_vtol_sitl.tlog" if name.endswith("tlog") else "dataflash/arducopter_erle_7.BIN")
+        content = real.read_bytes()[:30 if name.endswith("tlog") else 300]
+    src = tmp_path / "in" / name
+    src.parent.mkdir()
+    src.write_bytes(content)
+    assert_one_error_line(propwatch("convert", src, "-o", tmp_path / "out.mcap"), fragment)
+    assert not (tmp_path / "out.mcap").exists() and not list(tmp_path.glob("*.tmp*"))
