@@ -328,3 +328,141 @@ def simulate(
 def _label_slug(label: object) -> str:
     """A file-name-safe form of a damage label: asymmetric:0:15@1 -> asymmetric_0_15_r1."""
     return str(label).replace("@", "_r").replace(":", "_").replace(".", "p")
+
+
+# ---- train / evaluate ---------------------------------------------------------------------
+def _read_flights(data: list[str], what: str) -> list:  # noqa: ANN202 - list[Flight] (lazy import)
+    """Every flight under DATA (files, or folders searched recursively), with a progress bar."""
+    from pathlib import Path
+
+    from rich.progress import Progress
+
+    from propwatch.converters import read_log
+    from propwatch.converters.batch import find_logs
+    from propwatch.errors import InputNotFoundError
+
+    files: list[Path] = []
+    for item in data:
+        p = Path(item)
+        if not p.exists():
+            raise InputNotFoundError(f"{what} data not found: {p}")
+        found = find_logs(p) if p.is_dir() and not (p / "metadata.yaml").is_file() else [p]
+        if not found:
+            raise InputNotFoundError(f"no flight files found under {p}")
+        files.extend(found)
+    flights = []
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task(f"reading {len(files)} flights", total=len(files))
+        for f in files:
+            flights.append(read_log(f))
+            bar.advance(task)
+    return flights
+
+
+def _stage_bar(bar, description: str):  # noqa: ANN001, ANN202 - rich Progress -> progress callback
+    task = bar.add_task(description, total=1.0)
+    return lambda done, total, _name: bar.update(task, completed=done / max(total, 1))
+
+
+@app.command()
+def train(
+    data: Annotated[list[str], typer.Argument(help="Labelled flight files or folders (labels from the files' metadata).")],
+    output: Annotated[str, typer.Option("--output", "-o", help="Model file to write (e.g. model.pwm).")],
+    signals: Annotated[str, typer.Option("--signals", help="Comma-separated subset of acc,gyro,torque,thrust.")] = "acc,gyro,torque,thrust",
+    extractor: Annotated[str, typer.Option("--extractor", help="Feature extractor: fast or reference.")] = "fast",
+    augment: Annotated[str, typer.Option("--augment", help="Copy damage to other rotors: symmetry, rotation or none.")] = "symmetry",
+    seed: Annotated[int, typer.Option("--seed", help="Random seed (same data and seed, same model).")] = 0,
+    epochs: Annotated[int, typer.Option("--epochs", help="MLP training epochs (the paper: 200).")] = 200,
+) -> None:
+    """Train the detection cascade on labelled flights and write a model file."""
+    from rich.progress import Progress
+    from rich.table import Table
+
+    from propwatch.models.cascade import Cascade
+    from propwatch.models.features import FeatureConfig
+    from propwatch.models.modelfile import save_model
+
+    config = FeatureConfig(extractor, signals=tuple(s.strip() for s in signals.split(",") if s.strip()))
+    cascade = Cascade(config, augment=augment, seed=seed, epochs=epochs)  # validates before reading data
+    flights = _read_flights(data, "training")
+    with Progress(console=err_console, transient=True) as bar:
+        cascade.fit(flights, progress=_stage_bar(bar, "features"))
+    path = save_model(cascade, output)
+    s = cascade.summary_
+    console.print(f"trained on {s['flights']} flights, {s['windows']} windows ({config.extractor} features, {','.join(config.signals)}, augment {augment})")
+    table = Table("stage", "samples", "detail")
+    table.add_row("damage type", str(s["type_samples"]), ", ".join(s["families"]))
+    for fam, r in s["rotor"].items():
+        table.add_row(f"rotor ({fam})", str(r["samples"]), "rotors " + ",".join(map(str, r["rotors"])))
+    for fam, e in s["estimators"].items():
+        table.add_row(
+            f"size ({fam})", str(e["n_train"]), f"val MSE {e['val_mse_mm2']:.2f} mm², best epoch {e['best_epoch']}/{e['epochs']}"
+        )
+    console.print(table)
+    if s["missing_families"]:
+        console.print(f"no training data for: {', '.join(s['missing_families'])} (the model never predicts them)")
+    console.print(f"model written to {path}", markup=False, highlight=False, soft_wrap=True)
+
+
+@app.command()
+def evaluate(
+    model: Annotated[str, typer.Argument(help="Model file from `propwatch train`.")],
+    data: Annotated[list[str], typer.Argument(help="Labelled flight files or folders to evaluate on.")],
+    json_out: Annotated[str | None, typer.Option("--json", help="Write the report as JSON to this file.")] = None,
+    logo: Annotated[
+        str | None, typer.Option("--logo", help="Leave-one-group-out: retrain without this damage (e.g. 20-20) and estimate it.")
+    ] = None,
+) -> None:
+    """Evaluate a model on labelled flights: the paper's tables, optionally leave-one-group-out."""
+    from rich.progress import Progress
+    from rich.table import Table
+
+    from propwatch.models.evaluate import evaluate as run_evaluate, leave_one_group_out, parse_group, write_report
+    from propwatch.models.modelfile import load_model
+
+    cascade = load_model(model)
+    if logo is not None:
+        parse_group(logo)
+    flights = _read_flights(data, "evaluation")
+    with Progress(console=err_console, transient=True) as bar:
+        rep = run_evaluate(cascade, flights, progress=_stage_bar(bar, "predicting"))
+        if logo is not None:
+            rep["logo"] = leave_one_group_out(cascade, flights, logo, progress=_stage_bar(bar, f"retraining without {logo}"))
+    pct = lambda v: "-" if v is None else f"{100 * v:.1f}"  # noqa: E731
+    num = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
+    t = rep["type"]
+    table = Table("flight", "label", *[f"{f} %" for f in t["labels"]], title="damage type per flight")
+    for r in t["per_flight"]:
+        table.add_row(r["flight"], r["label"], *[pct(r["fractions"][f]) for f in t["labels"]])
+    console.print(table)
+    console.print(f"damage-type accuracy: {pct(t['accuracy'])} % of {rep['windows']} windows")
+    r = rep["rotor"]
+    if r["confusion"] is not None:
+        table = Table("true \\ predicted", *r["labels"], title="rotor localisation (% of each true rotor's windows)")
+        for name, row in zip(r["labels"], r["confusion"]):
+            total = max(sum(row), 1)
+            table.add_row(name, *[f"{100 * c / total:.1f}" for c in row])
+        console.print(table)
+        console.print(f"rotor accuracy: {pct(r['accuracy'])} %")
+    e = rep["estimate"]
+    if e["per_flight"]:
+        table = Table("flight", "label", "sum", "error", "std", "diff", "error", "std", title="cut estimates (mm)")
+        for p in e["per_flight"]:
+            table.add_row(
+                p["flight"], p["label"], num(p["mean_sum"]), num(p["error_sum"]), num(p["std_sum"]),
+                num(p["mean_diff"]), num(p["error_diff"]), num(p["std_diff"]),
+            )
+        console.print(table)
+        console.print(
+            f"MAE sum {num(e['mae_sum_mm'])} mm, diff {num(e['mae_diff_mm'])} mm; "
+            f"MSE sum {num(e['mse_sum_mm2'])} mm², diff {num(e['mse_diff_mm2'])} mm²"
+        )
+    if "logo" in rep:
+        g = rep["logo"]
+        console.print(
+            f"leave-one-out {g['group']}: sum {num(g['mean_sum'])} mm, diff {num(g['mean_diff'])} mm -> "
+            f"tips {num(g['d1'])} / {num(g['d2'])} mm (errors {num(g['error_d1'])} / {num(g['error_d2'])} mm)"
+        )
+    if json_out:
+        write_report(rep, json_out)
+        console.print(f"report written to {json_out}", markup=False, highlight=False, soft_wrap=True)

@@ -1,0 +1,102 @@
+"""`propwatch train` and `propwatch evaluate` on small synthetic flight files."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from propwatch import cli
+from propwatch.flightfile import write_flight
+
+REPORT_KEYS = {"windows", "type", "rotor", "estimate"}
+
+
+def run_cli(capsys, monkeypatch, *args: str | Path) -> tuple[int, str, str]:
+    """The real entry point (cli.run) in-process: (exit code, stdout, stderr)."""
+    monkeypatch.setattr(sys, "argv", ["propwatch", *map(str, args)])
+    code = 0
+    try:
+        cli.run()
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def one_error(err: str, *fragments: str) -> None:
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    for f in fragments:
+        assert f in lines[0], (f, lines[0])
+
+
+@pytest.fixture(scope="module")
+def data_dir(synth, tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("flights")
+    labels = ["none", "none", "symmetric:20:20@1", "symmetric:30:30@2", "asymmetric:0:10@3", "asymmetric:10:20@4"]
+    for i, lab in enumerate(labels):
+        write_flight(synth(lab, seed=i, duration=6.0), d / f"f{i}.mcap")
+    return d
+
+
+def test_train_then_evaluate_with_json_and_logo(capsys, monkeypatch, data_dir, tmp_path) -> None:
+    model = tmp_path / "m.pwm"
+    code, out, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "5", "--seed", "1")
+    assert code == 0, err
+    assert model.is_file() and "trained on 6 flights" in out and "longitudinal" in out  # missing family named
+    report = tmp_path / "r.json"
+    code, out, err = run_cli(capsys, monkeypatch, "evaluate", model, data_dir, "--json", report, "--logo", "20-20")
+    assert code == 0, err
+    rep = json.loads(report.read_text())
+    assert REPORT_KEYS <= set(rep)
+    assert rep["windows"] == sum(r["windows"] for r in rep["type"]["per_flight"])
+    assert rep["type"]["labels"] == ["none", "sym_asym", "longitudinal"]
+    assert len(rep["type"]["confusion"]) == 3 and {"flight", "true", "fractions"} <= set(rep["type"]["per_flight"][0])
+    assert 0 <= rep["type"]["accuracy"] <= 1 and 0 <= rep["rotor"]["accuracy"] <= 1
+    assert len(rep["rotor"]["confusion"]) == 4
+    assert rep["estimate"]["mae_sum_mm"] >= 0
+    keys = {"flight", "true_sum", "mean_sum", "std_sum", "true_diff", "mean_diff", "std_diff"}
+    assert keys <= set(rep["estimate"]["per_flight"][0])
+    assert len(rep["estimate"]["per_flight"]) == 4  # the damaged flights
+    assert rep["logo"]["group"] == "20-20" and rep["logo"]["flights"] == 1 and rep["logo"]["true_sum"] == 40
+    assert "damage type per flight" in out and "leave-one-out 20-20" in out
+
+
+def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
+    healthy = tmp_path / "healthy"
+    healthy.mkdir()
+    write_flight(synth("none", seed=5, duration=4.0), healthy / "a.mcap")
+    code, _, err = run_cli(capsys, monkeypatch, "train", healthy, "-o", tmp_path / "m.pwm", "--epochs", "1")
+    assert code == 2
+    one_error(err, "only 'none'")
+    assert not (tmp_path / "m.pwm").exists()
+    code, _, err = run_cli(capsys, monkeypatch, "train", tmp_path / "absent", "-o", tmp_path / "m.pwm")
+    assert code == 2
+    one_error(err, "absent")
+    code, _, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", tmp_path / "m.pwm", "--signals", "acc,baro")
+    assert code == 2
+    one_error(err, "baro")
+    no_torque = tmp_path / "nt"
+    no_torque.mkdir()
+    f = dataclasses.replace(synth("none", seed=5, duration=4.0), torque=None)
+    write_flight(f, no_torque / "a.mcap")
+    write_flight(synth("symmetric:20:20@1", seed=6, duration=4.0), no_torque / "b.mcap")
+    code, _, err = run_cli(capsys, monkeypatch, "train", no_torque, "-o", tmp_path / "m.pwm", "--epochs", "1")
+    assert code == 2
+    one_error(err, "torque")
+
+
+def test_evaluate_errors(capsys, monkeypatch, data_dir, tmp_path) -> None:
+    bad = tmp_path / "bad.pwm"
+    bad.write_bytes(b"PK\x03\x04 truncated")
+    code, _, err = run_cli(capsys, monkeypatch, "evaluate", bad, data_dir, "--json", tmp_path / "r.json")
+    assert code == 2
+    one_error(err, "bad.pwm")
+    assert not (tmp_path / "r.json").exists()
+    code, _, err = run_cli(capsys, monkeypatch, "evaluate", tmp_path / "none.pwm", data_dir)
+    assert code == 2
+    one_error(err, "none.pwm")
