@@ -267,8 +267,6 @@ def convert(
 
 def _shown(path: object) -> str:
     """A path relative to the working directory when it lies below it."""
-    import os
-
     text = str(path)
     rel = os.path.relpath(text)
     return text if rel.startswith("..") else rel
@@ -466,3 +464,57 @@ def evaluate(
     if json_out:
         write_report(rep, json_out)
         console.print(f"report written to {json_out}", markup=False, highlight=False, soft_wrap=True)
+
+
+# ---- view ---------------------------------------------------------------------------------
+@app.command()
+def view(
+    file: Annotated[str, typer.Argument(help="A Rerun recording (.rrd) or any flight file propwatch reads.")],
+    web: Annotated[bool, typer.Option("--web", help="Serve Rerun's web viewer instead of opening a window.")] = False,
+    port: Annotated[int, typer.Option("--port", help="HTTP port of the web viewer (with --web).")] = 9090,
+) -> None:
+    """Open a recording, or a flight's raw signals and 3D vehicle, in the Rerun viewer."""
+    from propwatch.viz.viewer import view as open_view
+
+    if web:
+        err_console.print(f"serving the web viewer on http://localhost:{port} (Ctrl-C to stop)")
+    raise typer.Exit(open_view(file, web=web, port=port))
+
+
+# ---- demo ---------------------------------------------------------------------------------
+@app.command()
+def demo(
+    out: Annotated[str, typer.Option("--out", "-o", help="Rerun recording to write.")] = "demo.rrd",
+) -> None:
+    """Run the detector on built-in simulated F450 flights (no data, no network) and write a recording.
+
+    The first run trains the default model (a few minutes at most); later runs reuse it and the
+    demo flights from the cache ($PROPWATCH_CACHE or ~/.cache/propwatch; delete it to start over).
+    """
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+    from propwatch.demo import run_demo
+    from propwatch.models.default import cache_dir
+
+    titles = {
+        "simulate": "simulating the training campaign",
+        "train": "training the default model",
+        "flights": "demo flights",
+        "replay damaged": "replaying the damaged flight",
+        "replay healthy": "replaying the healthy flight",
+        "write": f"writing {out}",
+    }
+    columns = (TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=err_console, transient=False) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, fraction: float) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(titles.get(stage, stage), total=1.0)
+            bar.update(tasks[stage], completed=min(max(fraction, 0.0), 1.0))
+
+        results = run_demo(out, progress)
+    for r in results:
+        console.print(f"[bold]{r.name}[/bold] flight (truth: {r.label}): {r.summary.sentence()}", highlight=False)
+    console.print(f"recording written to {out}; open it with:  propwatch view {out}   (or: rerun {out})", markup=False, highlight=False, soft_wrap=True)
+    console.print(f"cache: {cache_dir()} (delete it to retrain and resimulate)", markup=False, highlight=False, soft_wrap=True)
