@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
 from propwatch.flight import Flight
@@ -102,9 +103,17 @@ class Replayer:
 
     def run(self) -> Summary:
         """Replay the whole range; return the summary (also given to every sink's ``close``)."""
+        # One window is a tiny problem: BLAS/OpenMP thread pools only add hand-over latency
+        # (measured 20 ms p50 with the default pools vs 0.35 ms with one thread on 2 busy cores).
+        with threadpool_limits(limits=1):
+            return self._run()
+
+    def _run(self) -> Summary:
         cfg = self.model.feature_config
         buffer = WindowBuffer(cfg.window, cfg.stride, len(cfg.channels))
         decision = DecisionLayer(self.flight.vehicle.n_rotors, self.decision_config)
+        # the feature extractor builds its filter tables on first use: not a window's latency
+        self.model.predict_windows(np.zeros((1, cfg.window, len(cfg.channels))))
         opened: list[Sink] = []
         try:
             for s in self.sinks:
