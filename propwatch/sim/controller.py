@@ -1,5 +1,8 @@
 """A PX4-like multicopter controller (v1.13 structure), vectorised over flights.
 
+Rates as in PX4: the rate loop and mixer every control step (666 Hz here), the attitude loop
+every other step, the vertical speed loop at about 100 Hz (the caller picks the divisions).
+
 - Gyro low-pass (``IMU_GYRO_CUTOFF``, second-order Butterworth) feeds the rate loop; the
   D term uses the derivative of the raw gyro low-passed at ``IMU_DGYRO_CUTOFF``, as PX4's
   ``vehicle_angular_acceleration``.
@@ -26,14 +29,16 @@ from propwatch.vehicle import Vehicle
 
 
 class Biquad:
-    """Second-order Butterworth low-pass in transposed direct form II on (B, 3) signals."""
+    """Second-order Butterworth low-passes in transposed direct form II, one cutoff per column."""
 
-    def __init__(self, cutoff_hz: float, fs: float, shape: tuple[int, ...]) -> None:
-        b, a = signal.butter(2, cutoff_hz, fs=fs)
-        self.b0, self.b1, self.b2 = (float(x) for x in b)
-        self.a1, self.a2 = float(a[1]), float(a[2])
-        self.z1 = np.zeros(shape)
-        self.z2 = np.zeros(shape)
+    def __init__(self, cutoffs_hz: list[float], fs: float, rows: int) -> None:
+        coeffs = [signal.butter(2, fc, fs=fs) for fc in cutoffs_hz]
+        b = np.array([c[0] for c in coeffs])  # (k, 3)
+        a = np.array([c[1] for c in coeffs])
+        self.b0, self.b1, self.b2 = b[:, 0], b[:, 1], b[:, 2]
+        self.a1, self.a2 = a[:, 1], a[:, 2]
+        self.z1 = np.zeros((rows, len(cutoffs_hz)))
+        self.z2 = np.zeros((rows, len(cutoffs_hz)))
 
     def reset(self, x: np.ndarray) -> None:
         """Start at steady state for input ``x``."""
@@ -63,66 +68,63 @@ class Controller:
         self.vz_p, self.vz_i = p.vz_p, p.vz_i
         self.hover = p.hover_thrust(vehicle.n_rotors)
         self.omega_idle, self.omega_span = p.omega_idle, p.omega_max - p.omega_idle
-        self.gyro_lpf = Biquad(p.gyro_cutoff_hz, fs, (b, 3))
-        self.dgyro_lpf = Biquad(p.dgyro_cutoff_hz, fs, (b, 3))
+        # One filter bank for both: columns 0-2 the gyro at IMU_GYRO_CUTOFF, 3-5 its derivative
+        # at IMU_DGYRO_CUTOFF (one call instead of two: this runs every control step).
+        self.filters = Biquad([p.gyro_cutoff_hz] * 3 + [p.dgyro_cutoff_hz] * 3, fs, b)
         self.prev_gyro = np.zeros((b, 3))
         self.integ = np.zeros((b, 3))
         self.vz_integ = np.zeros(b)
         self.saturated = np.zeros((b, 1), bool)
+        self.rate_sp = np.zeros((b, 3))
+        self.thrust = np.full(b, self.hover)
 
-    def step(
-        self,
-        gyro: np.ndarray,
-        q: np.ndarray,
-        q_sp: np.ndarray,
-        tilt_cos: np.ndarray,
-        vz: np.ndarray,
-        yaw_rate_sp: np.ndarray,
-        vz_sp: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One control cycle: returns torque (B, 3), thrust (B,) and motor outputs (B, n) in [0, 1].
-
-        np.minimum/np.maximum instead of np.clip: the same result with less call overhead on
-        these small arrays, and this runs 40 000 times per simulated minute.
-        """
-        dt = self.dt
-        rate = self.gyro_lpf(gyro)
-        accel = self.dgyro_lpf((gyro - self.prev_gyro) * (1.0 / dt))
-        self.prev_gyro = gyro
-        # Attitude loop: body-frame error of the setpoint quaternion.
+    def attitude(self, q: np.ndarray, q_sp: np.ndarray, yaw_rate_sp: np.ndarray) -> None:
+        """Attitude loop: body-frame error of the setpoint quaternion -> rate setpoint."""
         qe = quat_conj_mul(q, q_sp)
         rate_sp = np.copysign(2.0, qe[:, :1]) * qe[:, 1:] * self.att_p
         rate_sp[:, 2] += yaw_rate_sp
-        rate_sp = np.minimum(np.maximum(rate_sp, -self.rate_max), self.rate_max)
-        # Rate loop.
-        e = rate_sp - rate
-        integ = np.minimum(np.maximum(self.integ + self.rate_i_dt * e, -self.int_lim), self.int_lim)
-        self.integ = np.where(self.saturated, self.integ, integ)
-        torque = np.minimum(np.maximum(self.rate_p * e + self.integ - self.rate_d * accel, -1.0), 1.0)
-        # Vertical speed loop (NED: down is positive).
+        self.rate_sp = np.minimum(np.maximum(rate_sp, -self.rate_max), self.rate_max)
+
+    def vertical(self, tilt_cos: np.ndarray, vz: np.ndarray, vz_sp: np.ndarray, dt: float) -> None:
+        """Vertical speed loop (NED, down positive) -> tilt-compensated thrust command."""
         ev = vz_sp - vz
         self.vz_integ = np.minimum(np.maximum(self.vz_integ + (self.vz_i * dt) * ev, -0.5 * GRAVITY), 0.5 * GRAVITY)
         acc_sp = self.vz_p * ev + self.vz_integ
         thrust = self.hover * (1.0 - acc_sp * (1.0 / GRAVITY)) / np.maximum(tilt_cos, 0.5)
-        thrust = np.minimum(np.maximum(thrust, 0.05), 0.95)
+        self.thrust = np.minimum(np.maximum(thrust, 0.05), 0.95)
+
+    def rate(self, gyro: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rate loop and mixer, every control step: torque command (B, 3) and motor outputs (B, n).
+
+        np.minimum/np.maximum instead of np.clip: the same result with less call overhead on
+        these small arrays.
+        """
+        filtered = self.filters(np.concatenate([gyro, (gyro - self.prev_gyro) * (1.0 / self.dt)], axis=1))
+        self.prev_gyro = gyro
+        e = self.rate_sp - filtered[:, :3]
+        integ = np.minimum(np.maximum(self.integ + self.rate_i_dt * e, -self.int_lim), self.int_lim)
+        self.integ = np.where(self.saturated, self.integ, integ)
+        torque = self.rate_p * e + self.integ - self.rate_d * filtered[:, 3:]
+        torque = np.minimum(np.maximum(torque, -1.0), 1.0)
         # Mixer: roll and pitch, thrust shifted to keep them in range, then yaw, then clipping.
         u = torque[:, :2] @ self.mixer_rp
-        u += thrust[:, None]
+        u += self.thrust[:, None]
         hi = u.max(axis=1) - 1.0
         lo = -u.min(axis=1)
         shift = np.where(hi > 0, np.where(lo > 0, (lo - hi) * 0.5, -hi), np.maximum(lo, 0.0))
         u += shift[:, None]
         u += torque[:, 2:3] * self.mixer_yaw
         self.saturated = ((u > 1.0) | (u < 0.0)).any(axis=1, keepdims=True)
-        return torque, thrust, np.minimum(np.maximum(u, 0.0), 1.0)
+        return torque, np.minimum(np.maximum(u, 0.0), 1.0)
 
     def rotor_command(self, u: np.ndarray) -> np.ndarray:
         """Motor outputs -> commanded rotor speeds (rad/s): a linear speed-per-throttle ESC."""
         return self.omega_idle + self.omega_span * u
 
-    def start(self, gyro: np.ndarray, torque0: np.ndarray) -> None:
-        """Start in trim: filters settled on ``gyro``, integrators holding ``torque0``."""
-        self.gyro_lpf.reset(gyro)
-        self.dgyro_lpf.reset(np.zeros_like(gyro))
+    def start(self, gyro: np.ndarray, torque0: np.ndarray, thrust0: np.ndarray) -> None:
+        """Start in trim: filters settled on ``gyro``, integrators holding ``torque0`` and ``thrust0``."""
+        self.filters.reset(np.concatenate([gyro, np.zeros_like(gyro)], axis=1))
         self.prev_gyro = gyro.copy()
         self.integ = np.clip(torque0, -self.int_lim, self.int_lim)
+        self.thrust = thrust0.copy()
+        self.vz_integ = GRAVITY * (1.0 - thrust0 / self.hover)

@@ -3,8 +3,9 @@
 Body frame FRD, world frame NED, attitude quaternion ``(w, x, y, z)`` body -> NED. Rotor ``i``
 at ``(x_i, y_i)`` makes thrust ``k_T w_i^2`` along body -z and drag torque ``k_Q w_i^2`` along
 ``-spin_i z``; motors follow their command with a first-order lag. Rotor speeds, body rates and
-rotor angles advance at the internal rate (``control_step``); attitude, velocity and position at the
-controller rate (``advance``), which is ample for their bandwidth and saves Python overhead.
+rotor angles advance at the internal rate (``control_step``); the attitude at the controller rate
+(``rotate``) and the velocity at a lower rate (``translate``), which is ample for their
+bandwidth and saves Python overhead.
 """
 
 from __future__ import annotations
@@ -126,6 +127,7 @@ class Body:
         self.v = np.zeros((b, 3))
         self.wr = np.sqrt(p.weight_n / (n * kt))
         self.psi = np.zeros((b, n))
+        self.drag_body = np.zeros((b, 3))
         self._dq = np.zeros((b, 4))
         self._dq[:, 0] = 1.0
 
@@ -162,20 +164,27 @@ class Body:
         self._s1 = float(s1)
         self._beta_m = float(beta**m)
 
-    def advance(self, w_mean: np.ndarray, total_thrust: np.ndarray, wind: np.ndarray | None, dt: float) -> np.ndarray:
-        """Advance attitude and velocity by ``dt``; returns the specific force in body axes (B, 3)."""
-        rot = rotation(self.q)
-        drag = (self.v if wind is None else self.v - wind) * -self.p.drag_coeff_n_s_m  # NED
-        sf = np.matmul(drag[:, None, :], rot)[:, 0]  # R^T drag
-        sf[:, 2] -= total_thrust
-        sf *= 1.0 / self.p.mass_kg
-        acc = np.matmul(rot, sf[:, :, None])[:, :, 0]
-        acc[:, 2] += GRAVITY
-        self.v += acc * dt
-        # Attitude: q * [1, w dt / 2], renormalised (third-order accurate in w dt, 1.5 ms steps).
+    def rotate(self, w_mean: np.ndarray, dt: float) -> None:
+        """Advance the attitude by the mean body rate over ``dt``: q * [1, w dt / 2], renormalised
+        (third-order accurate in w dt; 1.5 ms steps)."""
         self._dq[:, 1:] = w_mean * (0.5 * dt)
         q = quat_mul(self.q, self._dq)
         self.q = q * (1.0 / np.sqrt((q * q).sum(axis=1)))[:, None]
+
+    def translate(self, total_thrust: np.ndarray, wind: np.ndarray | None, dt: float) -> None:
+        """Advance the velocity by ``dt`` under the mean thrust, gravity and linear drag; updates
+        :attr:`drag_body`, the drag's specific force in body axes."""
+        rot = rotation(self.q)
+        drag = (self.v if wind is None else self.v - wind) * (-self.p.drag_coeff_n_s_m / self.p.mass_kg)  # NED
+        self.drag_body = np.matmul(drag[:, None, :], rot)[:, 0]  # R^T drag
+        acc = drag + rot[:, :, 2] * (-total_thrust / self.p.mass_kg)[:, None]
+        acc[:, 2] += GRAVITY
+        self.v += acc * dt
+
+    def specific_force(self, total_thrust: np.ndarray) -> np.ndarray:
+        """What an accelerometer at the centre of mass reads (body axes, without vibration)."""
+        sf = self.drag_body.copy()
+        sf[:, 2] -= total_thrust * (1.0 / self.p.mass_kg)
         return sf
 
     def gyroscopic(self) -> np.ndarray:

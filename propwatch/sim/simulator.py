@@ -1,8 +1,9 @@
 """The simulation loop: B flights at once, then the PX4-style log.
 
-Rates: rotors and body rates advance at ``PHYS_HZ`` (1998 Hz, 9 per logged sample); the
-controller runs every ``CTRL_DIV`` internal steps (666 Hz, the paper's "high logging rate");
-attitude and translation advance at the controller rate. After the loop the recorded states are
+Rates: rotors and body rates advance at ``PHYS_HZ`` (1998 Hz, 9 per logged sample); the rate
+controller runs every ``CTRL_DIV`` internal steps (666 Hz, the paper's "high logging rate"),
+the attitude loop at 333 Hz, the vertical loop at 111 Hz (as PX4 runs them at different rates);
+the attitude advances at 666 Hz, the velocity at 111 Hz. After the loop the recorded states are
 brought back to the internal rate (linear interpolation inside a 1.5 ms controller step), the
 vibration, broadband and sensor noise are added there, and ``sensor_combined`` is the mean over
 each 1/222 s (aliasing included). Commands (torque, thrust, motor outputs) and the attitude are
@@ -37,6 +38,8 @@ CTRL_DIV = 3
 CTRL_HZ = PHYS_HZ / CTRL_DIV  # 666 Hz
 CMD_DIV = 2
 CMD_HZ = CTRL_HZ / CMD_DIV  # 333 Hz
+ATT_DIV = 2  # attitude loop at 333 Hz
+SLOW_DIV = 6  # vertical loop, translation, gyroscopic and wind torques at 111 Hz
 MIN_DURATION_S = 2.0
 MAX_DURATION_S = 3600.0
 _CHUNK_LOG = 2220  # logged samples per post-processing chunk (10 s)
@@ -162,8 +165,7 @@ def _simulate_batch(
     body.wr = _trim(veh, p, rotors.kt, rotors.kq)
     u0 = (body.wr - p.omega_idle) / (p.omega_max - p.omega_idle)
     c0 = u0 @ veh.allocation.T
-    ctrl.start(np.zeros((b, 3)), c0[:, :3])
-    ctrl.vz_integ = GRAVITY * (1.0 - c0[:, 3] / ctrl.hover)
+    ctrl.start(np.zeros((b, 3)), c0[:, :3], c0[:, 3])
 
     rec_sf = np.empty((k_steps, b, 3), np.float32)
     rec_w = np.empty((k_steps, b, 3), np.float32)
@@ -178,30 +180,38 @@ def _simulate_batch(
     dt_c = 1.0 / CTRL_HZ
     inv_weight = 1.0 / p.weight_n
     thrust_total = (rotors.kt * body.wr**2).sum(axis=1)
+    thrust_slow = np.zeros(b)
+    ext = body.gyroscopic()
     report_every = max(1, k_steps // 100)
     for k in range(k_steps):
         # The controller's gyro: rigid-body rate + frame vibration + broadband vibration.
         gyro = vib.gyro_1rev(body.wr, body.psi, None if env_ctrl is None else env_ctrl[k])
         gyro += body.w
         gyro += bb_gyro[k] * (thrust_total * inv_weight)[:, None]
-        q = body.q
-        tilt_cos = 1.0 - 2.0 * (q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2])
-        torque, thrust, u = ctrl.step(gyro, q, q_sp[k], tilt_cos, body.v[:, 2], yaw_rate[k], vz_sp[k])
+        if k % ATT_DIV == 0:
+            ctrl.attitude(body.q, q_sp[k], yaw_rate[k])
+        if k % SLOW_DIV == 0:
+            q = body.q
+            ctrl.vertical(1.0 - 2.0 * (q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2]), body.v[:, 2], vz_sp[k], SLOW_DIV * dt_c)
+        torque, u = ctrl.rate(gyro)
         rec_w[k] = body.w
         rec_wr[k] = body.wr
         rec_psi[k] = body.psi
         if k % CMD_DIV == 0:
             j = k // CMD_DIV
             rec_torque[j] = torque
-            rec_thrust[j] = thrust
+            rec_thrust[j] = ctrl.thrust
             rec_u[j] = u
-            rec_q[j] = q
-        wr_cmd = ctrl.rotor_command(u)
-        ext = body.gyroscopic()
-        if wind_t is not None:
-            ext += wind_t[k]
-        w_mean, thrust_total = body.control_step(wr_cmd, ext, CTRL_DIV)
-        rec_sf[k] = body.advance(w_mean, thrust_total, None if wind_v is None else wind_v[k], dt_c)
+            rec_q[j] = body.q
+        w_mean, thrust_total = body.control_step(ctrl.rotor_command(u), ext, CTRL_DIV)
+        body.rotate(w_mean, dt_c)
+        rec_sf[k] = body.specific_force(thrust_total)
+        thrust_slow += thrust_total
+        if k % SLOW_DIV == SLOW_DIV - 1:
+            # velocity, drag and the gyroscopic and wind torques at the slow rate
+            body.translate(thrust_slow * (1.0 / SLOW_DIV), None if wind_v is None else wind_v[k], SLOW_DIV * dt_c)
+            thrust_slow[:] = 0.0
+            ext = body.gyroscopic() if wind_t is None else body.gyroscopic() + wind_t[k]
         if progress is not None and k % report_every == 0:
             progress(0.85 * k / k_steps)
     records = _Records(rec_sf, rec_w, rec_wr, rec_psi, rec_torque, rec_thrust, rec_u, rec_q)

@@ -71,6 +71,12 @@ def test_level_hover_holds_velocity_and_reads_minus_g():
     kt = np.full((1, 4), F450.kt)
     body = Body(veh, F450, kt, np.full((1, 4), F450.kq), 1 / 1998)
     weight = 1.5 * 9.80665
-    sf = body.advance(np.zeros((1, 3)), np.array([weight]), None, 1 / 666)
-    assert sf[0] == pytest.approx([0.0, 0.0, -9.80665])
+    body.translate(np.array([weight]), None, 1 / 111)
+    assert body.specific_force(np.array([weight]))[0] == pytest.approx([0.0, 0.0, -9.80665])
     assert np.allclose(body.v, 0.0, atol=1e-12)
+    # rolled 30 degrees right with the same thrust: the thrust tilts to the right (+y, east)
+    # and its vertical part no longer carries the weight (sinks, +z down)
+    c, s = np.cos(np.pi / 12), np.sin(np.pi / 12)
+    body.q = np.array([[c, s, 0.0, 0.0]])
+    body.translate(np.array([weight]), None, 0.1)
+    assert body.v[0, 1] > 0 and body.v[0, 2] > 0

@@ -1,0 +1,93 @@
+"""Simulate the paper's 18-flight campaign of 120 s F450 flights; target: at most 60 s on 2 cores.
+
+Baseline (named, measured in the same run): the same flights simulated one at a time with
+``propwatch.sim.simulate`` (no batching, one process), timed on ``--baseline-flights`` of them
+and scaled to 18 (every flight costs the same). Prints wall and CPU time, flights per second,
+the real-time factor (simulated flight seconds per wall second), the machine's load average
+(the benchmark machine may be shared), and the acc-x Welch spectra (fs 222 Hz, 256-sample
+segments) of the simulated asymmetric 0/15 mm flight and of the real ULog of that propeller.
+
+    python benchmarks/bench_sim.py [--duration 120] [--workers 2] [--baseline-flights 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import welch
+
+from propwatch.sim import campaign, simulate
+from propwatch.sim.campaign import campaign_specs
+
+REAL_LOG = Path(__file__).resolve().parents[2] / "shared" / "data" / "ulog" / "f450_prop13_asym_0_15mm.ulg"
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process and its finished children."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def spectrum(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return welch(x, fs=222.0, nperseg=256)
+
+
+def real_acc_x() -> np.ndarray | None:
+    if not REAL_LOG.is_file():
+        return None
+    from pyulog import ULog
+
+    log = ULog(str(REAL_LOG), ["sensor_combined", "actuator_controls_0"])
+    sc = log.get_dataset("sensor_combined").data
+    ac = log.get_dataset("actuator_controls_0").data
+    thrust = np.interp(sc["timestamp"], ac["timestamp"], ac["control[3]"])
+    return sc["accelerometer_m_s2[0]"][thrust > 0.2]  # in flight
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=120.0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--baseline-flights", type=int, default=2)
+    args = ap.parse_args()
+
+    print(f"cpus {os.cpu_count()}, load average before {os.getloadavg()[0]:.1f}")
+    c0, t0 = cpu_seconds(), time.perf_counter()
+    flights = campaign("paper", "1", "f450", args.duration, seed=0, workers=args.workers)
+    wall = time.perf_counter() - t0
+    cpu = cpu_seconds() - c0
+    n = len(flights)
+    sim_s = n * args.duration
+    print(f"campaign: {n} flights x {args.duration:g} s, workers {args.workers}: wall {wall:.1f} s, cpu {cpu:.1f} s")
+    print(f"  {n / wall:.2f} flights/s, real-time factor {sim_s / wall:.0f}x  (target: wall <= 60 s)")
+
+    specs = campaign_specs("paper", "1", 4, 0)[: args.baseline_flights]
+    c0, t0 = cpu_seconds(), time.perf_counter()
+    for s in specs:
+        simulate("f450", s.label, args.duration, s.seed)
+    base_wall = (time.perf_counter() - t0) * n / len(specs)
+    base_cpu = (cpu_seconds() - c0) * n / len(specs)
+    print(f"baseline one flight at a time (scaled from {len(specs)}): wall {base_wall:.1f} s, cpu {base_cpu:.1f} s")
+    print(f"  speed-up of the batched campaign over the baseline: {base_wall / wall:.1f}x wall, {base_cpu / cpu:.1f}x cpu")
+    print(f"load average after {os.getloadavg()[0]:.1f}")
+
+    sim = next(f for f in flights if str(f.label) == "asymmetric:0:15@1")
+    fs, ps = spectrum(sim.acc.values[:, 0])
+    real = real_acc_x()
+    fr, pr = spectrum(real) if real is not None else (fs, np.full_like(ps, np.nan))
+    print("\nacc-x Welch PSD ((m/s^2)^2/Hz), asymmetric 0/15 mm on rotor 1: simulated vs real ULog")
+    print("  f (Hz)   simulated        real")
+    for i in range(0, len(fs), 4):
+        print(f"  {fs[i]:6.1f}  {ps[i]:10.4g}  {pr[i]:10.4g}")
+    i, j = int(np.argmax(ps[fs > 2])) + int(np.sum(fs <= 2)), int(np.nanargmax(np.where(fr > 2, pr, np.nan)))
+    print(f"peak: simulated {fs[i]:.1f} Hz {ps[i]:.3g}, real {fr[j]:.1f} Hz {pr[j]:.3g}, ratio {ps[i] / pr[j]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
