@@ -150,9 +150,10 @@ def build_flight(
     start_time: float = 0.0,
     reorder_s: float = 0.0,
 ) -> Flight:
-    """A Flight from absolute-time streams ``{name: (t_seconds, values)}``.
+    """A Flight from streams ``{name: (t_seconds, values)}`` on one clock.
 
-    ``t0`` is the log's start (default: the earliest sample). Torque and thrust are derived from
+    ``t0`` is the log's start on that clock (default: the earliest sample); times become seconds
+    from it. Torque and thrust are derived from
     ``motors`` through the vehicle's mixer pseudo-inverse when the log has no commands.
     ``reorder_s``: see :func:`timed`.
     """
