@@ -125,3 +125,16 @@ def test_empty_and_truncated_bags(tmp_path, signals):
     db.write_bytes(db.read_bytes()[:4096])
     with pytest.raises(CorruptFileError):
         read(ros2)
+
+
+def test_bag_to_flight_file_end_to_end(tmp_path, signals):
+    from cli_helpers import propwatch
+
+    from propwatch.flightfile import read_flight
+
+    bag = write_ros2_bag(tmp_path / "bag", signals, "mcap")
+    r = propwatch("convert", bag, "-o", tmp_path / "f.mcap", "--label", "asymmetric:0:15@1")
+    assert r.returncode == 0, r.stderr
+    flight = read_flight(tmp_path / "f.mcap")
+    _assert_same_signals(flight, signals)
+    assert str(flight.label) == "asymmetric:0:15@1" and flight.source.format == "rosbag"
