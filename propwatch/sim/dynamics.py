@@ -128,6 +128,7 @@ class Body:
         self.wr = np.sqrt(p.weight_n / (n * kt))
         self.psi = np.zeros((b, n))
         self.drag_body = np.zeros((b, 3))
+        self._sq = np.zeros((b, 3, n))
         self._dq = np.zeros((b, 4))
         self._dq[:, 0] = 1.0
 
@@ -142,7 +143,10 @@ class Body:
         """
         c = wr_cmd
         d = self.wr - c
-        sq = np.stack([c * c, c * d, d * d], axis=1)  # (B, 3, n)
+        sq = self._sq  # (B, 3, n): c^2, c d, d^2
+        np.multiply(c, c, out=sq[:, 0])
+        np.multiply(c, d, out=sq[:, 1])
+        np.multiply(d, d, out=sq[:, 2])
         sums = self._sub_weights @ sq  # (B, 2, n): sum_j wr_j^2 and sum_j (m - j + 1) wr_j^2
         eff = np.matmul(sums, self.effect)  # (B, 2, 4)
         w0 = self.w

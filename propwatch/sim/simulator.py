@@ -150,9 +150,10 @@ def _simulate_batch(
     if np.any(rotors.flap_imbalance > 0) or np.any(rotors.flap_thrust > 0):
         env = np.stack([sensors.flap_envelope(r["flap"], n_phys) for r in rngs])  # (B, N) complex
     env_ctrl = None if env is None else env[:, ::CTRL_DIV].T.copy()  # (K, B)
-    # The broadband gyro vibration the controller sees; _postprocess regenerates the same series.
-    bb_gyro = np.stack([sensors.broadband(_rngs(s.seed)["broadband"], n_phys, p)[::CTRL_DIV, 3:] for s in specs], axis=1)
-    bb_gyro *= p.broadband_gyro_rad_s  # (K, B, 3)
+    # Broadband vibration at the internal rate (unit rms, float32 to halve the memory); the
+    # controller sees its gyro part at the control steps, the log all of it.
+    bb = [sensors.broadband(r["broadband"], n_phys, p).astype(np.float32) for r in rngs]
+    bb_gyro = np.stack([x[::CTRL_DIV, 3:] for x in bb], axis=1) * p.broadband_gyro_rad_s  # (K, B, 3)
     wind_v = wind_t = None
     if wind:
         w = [_wind(r["wind"], k_steps, CTRL_HZ) for r in rngs]
@@ -217,7 +218,8 @@ def _simulate_batch(
     records = _Records(rec_sf, rec_w, rec_wr, rec_psi, rec_torque, rec_thrust, rec_u, rec_q)
     flights = []
     for i, spec in enumerate(specs):
-        flights.append(_flight(veh, p, sim_name, spec, i, records, vib, env, rotors.kt[i], n_log, duration, wind))
+        flights.append(_flight(veh, p, sim_name, spec, i, records, vib, env, bb[i], rotors.kt[i], n_log, duration, wind))
+        bb[i] = None  # free as we go
         if progress is not None:
             progress(0.85 + 0.15 * (i + 1) / b)
     return flights
@@ -252,18 +254,17 @@ def _flight(
     rec: _Records,
     vib: sensors.VibrationModel,
     env: np.ndarray | None,
+    bb: np.ndarray,
     kt: np.ndarray,
     n_log: int,
     duration: float,
     wind: bool,
 ) -> Flight:
-    """Bring flight ``i`` to the internal rate, add vibration and noise, and log it as PX4 does."""
-    rngs = _rngs(spec.seed)
+    """Bring flight ``i`` to the internal rate, add vibration, broadband ``bb`` (unit rms) and
+    sensor noise, and log it as PX4 does."""
     n_phys = n_log * PHYS_PER_LOG
-    bb = sensors.broadband(rngs["broadband"], n_phys, p)
-    bb[:, :3] *= np.array([p.broadband_acc_m_s2, p.broadband_acc_m_s2, p.broadband_acc_z_m_s2])
-    bb[:, 3:] *= p.broadband_gyro_rad_s
-    noise = sensors.sensor_noise(rngs["noise"], n_phys, p)
+    bb_scale = np.array([p.broadband_acc_m_s2, p.broadband_acc_m_s2, p.broadband_acc_z_m_s2] + [p.broadband_gyro_rad_s] * 3)
+    noise = sensors.sensor_noise(_rngs(spec.seed)["noise"], n_phys, p)
     one = vib.select(i)
     acc = np.empty((n_log, 3))
     gyro = np.empty((n_log, 3))
@@ -281,9 +282,10 @@ def _flight(
         scale = ((kt * wr * wr).sum(axis=1) / p.weight_n)[:, None]
         vib_acc, vib_gyro = one.outputs(wr, psi, e)
         a = _to_phys(rec.sf[k0:ke, i].astype(np.float64))[:m] + vib_acc
-        a += bb[j0:j1, :3] * scale + noise[j0:j1, :3]
+        band = bb[j0:j1] * bb_scale
+        a += band[:, :3] * scale + noise[j0:j1, :3]
         g = _to_phys(rec.w[k0:ke, i].astype(np.float64))[:m] + vib_gyro
-        g += bb[j0:j1, 3:] * scale + noise[j0:j1, 3:]
+        g += band[:, 3:] * scale + noise[j0:j1, 3:]
         l0 = j0 // PHYS_PER_LOG
         acc[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(a)
         gyro[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(g)
