@@ -32,6 +32,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from propwatch.flight import Flight, Stream
 from propwatch.flightfile import write_flight
@@ -89,8 +90,17 @@ def bench_latency(model) -> None:  # noqa: ANN001
     batch_wall = time.perf_counter() - t1
     lat = np.array(rec.latency)
     per_window_batch = 1e3 * batch_wall / len(batch)
-    print(f"latency  windows {lat.size}: p50 {np.percentile(lat, 50):.3f} ms, p99 {np.percentile(lat, 99):.3f} ms, "
-          f"max {lat.max():.3f} ms (target p99 <= 2 ms)")
+    # the same per-window work timed in thread CPU time: what is left when the machine is shared
+    cfg = model.feature_config
+    cpu = []
+    with threadpool_limits(limits=1):
+        for w in cfg.windows(flight)[1]:
+            c0 = time.thread_time()
+            model.predict_windows(w[None])
+            cpu.append(1e3 * (time.thread_time() - c0))
+    print(f"latency  windows {lat.size}: wall p50 {np.percentile(lat, 50):.3f} ms, p99 {np.percentile(lat, 99):.3f} ms, "
+          f"max {lat.max():.3f} ms (target p99 <= 2 ms); thread CPU time p50 {np.percentile(cpu, 50):.3f} ms, "
+          f"p99 {np.percentile(cpu, 99):.3f} ms; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"         baseline batch predict: {per_window_batch:.3f} ms/window -> replay p99 / batch = "
           f"{np.percentile(lat, 99) / per_window_batch:.1f}x")
     print(f"rtf      --speed max: {flight.duration:.0f} s of flight in {wall:.2f} s = {flight.duration / wall:.0f}x real time "

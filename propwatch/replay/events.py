@@ -13,6 +13,8 @@ from propwatch.labels import FAMILIES
 
 EVENT_KINDS = ("damage_declared", "damage_cleared")
 VERDICTS = ("damaged", "healthy", "inconclusive")
+#: A sym_asym cut reads as asymmetric when |c1 - c2| > this fraction of c1 + c2.
+ASYMMETRIC_RATIO = 0.25
 
 
 def _num(x: float | None) -> float | None:
@@ -132,14 +134,23 @@ class Summary:
             "damaged_fraction": float(self.damaged_fraction),
         }
 
+    @property
+    def damage_type(self) -> str | None:
+        """``symmetric`` or ``asymmetric`` for the sym_asym family (asymmetric when the tips'
+        estimated difference exceeds ``ASYMMETRIC_RATIO`` of their sum), else the family name."""
+        if self.family != "sym_asym":
+            return self.family
+        if _num(self.cut_sum_mm) is None or _num(self.cut_diff_mm) is None:
+            return "symmetric or asymmetric"
+        return "asymmetric" if self.cut_diff_mm > ASYMMETRIC_RATIO * self.cut_sum_mm else "symmetric"
+
     def sentence(self) -> str:
         """The verdict as one line, e.g. ``rotor 1: asymmetric damage, cut sum 14.8 mm ...``."""
         if self.verdict != "damaged":
             pct = 100.0 * self.damaged_fraction
             word = "no damage detected" if self.verdict == "healthy" else "inconclusive"
             return f"{word} ({pct:.0f}% of {self.n_windows} windows looked damaged)"
-        kind = {"sym_asym": "symmetric/asymmetric", "longitudinal": "longitudinal"}.get(self.family or "", "")
-        parts = [f"rotor {self.rotor}: {kind} damage"]
+        parts = [f"rotor {self.rotor}: {self.damage_type} damage"]
         if _num(self.cut_sum_mm) is not None:
             parts.append(f"cut sum {self.cut_sum_mm:.1f} mm (std {self.cut_sum_std or 0.0:.1f})")
         if _num(self.cut_diff_mm) is not None:

@@ -84,3 +84,11 @@ def test_too_few_windows_is_inconclusive():
 def test_bad_config_is_refused(kw):
     with pytest.raises(InvalidValueError):
         DecisionConfig(**kw)
+
+
+@pytest.mark.parametrize("cut,word", [((20.0, 1.0), "symmetric"), ((15.0, 14.0), "asymmetric"), ((15.0, float("nan")), "symmetric or asymmetric")])
+def test_verdict_names_symmetric_or_asymmetric_from_the_cut_estimates(cut, word):
+    layer = DecisionLayer(4, CFG)
+    for i in range(4):
+        layer.update(estimate(float(i), 0.9, rotor=3, cut=cut, index=i))
+    assert layer.summary().sentence().startswith(f"rotor 3: {word} damage, cut sum {cut[0]:.1f} mm (std 0.0)")

@@ -79,7 +79,7 @@ def test_console_prints_events_and_a_verdict_table():
     text = buf.getvalue()
     assert "damage declared: rotor 2" in text
     assert "replay summary" in text and "damaged" in text
-    assert "rotor 2: symmetric/asymmetric damage, cut sum 14.2 mm" in text
+    assert "rotor 2: asymmetric damage, cut sum 14.2 mm (std 0.4), difference 13.0 mm" in text
 
 
 def read_mcap(path):
