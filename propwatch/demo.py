@@ -1,0 +1,158 @@
+"""``propwatch demo``: the whole method on built-in simulated flights, no data, no network.
+
+It gets the default model (trained on a simulated F450 campaign, or loaded from the cache),
+simulates one damaged and one healthy F450 flight (or loads them from the cache), replays both
+as fast as possible through the detector, and writes both recordings into one .rrd.
+
+Cache: ``$PROPWATCH_CACHE`` or ``~/.cache/propwatch`` holds the default model
+(``default-f450-*.pwm``) and the demo flights (``demo-*.mcap``); delete the folder to start
+over.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from propwatch import __version__
+from propwatch.errors import InvalidValueError, PropwatchError
+from propwatch.flight import Flight
+from propwatch.labels import DamageLabel
+
+if TYPE_CHECKING:
+    from propwatch.replay.events import Estimate, Event, Summary
+
+log = logging.getLogger(__name__)
+
+#: The demo's two flights: (name, label, simulator seed). Seeds differ from the training
+#: campaign's, so the model has not seen these flights.
+DEMO_FLIGHTS: tuple[tuple[str, str, int], ...] = (
+    ("damaged", "asymmetric:0:15@1", 101),
+    ("healthy", "none", 102),
+)
+DEMO_DURATION_S = 60.0
+
+#: progress(stage, fraction): stages "simulate", "train" (the default model, first run only),
+#: "flights", "replay damaged", "replay healthy", "write".
+Progress = Callable[[str, float], None]
+
+
+@dataclass(frozen=True)
+class DemoFlight:
+    """One replayed demo flight: its name, true label and the detector's summary."""
+
+    name: str
+    label: DamageLabel
+    summary: Summary
+
+
+def demo_flight_path(name: str, label: str, seed: int) -> Path:
+    """The cached .mcap of one demo flight (keyed by propwatch version and flight recipe)."""
+    from propwatch.models.default import cache_dir
+
+    key = json.dumps([__version__, label, seed, DEMO_DURATION_S], sort_keys=True)
+    return cache_dir() / f"demo-{hashlib.sha256(key.encode()).hexdigest()[:12]}-{name}.mcap"
+
+
+def demo_flights(progress: Progress | None = None) -> list[tuple[str, Flight]]:
+    """The demo flights, from the cache or simulated (and cached)."""
+    from propwatch.flightfile import read_flight, write_flight
+    from propwatch.sim import simulate
+
+    out = []
+    for i, (name, label, seed) in enumerate(DEMO_FLIGHTS):
+        path = demo_flight_path(name, label, seed)
+        flight = None
+        if path.is_file():
+            try:
+                flight = read_flight(path)
+            except PropwatchError as exc:
+                log.warning("cached demo flight %s is unusable (%s); simulating again", path, exc)
+        if flight is None:
+            flight = simulate("f450", label, duration=DEMO_DURATION_S, seed=seed)
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                write_flight(flight, path)
+            except OSError as exc:
+                log.warning("could not cache the demo flight at %s: %s", path, exc)
+        out.append((name, flight))
+        if progress:
+            progress("flights", (i + 1) / len(DEMO_FLIGHTS))
+    return out
+
+
+class _ReplayProgress:
+    """A sink that reports how far through the flight the replay is."""
+
+    needs_samples = False
+
+    def __init__(self, stage: str, progress: Progress) -> None:
+        self.stage, self.progress, self.t0, self.t1 = stage, progress, 0.0, 1.0
+
+    def open(self, flight: Flight, model: object) -> None:
+        self.t0, self.t1 = flight.t_start, max(flight.t_end, flight.t_start + 1e-9)
+
+    def estimate(self, e: Estimate) -> None:
+        if e.index % 16 == 0:
+            self.progress(self.stage, (e.t - self.t0) / (self.t1 - self.t0))
+
+    def event(self, e: Event) -> None:
+        pass
+
+    def close(self, summary: Summary) -> None:
+        self.progress(self.stage, 1.0)
+
+
+def merge_rrds(parts: list[Path], out: Path) -> None:
+    """Write ``out`` holding every recording of ``parts`` (``rerun rrd merge``; concatenated
+    .rrd files do not read back) via a temporary file renamed into place."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    os.close(fd)
+    try:
+        cmd = [sys.executable, "-m", "rerun_cli", "rrd", "merge", *map(str, parts), "-o", tmp]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise PropwatchError(f"rerun rrd merge failed writing {out}: {done.stderr.strip()[-400:]}")
+        os.replace(tmp, out)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+
+
+def run_demo(out: str | os.PathLike[str] = "demo.rrd", progress: Progress | None = None) -> list[DemoFlight]:
+    """Run the demo and write ``out``; return each flight's true label and verdict."""
+    from propwatch.models.default import default_model
+    from propwatch.replay.engine import Replayer
+    from propwatch.viz import RerunSink
+
+    out = Path(out)
+    if out.suffix.lower() != ".rrd":
+        raise InvalidValueError(f"the demo writes a Rerun recording: {out} should end in .rrd")
+    if not out.parent.is_dir():
+        raise InvalidValueError(f"cannot write {out}: folder {out.parent} does not exist")
+    model = default_model(progress)
+    flights = demo_flights(progress)
+    results = []
+    with tempfile.TemporaryDirectory(prefix="propwatch-demo-", dir=out.parent) as tmp:
+        parts = []
+        for name, flight in flights:
+            part = Path(tmp) / f"{name}.rrd"
+            truth = flight.label or DamageLabel.none()
+            sinks: list = [RerunSink(part, name=f"{name} flight (truth: {truth})")]
+            if progress:
+                sinks.append(_ReplayProgress(f"replay {name}", progress))
+            summary = Replayer(flight, model, speed="max", sinks=sinks).run()
+            results.append(DemoFlight(name, truth, summary))
+            parts.append(part)
+        merge_rrds(parts, out)
+    if progress:
+        progress("write", 1.0)
+    return results
