@@ -115,10 +115,16 @@ def _load_model_or_default(model: str | None):  # noqa: ANN202 - returns a Casca
         from propwatch.models.modelfile import load_model
 
         return load_model(model)
-    from propwatch.models.default import default_model
+    from propwatch.models.default import default_model, default_model_path
 
-    err_console.print("using the default model (trained on simulated F450 flights); pass --model to choose one")
-    return default_model()
+    console.print("using the default model (trained on simulated F450 flights); pass --model to choose one")
+    if default_model_path().is_file():
+        return default_model()
+    from rich.progress import Progress
+
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task("training the default model (once; cached)", total=2.0)
+        return default_model(lambda stage, f: bar.update(task, completed=f + (stage == "train")))
 
 
 @app.command()

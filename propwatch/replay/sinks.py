@@ -15,6 +15,7 @@ import math
 import os
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Protocol, runtime_checkable
 
@@ -219,6 +220,7 @@ def _event_text(e: Event) -> str:
 
 # ---- MCAP -------------------------------------------------------------------------------------
 
+_NO_FEATURES = np.empty(0)
 ESTIMATE_TOPIC = "/propwatch/estimate"
 EVENT_TOPIC = "/propwatch/event"
 _STD = (
@@ -269,7 +271,7 @@ class McapSink:
         self._estimates, self._events = [], []
 
     def estimate(self, e: Estimate) -> None:
-        self._estimates.append(e)
+        self._estimates.append(replace(e, features=_NO_FEATURES))  # ~300 bytes kept per window
 
     def event(self, e: Event) -> None:
         self._events.append(e)
