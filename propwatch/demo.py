@@ -115,6 +115,8 @@ class _ReplayProgress:
 def merge_rrds(parts: list[Path], out: Path) -> None:
     """Write ``out`` holding every recording of ``parts`` (``rerun rrd merge``; concatenated
     .rrd files do not read back) via a temporary file renamed into place."""
+    from propwatch.viz.recording import publish
+
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     os.close(fd)
     try:
@@ -122,7 +124,7 @@ def merge_rrds(parts: list[Path], out: Path) -> None:
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             raise PropwatchError(f"rerun rrd merge failed writing {out}: {done.stderr.strip()[-400:]}")
-        os.replace(tmp, out)
+        publish(Path(tmp), out)
     finally:
         Path(tmp).unlink(missing_ok=True)
 

@@ -58,6 +58,15 @@ def rerun_executable() -> str | None:
     return str(local) if local.is_file() else shutil.which("rerun")
 
 
+def publish(tmp: Path, path: Path) -> None:
+    """Give a finished temporary file the usual permissions (mkstemp makes it 0600) and rename
+    it to ``path``."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
+
+
 class FlightRecording:
     """One flight's recording: call :meth:`start`, then :meth:`add_estimates` / :meth:`add_event`
     as the replay goes, then :meth:`finish` (or :meth:`abort`).
@@ -123,7 +132,7 @@ class FlightRecording:
         rec.disconnect()
         self.rec = None
         if self._tmp is not None and self.path is not None:
-            os.replace(self._tmp, self.path)
+            publish(self._tmp, self.path)
             self._tmp = None
             log.info("wrote %s", self.path)
             return self.path
