@@ -29,7 +29,7 @@ Models and constants:
   flap, a random dynamic imbalance ``LONG_FLAP_IMBALANCE * s`` (kg m, rms) plus a vertical 1/rev
   force ``LONG_FLAP_THRUST * s`` times the rotor thrust, both with a narrowband random envelope
   (``FLAP_BANDWIDTH_HZ``), so the peak grows with the slit and broadens.
-- **Every rotor** keeps a residual imbalance (``residual_imbalance_kg_m`` times a log-normal
+- **Every rotor** has k_T and k_Q a little off nominal (``motor_spread``), keeps a residual imbalance (``residual_imbalance_kg_m`` times a log-normal
   spread of 30 %, random phase), a 1 % aerodynamic imbalance and a 2/rev vertical blade-passing
   force of ``BLADE_PASS_THRUST`` of its thrust: a healthy flight also peaks at its rotor
   frequencies (and the 2/rev aliases to about 50 Hz in a 222 Hz log).
@@ -109,6 +109,9 @@ def rotor_set(labels: list[DamageLabel], n_rotors: int, p: SimParams, rngs: list
         check_label(label, n_rotors, p)
         phase = rng.uniform(0, 2 * np.pi, (3, n_rotors))
         spread = np.exp(rng.normal(0.0, 0.3, n_rotors))
+        tolerance = rng.normal(0.0, p.motor_spread, (2, n_rotors))
+        kt[i] *= 1 + tolerance[0]
+        kq[i] *= 1 + 2 * tolerance[1]
         imbalance[i] = p.residual_imbalance_kg_m * spread * np.exp(1j * phase[0])
         aero[i] = RESIDUAL_AERO * np.exp(1j * phase[1])
         blade_pass[i] = BLADE_PASS_THRUST * np.exp(1j * phase[2])

@@ -41,8 +41,12 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   (acc-x Welch peak about 45 (m/s^2)^2/Hz, gyro x/y about 0.15-0.2 (rad/s)^2/Hz, gyro z two
   orders lower). ``frame_acc_z_coupling``: part of an in-plane hub force that reaches the IMU
   vertically through arm torsion (the real log's acc-z peak is as high as acc-x).
-- broadband airframe vibration (prop wash, motor ripple): white noise through the frame mode,
-  sized to the real log's spectrum floor away from the peak.
+- broadband airframe vibration (prop wash, motor ripple): white noise low-passed at 60 Hz,
+  sized to the real log's spectrum floor away from the peak (acc x/y about 0.03, z about 0.4
+  (m/s^2)^2/Hz between 10 and 60 Hz).
+- centre of mass 2 mm rms off the rotors' centre, k_T spread 1 % and k_Q 2 % between rotors
+  (motor and propeller tolerances), indoor air turbulence 0.05 N m rms: a healthy flight has
+  small random trims and low-frequency torque activity, as a real one.
 
 The carbon quad (2.1 kg, 14x5.5 propellers) and the hexa (1.9 kg, 10x4.5) are scaled from the
 same reasoning; their values are estimates, not fits to logs.
@@ -78,6 +82,9 @@ class SimParams:
     blade_tip_density_kg_m: float
     residual_imbalance_kg_m: float
     drag_coeff_n_s_m: float  # linear translational drag
+    cg_offset_m: float  # rms horizontal offset of the centre of mass from the rotors' centre
+    turbulence_torque_n_m: float  # rms disturbance torque of the air indoors (roll, pitch)
+    motor_spread: float  # rms relative spread of k_T between rotors (k_Q: twice this)
     # frame transfer to the IMU (see module docstring)
     frame_mode_hz: float
     frame_damping: float
@@ -88,6 +95,7 @@ class SimParams:
     frame_gyro_gain_z: float
     broadband_acc_m_s2: float  # std at hover of the broadband airframe vibration, x and y
     broadband_acc_z_m_s2: float
+    broadband_cutoff_hz: float
     broadband_gyro_rad_s: float
     # sensor noise densities
     acc_noise_density: float  # m/s^2/sqrt(Hz)
@@ -175,15 +183,19 @@ F450 = SimParams(
     blade_tip_density_kg_m=0.015,
     residual_imbalance_kg_m=2.0e-6,
     drag_coeff_n_s_m=0.25,
+    cg_offset_m=0.002,
+    turbulence_torque_n_m=0.05,
+    motor_spread=0.01,
     frame_mode_hz=120.0,
     frame_damping=0.35,
-    frame_acc_gain_xy=2.8,
-    frame_acc_gain_z=2.8,
+    frame_acc_gain_xy=3.6,
+    frame_acc_gain_z=3.6,
     frame_acc_z_coupling=1.0,
-    frame_gyro_gain_xy=3.0,
+    frame_gyro_gain_xy=4.0,
     frame_gyro_gain_z=0.5,
-    broadband_acc_m_s2=2.5,
-    broadband_acc_z_m_s2=6.0,
+    broadband_acc_m_s2=1.5,
+    broadband_acc_z_m_s2=5.0,
+    broadband_cutoff_hz=60.0,
     broadband_gyro_rad_s=0.01,
     acc_noise_density=400e-6 * 9.80665,
     gyro_noise_density=math.radians(0.005),

@@ -16,7 +16,7 @@ unit vector across the arm and ``kappa`` the arm-torsion coupling into the verti
 rotate with the rotor angle ``psi`` (``e^{j psi}``, with ``(1, -j spin, 0)`` the in-plane
 direction), so a rotor's vibration frequency is its speed, and a speed change moves its peak.
 
-**Broadband vibration**: white noise through the same mode, scaled with the mean rotor thrust.
+**Broadband vibration**: low-passed white noise, scaled with the mean rotor thrust.
 
 **Sensor noise**: white, at the datasheet densities, sampled at the internal rate.
 
@@ -135,10 +135,10 @@ def flap_envelope(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def broadband(rng: np.random.Generator, n: int, p: SimParams) -> np.ndarray:
-    """Unit-rms white noise through the frame mode, (n, 6): acc xyz then gyro xyz."""
-    wn = 2 * np.pi * p.frame_mode_hz
-    b, a = signal.bilinear([wn * wn], [1.0, 2 * p.frame_damping * wn, wn * wn], fs=PHYS_HZ)
-    x = signal.lfilter(b, a, rng.standard_normal((n, 6)), axis=0)
+    """Unit-rms white noise through a first-order low-pass at ``broadband_cutoff_hz``, (n, 6):
+    acc xyz then gyro xyz (prop wash and motor ripple: a flat floor under the rotor peaks)."""
+    a = np.exp(-2 * np.pi * p.broadband_cutoff_hz / PHYS_HZ)
+    x = signal.lfilter([np.sqrt(1 - a * a)], [1.0, -a], rng.standard_normal((n, 6)), axis=0)
     return x / x.std(axis=0, keepdims=True)
 
 

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import signal
 from threadpoolctl import threadpool_limits
 
 from propwatch.errors import InvalidValueError
@@ -56,7 +57,7 @@ class FlightSpec:
 
 
 def _rngs(seed: int) -> dict[str, np.random.Generator]:
-    names = ("damage", "profile", "broadband", "noise", "flap", "wind")
+    names = ("damage", "profile", "broadband", "noise", "flap", "wind", "turbulence")
     children = np.random.SeedSequence(seed).spawn(len(names))
     return {n: np.random.default_rng(c) for n, c in zip(names, children)}
 
@@ -77,19 +78,29 @@ def _trim(vehicle: Vehicle, p: SimParams, kt: np.ndarray, kq: np.ndarray) -> np.
     return out
 
 
-def _wind(rng: np.random.Generator, k: int, fs: float) -> tuple[np.ndarray, np.ndarray]:
-    """Outdoor wind: a mean of 1-4 m/s from a random direction plus gusts (first-order, tau 2 s,
-    1 m/s rms per axis) in NED, and turbulence torques (tau 0.2 s, 0.01 N m rms), (k, 3) each."""
-    from scipy import signal
+def _lowpass_noise(rng: np.random.Generator, k: int, fs: float, tau: float) -> np.ndarray:
+    """Unit-variance first-order low-pass noise (time constant ``tau``), (k, 3)."""
+    a = math.exp(-1.0 / (tau * fs))
+    return signal.lfilter([math.sqrt(1 - a * a)], [1.0, -a], rng.standard_normal((k, 3)), axis=0)
 
+
+def _wind(rng: np.random.Generator, k: int, fs: float) -> np.ndarray:
+    """Outdoor wind in NED, (k, 3): a mean of 1-4 m/s from a random direction plus gusts
+    (first-order, tau 2 s, 1 m/s rms horizontally, 0.3 m/s vertically)."""
     heading = rng.uniform(0, 2 * np.pi)
     mean = rng.uniform(1.0, 4.0) * np.array([np.cos(heading), np.sin(heading), 0.0])
-    a = math.exp(-1.0 / (2.0 * fs))
-    gust = signal.lfilter([math.sqrt(1 - a * a)], [1.0, -a], rng.standard_normal((k, 3)), axis=0)
-    gust[:, 2] *= 0.3
-    a2 = math.exp(-1.0 / (0.2 * fs))
-    torque = 0.01 * signal.lfilter([math.sqrt(1 - a2 * a2)], [1.0, -a2], rng.standard_normal((k, 3)), axis=0)
-    return mean + gust, torque
+    return mean + _lowpass_noise(rng, k, fs, 2.0) * np.array([1.0, 1.0, 0.3])
+
+
+def _disturbance(rng: np.random.Generator, k: int, fs: float, p: SimParams, wind: bool) -> np.ndarray:
+    """External torque on the body, (k, 3) N m: the trim of a centre of mass a little off the
+    geometric centre (``cg_offset_m`` rms per horizontal axis, weight x offset), plus air
+    turbulence (first-order, tau 0.1 s, ``turbulence_torque_n_m`` rms on roll and pitch, a third
+    of it on yaw; three times as much outdoors with wind)."""
+    cx, cy = rng.normal(0.0, p.cg_offset_m, 2)
+    trim = np.array([cy * p.weight_n, -cx * p.weight_n, 0.0])
+    level = p.turbulence_torque_n_m * (3.0 if wind else 1.0) * np.array([1.0, 1.0, 1.0 / 3.0])
+    return trim + _lowpass_noise(rng, k, fs, 0.1) * level
 
 
 def n_log_samples(duration: float) -> int:
@@ -154,11 +165,8 @@ def _simulate_batch(
     # controller sees its gyro part at the control steps, the log all of it.
     bb = [sensors.broadband(r["broadband"], n_phys, p).astype(np.float32) for r in rngs]
     bb_gyro = np.stack([x[::CTRL_DIV, 3:] for x in bb], axis=1) * p.broadband_gyro_rad_s  # (K, B, 3)
-    wind_v = wind_t = None
-    if wind:
-        w = [_wind(r["wind"], k_steps, CTRL_HZ) for r in rngs]
-        wind_v = np.stack([x[0] for x in w], axis=1)  # (K, B, 3)
-        wind_t = np.stack([x[1] for x in w], axis=1)
+    wind_v = np.stack([_wind(r["wind"], k_steps, CTRL_HZ) for r in rngs], axis=1) if wind else None  # (K, B, 3)
+    torque_ext = np.stack([_disturbance(r["turbulence"], k_steps, CTRL_HZ, p, wind) for r in rngs], axis=1)
 
     body = Body(veh, p, rotors.kt, rotors.kq, 1.0 / PHYS_HZ)
     body.set_substeps(CTRL_DIV)
@@ -182,7 +190,7 @@ def _simulate_batch(
     inv_weight = 1.0 / p.weight_n
     thrust_total = (rotors.kt * body.wr**2).sum(axis=1)
     thrust_slow = np.zeros(b)
-    ext = body.gyroscopic()
+    ext = body.gyroscopic() + torque_ext[0]
     report_every = max(1, k_steps // 100)
     for k in range(k_steps):
         # The controller's gyro: rigid-body rate + frame vibration + broadband vibration.
@@ -209,10 +217,10 @@ def _simulate_batch(
         rec_sf[k] = body.specific_force(thrust_total)
         thrust_slow += thrust_total
         if k % SLOW_DIV == SLOW_DIV - 1:
-            # velocity, drag and the gyroscopic and wind torques at the slow rate
+            # velocity, drag, and the gyroscopic and disturbance torques at the slow rate
             body.translate(thrust_slow * (1.0 / SLOW_DIV), None if wind_v is None else wind_v[k], SLOW_DIV * dt_c)
             thrust_slow[:] = 0.0
-            ext = body.gyroscopic() if wind_t is None else body.gyroscopic() + wind_t[k]
+            ext = body.gyroscopic() + torque_ext[k]
         if progress is not None and k % report_every == 0:
             progress(0.85 * k / k_steps)
     records = _Records(rec_sf, rec_w, rec_wr, rec_psi, rec_torque, rec_thrust, rec_u, rec_q)

@@ -19,7 +19,7 @@ def _set(text: str):
 
 def test_healthy_rotors_keep_nominal_coefficients_and_a_small_residual_imbalance():
     rs = _set("none")
-    assert np.allclose(rs.kt, F450.kt) and np.allclose(rs.kq, F450.kq)
+    assert np.allclose(rs.kt, F450.kt, rtol=0.05) and np.allclose(rs.kq, F450.kq, rtol=0.1)
     assert np.all(np.abs(rs.imbalance) > 0)
     assert np.all(np.abs(rs.imbalance) < 5 * 2e-6)
 
@@ -28,9 +28,11 @@ def test_symmetric_cut_scales_thrust_with_the_radius_squared():
     rs = _set("symmetric:20:20@2")
     # 20 mm off each tip; the simulator cuts the second tip 10 % longer (22 mm)
     expected = (((R - 0.020) / R) ** 2 + ((R - 0.022) / R) ** 2) / 2
-    assert rs.kt[0, 1] == pytest.approx(F450.kt * expected, rel=1e-9)
-    assert np.allclose(rs.kt[0, [0, 2, 3]], F450.kt)
-    assert rs.kq[0, 1] < F450.kq * expected  # torque falls faster than thrust
+    # every rotor also has a small random tolerance (1 % rms on k_T): compare with the others
+    others = rs.kt[0, [0, 2, 3]]
+    assert rs.kt[0, 1] == pytest.approx(F450.kt * expected, rel=0.04)
+    assert np.allclose(others, F450.kt, rtol=0.04)
+    assert rs.kq[0, 1] / rs.kt[0, 1] < 0.95 * F450.kq / F450.kt  # torque falls faster than thrust
 
 
 def test_asymmetric_cut_adds_the_removed_tip_mass_moment():

@@ -19,18 +19,19 @@ def test_symmetric_cuts_move_the_peak_up_as_the_cut_grows(effect_flights):
 
 
 def test_symmetric_cut_torque_bias_follows_the_rotor_position(effect_flights):
-    xy = effect_flights["none"].vehicle.rotor_xy
-    spin = effect_flights["none"].vehicle.spin
+    healthy = effect_flights["none"]
+    xy, spin = healthy.vehicle.rotor_xy, healthy.vehicle.spin
+    # same seed: same centre-of-mass trim in every flight, so the difference is the damage's
+    trim = healthy.torque.values.mean(axis=0)
+    assert np.all(np.abs(trim) < 0.03)
     for rotor in range(1, 5):
-        tq = effect_flights[f"symmetric:20:20@{rotor}"].torque.values.mean(axis=0)
+        bias = effect_flights[f"symmetric:20:20@{rotor}"].torque.values.mean(axis=0) - trim
         x, y = xy[rotor - 1]
         # the weak rotor must be pushed harder: roll away from it (-y), pitch towards it (+x),
         # and yaw against the missing drag torque of its spin (-spin)
-        assert np.sign(tq[0]) == -np.sign(y) and np.sign(tq[1]) == np.sign(x), (rotor, tq)
-        assert np.sign(tq[2]) == -spin[rotor - 1], (rotor, tq)
-        assert min(abs(tq[0]), abs(tq[1])) > 0.01
-    healthy = effect_flights["none"].torque.values.mean(axis=0)
-    assert np.all(np.abs(healthy) < 0.005)
+        assert np.sign(bias[0]) == -np.sign(y) and np.sign(bias[1]) == np.sign(x), (rotor, bias)
+        assert np.sign(bias[2]) == -spin[rotor - 1], (rotor, bias)
+        assert min(abs(bias[0]), abs(bias[1])) > 0.02
 
 
 def test_asymmetric_peak_energy_grows_with_the_tip_difference(effect_flights):
