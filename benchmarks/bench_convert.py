@@ -11,6 +11,8 @@ the log, wall clock of the whole command (with --jobs 1 for comparison).
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -59,8 +61,10 @@ def main() -> None:
         folder.mkdir()
         for i in range(args.files):
             (folder / f"flight_{i:02d}.ulg").symlink_to(args.log.resolve())
+        print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (other work slows wall times)")
         for jobs in (1, 2):
             dest = Path(tmp) / f"out{jobs}"
+            cpu0 = _children_cpu()
             t0 = time.perf_counter()
             r = subprocess.run(
                 [sys.executable, "-m", "propwatch", "convert", str(folder), "-o", str(dest), "--jobs", str(jobs)],
@@ -70,7 +74,17 @@ def main() -> None:
             if r.returncode != 0:
                 sys.exit(f"convert failed: {r.stderr}")
             n = len(list(dest.glob("*.mcap")))
-            print(f"propwatch convert, {n} files, --jobs {jobs}: {wall:6.2f} s  {n / wall:6.1f} files/s")
+            cpu = _children_cpu() - cpu0
+            print(
+                f"propwatch convert, {n} files, --jobs {jobs}: {wall:6.2f} s  {n / wall:6.1f} files/s"
+                f"  (CPU {cpu:5.2f} s, {cpu / n * 1e3:5.0f} ms per file)"
+            )
+
+
+def _children_cpu() -> float:
+    """User + system CPU seconds of finished child processes (and theirs)."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 if __name__ == "__main__":
