@@ -1,13 +1,16 @@
 """The decision layer: per-window estimates in, damage events out, with hysteresis.
 
-Damage is declared when ``P(damage) = 1 - P(none)`` stays at or above ``declare_prob`` for
-``declare_windows`` windows in a row, and cleared when it stays at or below ``clear_prob`` for
-``clear_windows`` windows in a row. While declared, the layer keeps running means of the rotor
-probabilities, the family probabilities and the cut estimates (with their spread).
+Damage is declared when ``P(damage) = 1 - P(none)`` averaged over the last ``declare_windows``
+windows reaches ``declare_prob``, and cleared when its average over the last ``clear_windows``
+windows falls to ``clear_prob``; each change of state starts the count afresh. (A mean rather
+than "every window above": per-window estimates are noisy, and one low window should not
+reset a detection.) While declared, the layer keeps running means of the rotor probabilities,
+the family probabilities and the cut estimates (with their spread).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +23,7 @@ DAMAGE_FAMILIES = ("sym_asym", "longitudinal")
 
 @dataclass(frozen=True)
 class DecisionConfig:
-    """Hysteresis thresholds (probabilities) and run lengths (windows)."""
+    """Hysteresis thresholds (mean probabilities) and how many windows each mean covers."""
 
     declare_prob: float = 0.7
     clear_prob: float = 0.3
@@ -76,6 +79,10 @@ class _Running:
         return out[0], out[1], out[2], out[3]
 
 
+def _mean_damage(estimates: list[Estimate]) -> float:
+    return float(np.mean([e.damage_prob for e in estimates]))
+
+
 class DecisionLayer:
     """Feed estimates in order with :meth:`update`; it returns the events they trigger."""
 
@@ -83,7 +90,7 @@ class DecisionLayer:
         self.config = config or DecisionConfig()
         self.n_rotors = int(n_rotors)
         self.declared = False
-        self._run: list[Estimate] = []  # the current streak toward a state change
+        self._recent: deque[Estimate] = deque(maxlen=max(self.config.declare_windows, self.config.clear_windows))
         self._stats = _Running(self.n_rotors)  # over every window spent declared
         self._n = 0
         self._n_damaged = 0  # windows with P(damage) >= 0.5
@@ -95,34 +102,33 @@ class DecisionLayer:
     def update(self, e: Estimate) -> list[Event]:
         """Account for one window; return the events (zero or one) it triggers."""
         c = self.config
-        p = e.damage_prob
         self._n += 1
-        self._n_damaged += p >= 0.5
+        self._n_damaged += e.damage_prob >= 0.5
+        self._recent.append(e)
         out: list[Event] = []
         if not self.declared:
-            self._run = [*self._run, e] if p >= c.declare_prob else []
-            if len(self._run) >= c.declare_windows:
+            streak = list(self._recent)[-c.declare_windows :]
+            if len(streak) == c.declare_windows and _mean_damage(streak) >= c.declare_prob:
                 self.declared = True
-                streak = _Running(self.n_rotors)
-                streak.extend(self._run)
                 # the streak's earlier windows count as declared; this one is counted below
-                self._stats.extend(self._run[:-1])
-                self._n_declared += len(self._run) - 1
+                self._stats.extend(streak[:-1])
+                self._n_declared += len(streak) - 1
                 if self.first_detected_s is None:
                     self.first_detected_s = float(e.t)
-                    self._n_after_first = len(self._run) - 1
-                out.append(self._event(e.t, "damage_declared", streak))
-                self._run = []
+                    self._n_after_first = len(streak) - 1
+                run = _Running(self.n_rotors)
+                run.extend(streak)
+                out.append(self._event(e.t, "damage_declared", run))
+                self._recent.clear()
         else:
-            self._run = [*self._run, e] if p <= c.clear_prob else []
-            if len(self._run) >= c.clear_windows:
+            streak = list(self._recent)[-c.clear_windows :]
+            if len(streak) == c.clear_windows and _mean_damage(streak) <= c.clear_prob:
                 self.declared = False
                 out.append(self._event(e.t, "damage_cleared", self._stats))
-                self._run = []
+                self._recent.clear()
         if self.declared:
             self._n_declared += 1
-            if p > c.clear_prob:
-                self._stats.add(e)
+            self._stats.add(e)
         if self.first_detected_s is not None:
             self._n_after_first += 1
         self.events += out

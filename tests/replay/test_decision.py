@@ -17,7 +17,7 @@ def feed(layer, probs, **kw):
     return events
 
 
-def test_declared_only_after_a_full_run_of_high_windows():
+def test_declared_when_the_mean_over_the_last_windows_is_high():
     layer = DecisionLayer(4, CFG)
     events = feed(layer, [0.9, 0.9, 0.1, 0.9, 0.9, 0.8, 0.9])
     assert [(i, e.event) for i, e in events] == [(5, "damage_declared")]
@@ -28,9 +28,10 @@ def test_declared_only_after_a_full_run_of_high_windows():
 
 def test_hysteresis_middle_band_keeps_state():
     layer = DecisionLayer(4, CFG)
-    # 0.5 is neither high nor low: it neither declares nor clears
-    events = feed(layer, [0.9] * 3 + [0.5] * 20 + [0.2] * 3 + [0.5] + [0.2] * 4)
-    assert [(i, e.event) for i, e in events] == [(2, "damage_declared"), (30, "damage_cleared")]
+    # 0.5 is neither high nor low: it neither declares nor clears; the mean of the last 4
+    # windows reaches 0.3 at the fourth 0.25 (0.5, 0.25, 0.25, 0.25 gives 0.3125)
+    events = feed(layer, [0.9] * 3 + [0.5] * 20 + [0.25] * 4)
+    assert [(i, e.event) for i, e in events] == [(2, "damage_declared"), (26, "damage_cleared")]
     assert not layer.declared
 
 
@@ -92,3 +93,9 @@ def test_verdict_names_symmetric_or_asymmetric_from_the_cut_estimates(cut, word)
     for i in range(4):
         layer.update(estimate(float(i), 0.9, rotor=3, cut=cut, index=i))
     assert layer.summary().sentence().startswith(f"rotor 3: {word} damage, cut sum {cut[0]:.1f} mm (std 0.0)")
+
+
+def test_one_low_window_does_not_reset_a_detection():
+    layer = DecisionLayer(4, DecisionConfig(declare_prob=0.7, clear_prob=0.3, declare_windows=5, clear_windows=5))
+    events = feed(layer, [0.9, 0.9, 0.4, 0.9, 0.9])  # mean 0.8
+    assert [(i, e.event) for i, e in events] == [(4, "damage_declared")]
