@@ -53,6 +53,15 @@ class Sink(Protocol):
         """The replay finished; write what is left and release resources."""
 
 
+def _publish(tmp: Path, path: Path) -> None:
+    """Rename ``tmp`` to ``path`` with the permissions a plain open() would give (mkstemp
+    creates files readable by the owner only)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
+
+
 class _AtomicFile:
     """A text file written under a temporary name next to ``path`` and renamed on commit."""
 
@@ -66,7 +75,7 @@ class _AtomicFile:
 
     def commit(self) -> None:
         self.fh.close()
-        os.replace(self.tmp, self.path)
+        _publish(self.tmp, self.path)
 
     def discard(self) -> None:
         self.fh.close()
@@ -289,7 +298,7 @@ class McapSink:
                 base = written
             with os.fdopen(fd, "wb") as out:
                 self._copy_with_results(base, out, summary)
-            os.replace(tmp, self.path)
+            _publish(Path(tmp), self.path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise

@@ -122,3 +122,14 @@ def test_mcap_copy_holds_flight_and_results(tmp_path, from_file):
     back = read_flight(out)  # still a propwatch flight file
     np.testing.assert_array_equal(back.gyro.values, read_flight(src).gyro.values)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.mcap", "out.mcap"]
+
+
+def test_outputs_get_the_usual_permissions(tmp_path):
+    import os
+    import stat
+
+    out = tmp_path / "r.jsonl"
+    drive(JsonlSink(out), irregular_flight(2.0), [0.1])
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~umask
