@@ -29,11 +29,11 @@ from propwatch.viz.arrow import bar_chart_column
 from propwatch.viz.blueprint import default_blueprint
 from propwatch.viz.colors import damage_rgb, pack_rgba
 from propwatch.viz.spectra import (
-    BAND_HEIGHT,
+    band_height,
     band_layout,
     block_label_positions,
+    pixel_rows,
     spectrogram,
-    spectrogram_height,
     standardised_moments,
 )
 from propwatch.viz.vehicle3d import arm_strips, attitude, ring, rotor_centers, rotor_labels, rotor_radius
@@ -92,6 +92,8 @@ class FlightRecording:
         self._centers = np.zeros((0, 3))
         self._radius = 0.0
         self._labels: list[str] = []
+        self._band_height = 1.0
+        self._t_last = 0.0
 
     # ---- lifecycle ----------------------------------------------------------------------------
     def start(self, flight: Flight, config: FeatureConfig | None = None) -> None:
@@ -119,13 +121,18 @@ class FlightRecording:
         self._log_info(flight)
         self._log_signals(flight)
         self._log_vehicle(flight)
+        self._t_last = flight.t_start
         if config is not None:
+            # the spectrogram's vertical scale is fixed now, from the windows the flight will give
+            windows = max(1, int((flight.duration * config.fs - config.window) // config.stride) + 1)
+            self._band_height = band_height(windows, len(config.channels), config.n_bands)
             self._log_static_views(config)
 
     def finish(self, summary: Summary | None = None) -> Path | None:
         """Write what is left (spectrogram, summary), close, and move the file into place."""
         rec = self._require()
         if summary is not None:
+            rec.set_time(ent.TIMELINE, duration=self._t_last)
             rec.log(ent.EVENTS, rr.TextLog(f"summary: {summary.sentence()}", level=rr.TextLogLevel.INFO), static=False)
         self._log_spectrogram()
         rec.flush()
@@ -156,8 +163,9 @@ class FlightRecording:
     def _log_info(self, flight: Flight) -> None:
         rec = self._require()
         label = str(flight.label) if flight.label is not None else "unknown"
+        what = flight.source.path or self.name or "(in memory)"
         lines = [
-            f"**source** {flight.source.path or '(in memory)'} ({flight.source.format or 'unknown format'})",
+            f"**source** {what} ({flight.source.format or 'unknown format'})",
             f"**vehicle** {flight.vehicle.name}, {flight.vehicle.n_rotors} rotors",
             f"**label** {label}",
             f"**duration** {flight.duration:.1f} s",
@@ -167,7 +175,7 @@ class FlightRecording:
         rec.set_time(ent.TIMELINE, duration=flight.t_start)
         rec.log(
             ent.EVENTS,
-            rr.TextLog(f"flight {flight.source.path or '(in memory)'}: {flight.vehicle.name}, label {label}", level=rr.TextLogLevel.INFO),
+            rr.TextLog(f"flight {what}: {flight.vehicle.name}, label {label}", level=rr.TextLogLevel.INFO),
         )
 
     def _log_signals(self, flight: Flight) -> None:
@@ -268,6 +276,7 @@ class FlightRecording:
             return
         rec = self._require()
         t = np.array([e.t for e in estimates], dtype=np.float64)
+        self._t_last = float(t[-1])
         index = [rr.TimeColumn(ent.TIMELINE, duration=t)]
         type_probs = np.array([[e.type_probs[f] for f in FAMILIES] for e in estimates], dtype=np.float64)
         rotor_probs = np.array([e.rotor_probs for e in estimates], dtype=np.float64)
@@ -344,7 +353,7 @@ class FlightRecording:
             moments = standardised_moments(stats)  # (W, 3 axes, 4)
             for j, s in enumerate(ent.TORQUE_STATS):
                 rec.send_columns(ent.torque_stat_entity(s), indexes=index, columns=rr.Scalars.columns(scalars=moments[:, :, j]))
-        top = spectrogram_height(len(config.channels), config.n_bands)
+        top = pixel_rows(len(config.channels), config.n_bands) * self._band_height
         x = window_index.astype(np.float32) + 0.5
         strips = [np.array([[xi, 0.0], [xi, top]]) for xi in x]
         rec.send_columns(
@@ -361,13 +370,12 @@ class FlightRecording:
         energies = np.concatenate(self._energies)
         image, step = spectrogram(energies)
         rec.log(ent.SPECTROGRAM_IMAGE, rr.Image(image, color_model="RGB"), static=True)
-        rec.log(ent.SPECTROGRAM_IMAGE, rr.Transform3D(scale=[float(step), BAND_HEIGHT, 1.0]), static=True)
-        lo, hi = config.bands[0][0], config.bands[-1][1]
+        rec.log(ent.SPECTROGRAM_IMAGE, rr.Transform3D(scale=[float(step), self._band_height, 1.0]), static=True)
         rec.log(
             ent.SPECTROGRAM_LABELS,
             rr.Points2D(
-                block_label_positions(len(config.channels), config.n_bands),
-                labels=[f"{c} {lo:g}-{hi:g} Hz" for c in config.channels],
+                block_label_positions(len(config.channels), config.n_bands, self._band_height, energies.shape[0]),
+                labels=list(config.channels),
                 colors=[230, 230, 230],
                 radii=0.5,
                 show_labels=True,

@@ -14,8 +14,6 @@ from propwatch.viz.colors import viridis_rgb
 MAX_SPECTROGRAM_COLUMNS = 4096
 #: Empty pixel rows between two channels' blocks in the spectrogram.
 BLOCK_GAP = 1
-#: Each band is drawn this many units tall (one unit per window horizontally).
-BAND_HEIGHT = 3.0
 
 
 def band_layout(bands: tuple[tuple[float, float], ...], n_axes: int) -> tuple[list[np.ndarray], float]:
@@ -64,12 +62,19 @@ def spectrogram(energies: np.ndarray) -> tuple[np.ndarray, int]:
     return rgb, step
 
 
-def spectrogram_height(n_channels: int, n_bands: int) -> float:
-    """Height of the spectrogram in view units (BAND_HEIGHT per pixel row)."""
-    return (n_channels * (n_bands + BLOCK_GAP) - BLOCK_GAP) * BAND_HEIGHT
+def pixel_rows(n_channels: int, n_bands: int) -> int:
+    """Pixel rows of the spectrogram image: one per band and channel, plus the gaps."""
+    return n_channels * (n_bands + BLOCK_GAP) - BLOCK_GAP
 
 
-def block_label_positions(n_channels: int, n_bands: int) -> np.ndarray:
-    """(C, 2) points at the top-left of each channel's block (view units), where its label goes."""
-    top = np.arange(n_channels) * (n_bands + BLOCK_GAP) * BAND_HEIGHT
-    return np.column_stack([np.zeros(n_channels), top + 0.5 * BAND_HEIGHT]).astype(np.float32)
+def band_height(n_windows: int, n_channels: int, n_bands: int) -> float:
+    """View units per pixel row (one unit per window horizontally) that make the spectrogram of
+    ``n_windows`` about twice as wide as tall; at least 1."""
+    return max(1.0, round(n_windows / (2.0 * pixel_rows(n_channels, n_bands)), 1))
+
+
+def block_label_positions(n_channels: int, n_bands: int, height: float, n_windows: int) -> np.ndarray:
+    """(C, 2) points left of each channel's block (view units), where its label goes."""
+    top = np.arange(n_channels) * (n_bands + BLOCK_GAP) * height
+    x = -0.04 * n_windows
+    return np.column_stack([np.full(n_channels, x), top + 0.5 * n_bands * height]).astype(np.float32)

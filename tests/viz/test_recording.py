@@ -123,6 +123,7 @@ def test_events_are_logged_at_warning_level(rrd, replayed):
         if ev["rotor"] is not None:
             assert f"rotor {ev['rotor']}" in text
     assert texts[-1].startswith("summary: ") and replayed["summary"].sentence() in texts[-1]
+    assert e.t[-1] == pytest.approx(estimate_lines(replayed)[-1]["t"], abs=1e-9)  # at the flight's end
 
 
 def test_one_timeline_in_flight_seconds(replayed):
