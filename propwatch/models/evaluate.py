@@ -4,7 +4,9 @@ Report keys (used by automated checks): ``windows``; ``type.accuracy``, ``type.l
 ``type.confusion`` (rows true, columns predicted, window counts), ``type.per_flight[]``
 (``flight``, ``true``, ``fractions``); ``rotor.accuracy``, ``rotor.confusion`` (over windows of
 damaged flights, null when there are none); ``estimate.mae_sum_mm``, ``estimate.mae_diff_mm``
-(over windows of damaged flights with cuts in mm where the cascade gave an estimate),
+(over windows of damaged flights with cuts in mm that the type stage put in the right family,
+so the family's estimator answered, as the paper evaluates its networks; ``mae_sum_all_mm``
+counts every window, a window classified healthy estimating 0 mm),
 ``estimate.per_flight[]`` (``flight``, ``true_sum``, ``mean_sum``, ``std_sum``, ``true_diff``,
 ``mean_diff``, ``std_diff``). Numbers that do not exist (no windows) are null.
 """
@@ -63,6 +65,7 @@ def report(
     per_type, per_est = [], []
     err_sum: list[np.ndarray] = []
     err_diff: list[np.ndarray] = []
+    err_all: list[np.ndarray] = []
     for p, lab, name in zip(predictions, labels, names):
         true_f = FAMILIES.index(lab.family)
         fam = p.family
@@ -80,10 +83,13 @@ def report(
         if lab.damaged and lab.rotor is not None and lab.rotor <= n_rotors:
             np.add.at(rconf, (np.full(len(p), lab.rotor - 1), p.rotor - 1), 1)
         if lab.damaged and lab.cut_sum_mm is not None:
-            s, d = p.cut_sum_mm, p.cut_diff_mm
+            right = fam == true_f
+            s, d = p.cut_sum_mm[right], p.cut_diff_mm[right]
             fs, fd = s[np.isfinite(s)], d[np.isfinite(d)]
             err_sum.append(fs - lab.cut_sum_mm)
             err_diff.append(fd - lab.cut_diff_mm)
+            every = p.cut_sum_mm[np.isfinite(p.cut_sum_mm)]
+            err_all.append(every - lab.cut_sum_mm)
             per_est.append(
                 {
                     "flight": name,
@@ -122,6 +128,7 @@ def report(
             "mae_diff_mm": _num(np.abs(ed).mean()) if ed.size else None,
             "mse_sum_mm2": _num((es**2).mean()) if es.size else None,
             "mse_diff_mm2": _num((ed**2).mean()) if ed.size else None,
+            "mae_sum_all_mm": _num(np.abs(np.concatenate(err_all)).mean()) if err_all else None,
             "per_flight": per_est,
         },
     }

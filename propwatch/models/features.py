@@ -49,7 +49,7 @@ class FeatureConfig:
     stride: int = 32
     bands: tuple[tuple[float, float], ...] = DEFAULT_BANDS
     signals: tuple[str, ...] = SIGNALS
-    edge_rank: int = 12
+    edge_rank: int = 16
 
     def __post_init__(self) -> None:
         if self.extractor not in EXTRACTORS:
@@ -208,7 +208,7 @@ class FeatureConfig:
                 int(d["stride"]),
                 tuple((float(lo), float(hi)) for lo, hi in d["bands"]),
                 tuple(str(s) for s in d["signals"]),
-                int(d.get("edge_rank", 12)),
+                int(d.get("edge_rank", 16)),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(f"bad feature configuration in model: {exc}") from exc

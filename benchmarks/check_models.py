@@ -1,0 +1,155 @@
+"""Acceptance checks of the detection cascade; prints every number the models issue asks for.
+
+1. Simulated accuracy: train on one seeded paper campaign (damage on all rotors), evaluate on a
+   campaign of another seed: damage-type accuracy on flights with cuts >= 10 mm, rotor
+   localisation, MAE of the cut sum; the same with the reference extractor (fast vs reference
+   accuracy within one percentage point).
+2. Leave-one-group-out of the 20-20 propeller: each tip's estimate.
+3. Symmetry against rotation augmentation: distance of a rotor-2 flight's features to the
+   symmetry- and rotation-augmented copies of the same damage flown on rotor 1.
+4. Real CSVs (acc+gyro, healthy vs damaged carbon quad): train on the first 60 % of each
+   flight, evaluate on the last 40 %.
+Usage: .venv/bin/python benchmarks/check_models.py [--duration 120] [--skip-reference] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from propwatch.converters import read_log
+from propwatch.labels import DamageLabel
+from propwatch.models.augment import augment
+from propwatch.models.cascade import Cascade
+from propwatch.models.evaluate import evaluate, leave_one_group_out, time_split
+from propwatch.models.features import FeatureConfig, sliding_windows
+from propwatch.sim import campaign, simulate
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+
+
+def big_cut_accuracy(rep: dict) -> float:
+    """Damage-type accuracy over windows of flights with no damage or cuts of 10 mm or more."""
+    good = total = 0
+    for r in rep["type"]["per_flight"]:
+        lab = DamageLabel.parse(r["label"])
+        if lab.damaged and max(lab.cut_mm) < 10:
+            continue
+        good += r["fractions"][r["true"]] * r["windows"]
+        total += r["windows"]
+    return good / total
+
+
+def simulated(duration: float, out: dict, skip_reference: bool) -> list:
+    t = time.perf_counter()
+    train = campaign("paper", rotors="all", duration=duration, seed=0)
+    test = campaign("paper", rotors="all", duration=duration, seed=1)
+    print(f"simulated 2 x {len(train)} flights in {time.perf_counter() - t:.0f} s")
+    for ext in ("fast",) if skip_reference else ("fast", "reference"):
+        t = time.perf_counter()
+        c = Cascade(FeatureConfig(ext)).fit(train)
+        fit_s = time.perf_counter() - t
+        rep = evaluate(c, test)
+        res = {
+            "fit_s": fit_s,
+            "type_accuracy": rep["type"]["accuracy"],
+            "type_accuracy_cuts_ge_10mm": big_cut_accuracy(rep),
+            "rotor_accuracy": rep["rotor"]["accuracy"],
+            "mae_sum_mm": rep["estimate"]["mae_sum_mm"],
+            "mae_diff_mm": rep["estimate"]["mae_diff_mm"],
+            "type_confusion": rep["type"]["confusion"],
+            "rotor_confusion": rep["rotor"]["confusion"],
+        }
+        out[f"simulated_{ext}"] = res
+        print(f"[{ext}] fit {fit_s:.0f} s; type accuracy {100 * res['type_accuracy']:.2f} % "
+              f"(cuts >= 10 mm: {100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), rotor "
+              f"{100 * res['rotor_accuracy']:.2f} %, MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm")
+        print(f"[{ext}] type confusion (rows none/sym_asym/longitudinal): {res['type_confusion']}")
+        for r in rep["type"]["per_flight"][:18]:
+            e = next((p for p in rep["estimate"]["per_flight"] if p["flight"] == r["flight"]), None)
+            est = "" if e is None else f"  sum {e['mean_sum']:.1f}±{e['std_sum']:.1f}" + (
+                f" diff {e['mean_diff']:.1f}±{e['std_diff']:.1f}" if e["mean_diff"] is not None else "")
+            print(f"   {r['label']:22s} " + " ".join(f"{k} {100 * v:5.1f}%" for k, v in r["fractions"].items()) + est)
+        if ext == "fast":
+            t = time.perf_counter()
+            logo = leave_one_group_out(c, train + test, "20-20")
+            out["logo_20_20"] = logo
+            print(f"[{ext}] LOGO 20-20 ({time.perf_counter() - t:.0f} s): sum {logo['mean_sum']:.2f} diff "
+                  f"{logo['mean_diff']:.2f} -> tips {logo['d1']:.2f} / {logo['d2']:.2f} mm, errors "
+                  f"{logo['error_d1']:+.2f} / {logo['error_d2']:+.2f} mm")
+    if not skip_reference:
+        d = out["simulated_fast"]["type_accuracy"] - out["simulated_reference"]["type_accuracy"]
+        print(f"fast - reference type accuracy: {100 * d:+.2f} percentage points")
+    return train
+
+
+def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
+    """Mean over seed pairs of the distance between a rotor-2 flight and each augmented copy of a
+    rotor-1 flight with the same damage (feature means, standardised by the rotor-2 windows'
+    spread; band energies alone; the yaw torque command's mean)."""
+    cfg = FeatureConfig()
+    acc: dict[str, list[float]] = {}
+    for k in range(pairs):
+        on2 = simulate("f450", "asymmetric:0:10@2", duration=duration, seed=100 + k)
+        on1 = simulate("f450", "asymmetric:0:10@1", duration=duration, seed=200 + k)
+        target = cfg.flight_features(on2)[1]
+        m1, _ = cfg.signal_matrix(on1)
+        scale = target.std(axis=0) + 1e-9
+        acc.setdefault("rotor2_torque_yaw_mean", []).append(float(target[:, -4].mean()))
+        for method in ("symmetry", "rotation"):
+            copies = {str(lab): m for m, lab in augment(m1, cfg.signals, on1.vehicle, on1.label, method)}
+            f = cfg.extract(sliding_windows(copies["asymmetric:0:10@2"], cfg.window, cfg.stride))
+            d = f.mean(axis=0) - target.mean(axis=0)
+            acc.setdefault(method, []).append(float(np.linalg.norm(d / scale)))
+            acc.setdefault(f"{method}_bands", []).append(float(np.linalg.norm(d[:210])))
+            acc.setdefault(f"{method}_torque_yaw_mean", []).append(float(f[:, -4].mean()))
+    res = {k: float(np.mean(v)) for k, v in acc.items()}
+    out["symmetry_vs_rotation"] = res
+    print(f"symmetry vs rotation ({pairs} seed pairs, asymmetric:0:10 on rotor 1 -> rotor 2):")
+    print(f"  distance, all features standardised: symmetry {res['symmetry']:.2f}, rotation {res['rotation']:.2f}")
+    print(f"  distance, band energies:             symmetry {res['symmetry_bands']:.4f}, rotation {res['rotation_bands']:.4f}")
+    print(f"  mean yaw torque command: rotor-2 flights {res['rotor2_torque_yaw_mean']:+.4f}, symmetry copies "
+          f"{res['symmetry_torque_yaw_mean']:+.4f}, rotation copies {res['rotation_torque_yaw_mean']:+.4f}")
+
+
+def real_csv(out: dict) -> None:
+    csv = DATA / "csv"
+    flights = [
+        read_log(csv / "carbonquad_M1_Hnominal_1000g_inertial.csv", label="none"),
+        read_log(csv / "carbonquad_M1_Hasymm164_1000g_inertial.csv", label="asymmetric:severity=164code@1"),
+    ]
+    first, last = time_split(flights, 0.6)
+    c = Cascade(FeatureConfig(signals=("acc", "gyro"))).fit(first)
+    rep = evaluate(c, last)
+    fr = [r["fractions"] for r in rep["type"]["per_flight"]]
+    out["real_csv"] = {"type_accuracy": rep["type"]["accuracy"], "per_flight": rep["type"]["per_flight"],
+                       "families": list(c.families)}
+    print(f"real CSVs (acc+gyro, last 40 %): healthy/damaged accuracy {100 * rep['type']['accuracy']:.2f} % "
+          f"(healthy flight: {100 * fr[0]['none']:.1f} % none; damaged flight: {100 * fr[1]['sym_asym']:.1f} % damaged); "
+          f"model families {c.families}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=120.0)
+    ap.add_argument("--skip-reference", action="store_true")
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--only", choices=("sim", "symmetry", "csv"))
+    args = ap.parse_args()
+    out: dict = {}
+    if args.only in (None, "csv"):
+        real_csv(out)
+    if args.only in (None, "symmetry"):
+        symmetry_vs_rotation(min(args.duration, 60.0), out)
+    if args.only in (None, "sim"):
+        simulated(args.duration, out, args.skip_reference)
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1, default=str))
+
+
+if __name__ == "__main__":
+    main()
