@@ -187,18 +187,22 @@ def scan(
         rows = run_scan(files, model=model, jobs=jobs, cluster=cluster, progress=lambda _: bar.advance(task))
     good = [r for r in rows if r.ok]
     bad = [r for r in rows if not r.ok]
-    table = Table("file", "verdict", "rotor", "family", "cut sum (mm)", "cut diff (mm)", "confidence", "damaged", "warnings")
+    table = Table(box=None, title=f"{len(good)} flights")
+    table.add_column("file", overflow="fold", min_width=24)
+    for name in ("verdict", "rotor", "family", "sum mm", "diff mm", "conf", "damaged", "warnings"):
+        table.add_column(name, no_wrap=True, justify="left" if name in ("verdict", "family") else "right")
     num = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
     for r in good:
         table.add_row(
             r.path, r.verdict, "-" if r.rotor is None else str(r.rotor), r.family or "-",
-            f"{num(r.cut_sum_mm)} ± {num(r.cut_sum_std)}", f"{num(r.cut_diff_mm)} ± {num(r.cut_diff_std)}",
-            f"{r.confidence:.2f}", f"{100 * r.damaged_fraction:.0f} %", str(r.warnings.count("; ") + 1 if r.warnings else 0),
+            f"{num(r.cut_sum_mm)}±{num(r.cut_sum_std)}", f"{num(r.cut_diff_mm)}±{num(r.cut_diff_std)}",
+            f"{r.confidence:.2f}", f"{100 * r.damaged_fraction:.0f}%", str(r.warnings.count("; ") + 1 if r.warnings else 0),
         )
-    if good:
-        console.print(table)
+    if good:  # piped output is not cut to 80 columns: one report line per flight
+        (console if console.is_terminal else Console(width=200)).print(table)
     for r in bad:
-        console.print(f"failed: {r.path}: {r.error}", markup=False, highlight=False, soft_wrap=True)
+        reason = r.error if r.path in (r.error or "") else f"{r.path}: {r.error}"
+        console.print(f"failed: {reason}", markup=False, highlight=False, soft_wrap=True)
     console.print(f"{len(good)} analysed, {len(bad)} failed")
     if csv_out:
         write_csv(rows, csv_out)
@@ -300,7 +304,7 @@ def simulate(
     from propwatch.errors import InvalidValueError
     from propwatch.flightfile import write_flight
     from propwatch.labels import DamageLabel
-    from propwatch.sim import SIM_VEHICLES
+    from propwatch.sim import SIM_VEHICLES, sim_vehicle
     from propwatch.sim import campaign as run_campaign
     from propwatch.sim import simulate as run_simulate
     from propwatch.vehicle import load_vehicle
@@ -308,11 +312,13 @@ def simulate(
     out = Path(output)
     if out.exists() and not out.is_dir():
         raise InvalidValueError(f"output {out} exists and is not a folder")
-    veh = vehicle if vehicle in SIM_VEHICLES else load_vehicle(vehicle)
-    name = vehicle if vehicle in SIM_VEHICLES else Path(vehicle).stem
+    custom = vehicle not in SIM_VEHICLES and vehicle.lower().endswith(".toml")
+    veh = load_vehicle(vehicle) if custom else vehicle  # unknown names: the simulator says which exist
+    name = Path(vehicle).stem if custom else vehicle
     if campaign is not None and damage != "none":
         raise InvalidValueError("give either --damage or --campaign, not both")
     label = DamageLabel.parse(damage)
+    sim_vehicle(veh)  # check the vehicle before the progress bar starts
     with Progress(console=err_console, transient=True) as bar:
         task = bar.add_task("simulating", total=1.0)
         tick = lambda f: bar.update(task, completed=f)  # noqa: E731

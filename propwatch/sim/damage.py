@@ -7,15 +7,17 @@ coefficients, a rotating mass imbalance (a complex phasor, kg m), an aerodynamic
 Models and constants:
 
 - **Symmetric cut** (both tips shortened by ``c``): per blade, thrust falls as
-  ``(R'/R)**THRUST_RADIUS_EXPONENT`` and drag torque as ``(R'/R)**TORQUE_RADIUS_EXPONENT``.
-  Momentum theory with geometric similarity gives exponents 4 and 5, but a cut keeps the inboard
-  chord and pitch; the paper's observations fix a milder law: a 5 mm cut costs "around 3 %"
-  (exponent 2 gives 8 %, 4 gives 15 %), the damaged rotor's peak leaves the 111 Hz Nyquist
-  band only for cuts above 30 mm (exponent 2: 25 mm -> 106 Hz, 30 mm -> 111 Hz; exponent 4
-  would put a 20 mm cut past it), and the 0/15 mm propeller peaks at 84-88 Hz (exponent 4
-  predicts 95 Hz). Exponent 2 (thrust) and 3 (torque) fit all three. No cut is exact:
-  ``CUT_IMPRECISION`` makes the second tip 10 % longer than asked, leaving a small imbalance
-  that grows with the cut, so the damaged rotor's peak stands out as the paper shows.
+  ``(R'/R)**THRUST_RADIUS_EXPONENT`` and drag torque as ``(R'/R)**TORQUE_RADIUS_EXPONENT``, with
+  ``R' = R - c_eff`` and ``c_eff = c - t (1 - exp(-c/t))``: the outer ``t = TIP_LOSS_M`` (about
+  one tip chord) carries little load because of tip losses, so the first millimetres cost little.
+  Momentum theory with geometric similarity would give exponents 4 and 5, but a cut keeps the
+  inboard chord and pitch; the paper's observations fix the milder law used here: a 5 mm cut
+  costs "around 3 %" (this model: 2.6 %), the damaged rotor's peak leaves the 111 Hz Nyquist
+  band only for cuts above 30 mm (30 mm: 105 Hz, 35 mm: 112 Hz, 40 mm: 119 Hz at an 83 Hz
+  hover; exponent 4 would put a 20 mm cut past it), and the 0/15 mm propeller peaks at
+  84-88 Hz (this model: 86 Hz). No cut is exact: ``CUT_IMPRECISION`` makes the second tip 10 %
+  longer than asked, leaving a small imbalance that grows with the cut, so the damaged
+  rotor's peak stands out as the paper shows.
 - **Asymmetric cut** (tips ``c1 != c2``): the same per-blade losses (the rotor's coefficient is
   the blades' mean); a mass imbalance ``U = lambda * |m(c1) - m(c2)|`` with
   ``m(c) = R c - c**2 / 2`` the first moment of a removed tip of uniform linear density
@@ -45,9 +47,10 @@ from propwatch.errors import InvalidValueError
 from propwatch.labels import DamageLabel
 from propwatch.sim.params import SimParams
 
-THRUST_RADIUS_EXPONENT = 2.0
-TORQUE_RADIUS_EXPONENT = 3.0
-CUT_IMPRECISION = 0.10
+THRUST_RADIUS_EXPONENT = 2.5
+TORQUE_RADIUS_EXPONENT = 3.5
+TIP_LOSS_M = 0.008
+CUT_IMPRECISION = 0.20
 LONG_TWIST_GAIN = 0.20
 LONG_FLAP_IMBALANCE = 6.0e-5  # kg m rms per unit slit fraction
 LONG_FLAP_THRUST = 0.10
@@ -86,6 +89,11 @@ def check_label(label: DamageLabel, n_rotors: int, p: SimParams) -> None:
             f"cut of {max(label.cut_mm):g} mm is not shorter than the {blade_mm:.0f} mm blade "
             f"({p.prop_radius_m * 1000:.0f} mm radius, {p.prop_hub_radius_m * 1000:.0f} mm hub)"
         )
+
+
+def effective_cut(c: float) -> float:
+    """The aerodynamically effective part of a tip cut ``c`` (m): see the module docstring."""
+    return c - TIP_LOSS_M * (1.0 - np.exp(-c / TIP_LOSS_M))
 
 
 def _tip_moment(c: float, radius: float) -> float:
@@ -128,8 +136,8 @@ def rotor_set(labels: list[DamageLabel], n_rotors: int, p: SimParams, rngs: list
             continue
         if label.type == "symmetric":
             c2 = c2 * (1 + CUT_IMPRECISION)
-        f = np.array([((radius - c) / radius) ** THRUST_RADIUS_EXPONENT for c in (c1, c2)])
-        g = np.array([((radius - c) / radius) ** TORQUE_RADIUS_EXPONENT for c in (c1, c2)])
+        rr = np.array([(radius - effective_cut(c)) / radius for c in (c1, c2)])
+        f, g = rr**THRUST_RADIUS_EXPONENT, rr**TORQUE_RADIUS_EXPONENT
         kt[i, r] *= f.mean()
         kq[i, r] *= g.mean()
         # The heavy side is the longer blade; its direction is random with respect to rotor angle 0.

@@ -36,3 +36,19 @@ def test_impossible_damage_fails_with_one_error_line_and_no_output(tmp_path):
     r = propwatch("simulate", "-o", out, "--vehicle", "octo", "--duration", "2")
     assert_one_error_line(r, "octo")
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_simulate_a_custom_vehicle_from_a_toml_file(tmp_path):
+    from propwatch.sim import SIM_VEHICLES
+
+    f450 = SIM_VEHICLES["f450"].to_dict()
+    rotors = "".join(f'[[rotors]]\nx = {r["x"]}\ny = {r["y"]}\nspin = "{r["spin"]}"\n' for r in f450["rotors"])
+    params = "".join(f"{k} = {v!r}\n" for k, v in {**f450["params"], "mass_kg": 1.8}.items())
+    toml = tmp_path / "heavy450.toml"
+    toml.write_text(f'name = "heavy450"\n{rotors}[params]\n{params}', encoding="utf-8")
+    r = propwatch("simulate", "-o", tmp_path / "out", "--vehicle", toml, "--duration", "2")
+    assert r.returncode == 0, r.stderr
+    flight = read_flight(tmp_path / "out" / "heavy450_none_s0.mcap")
+    assert flight.vehicle.name == "heavy450" and flight.vehicle.params["mass_kg"] == 1.8
+    # heavier: more thrust at hover than the F450's 0.32
+    assert flight.thrust.values.mean() > 0.36

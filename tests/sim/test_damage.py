@@ -24,10 +24,11 @@ def test_healthy_rotors_keep_nominal_coefficients_and_a_small_residual_imbalance
     assert np.all(np.abs(rs.imbalance) < 5 * 2e-6)
 
 
-def test_symmetric_cut_scales_thrust_with_the_radius_squared():
+def test_symmetric_cut_scales_thrust_with_the_effective_radius():
     rs = _set("symmetric:20:20@2")
-    # 20 mm off each tip; the simulator cuts the second tip 10 % longer (22 mm)
-    expected = (((R - 0.020) / R) ** 2 + ((R - 0.022) / R) ** 2) / 2
+    # 20 mm off each tip, the second 10 % longer (22 mm); the outer 8 mm carried little thrust:
+    # effective cuts 20 - 8 (1 - e^-2.5) = 12.66 mm and 22 - 8 (1 - e^-2.75) = 14.51 mm
+    expected = (((R - 0.012657) / R) ** 2.5 + ((R - 0.014511) / R) ** 2.5) / 2
     # every rotor also has a small random tolerance (1 % rms on k_T): compare with the others
     others = rs.kt[0, [0, 2, 3]]
     assert rs.kt[0, 1] == pytest.approx(F450.kt * expected, rel=0.04)
@@ -42,7 +43,11 @@ def test_asymmetric_cut_adds_the_removed_tip_mass_moment():
     u = 0.015 * (R * 0.015 - 0.015**2 / 2)
     assert abs(rs.imbalance[0, 0]) == pytest.approx(u, abs=1e-5 * u + 1e-5)
     assert abs(rs.imbalance[0, 0]) > 5 * abs(rs.imbalance[0, 1])
-    assert abs(rs.aero[0, 0]) > 0.1  # one blade lifts clearly more
+    # one blade lifts less: effective cut 15 - 8 (1 - e^-1.875) = 8.227 mm, thrust factor
+    # f = (118.77 / 127)^2.5; blade thrust difference over the sum (1 - f) / (1 + f) = 0.0835,
+    # plus or minus the 1 % residual of every rotor
+    f = ((R - 0.0082268) / R) ** 2.5
+    assert abs(rs.aero[0, 0]) == pytest.approx((1 - f) / (1 + f), abs=0.0101)
 
 
 def test_longitudinal_cut_loses_no_mass_but_flaps_and_lifts_a_little_more():
