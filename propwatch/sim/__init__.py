@@ -14,7 +14,7 @@ from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
 from propwatch.sim.campaign import PAPER_PROPELLERS, campaign, paper_label
 from propwatch.sim.params import SIM_VEHICLES, SimParams, sim_vehicle
-from propwatch.sim.simulator import FlightSpec, simulate_batch
+from propwatch.sim.simulator import SIM_VERSION, FlightSpec, simulate_batch
 from propwatch.vehicle import Vehicle
 
 
@@ -37,6 +37,7 @@ def simulate(
 __all__ = [
     "PAPER_PROPELLERS",
     "SIM_VEHICLES",
+    "SIM_VERSION",
     "FlightSpec",
     "SimParams",
     "campaign",

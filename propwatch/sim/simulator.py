@@ -44,7 +44,8 @@ SLOW_DIV = 6  # vertical loop, translation, gyroscopic and wind torques at 111 H
 MIN_DURATION_S = 2.0
 MAX_DURATION_S = 3600.0
 _CHUNK_LOG = 2220  # logged samples per post-processing chunk (10 s)
-SIM_VERSION = 1
+#: Bumped whenever the simulated flights change for the same seed (caches can key on it).
+SIM_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -147,6 +148,7 @@ def _simulate_batch(
         check_label(s.label, n, p)
     rngs = [_rngs(s.seed) for s in specs]
     b = len(specs)
+    log.info("simulating %d %s flights of %g s in one batch", b, sim_name, duration)
     k_steps = n_log * PHYS_PER_LOG // CTRL_DIV
     n_phys = n_log * PHYS_PER_LOG
     rotors = rotor_set([s.label for s in specs], n, p, [r["damage"] for r in rngs])
