@@ -10,6 +10,7 @@ import logging
 import math
 import os
 import shutil
+import socket
 import sys
 import tempfile
 import uuid
@@ -46,10 +47,28 @@ log = logging.getLogger(__name__)
 
 #: Windows over which the running spread of the cut estimates is taken.
 SPREAD_WINDOWS = 16
+#: Rerun's default viewer port: --live connects to a viewer there, or spawns one.
+VIEWER_PORT = 9876
+#: Longest wait for a live viewer to take the last data at the end of a replay.
+LIVE_FLUSH_TIMEOUT_S = 10.0
 #: A rotor is shown as located when the damage probability 1 - P(none) exceeds this.
 LOCATE_THRESHOLD = 0.5
 FAMILY_TITLES = {"none": "none", "sym_asym": "symmetric/asymmetric", "longitudinal": "longitudinal"}
 _CHANNEL_COLORS = [[231, 76, 60], [46, 204, 113], [52, 152, 219]]
+
+
+def has_display() -> bool:
+    """False on Linux without X11 or Wayland (a native viewer window cannot open)."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def viewer_listening(port: int = 9876) -> bool:
+    """True when something (a Rerun viewer) accepts connections on localhost:``port``."""
+    with socket.socket() as s:
+        s.settimeout(0.5)
+        return s.connect_ex(("127.0.0.1", port)) == 0
 
 
 def rerun_executable() -> str | None:
@@ -98,35 +117,53 @@ class FlightRecording:
     # ---- lifecycle ----------------------------------------------------------------------------
     def start(self, flight: Flight, config: FeatureConfig | None = None) -> None:
         """Open the outputs, send the blueprint and everything known before the first window:
-        flight info, raw signals, the vehicle and its attitude."""
+        flight info, raw signals, the vehicle and its attitude. On failure nothing is left."""
         self._config = config
         spectra = config.signals if config is not None else ()
         blueprint = default_blueprint(tuple(flight.streams()), spectra, estimates=config is not None)
         rec = rr.RecordingStream(ent.APPLICATION_ID, recording_id=uuid.uuid4())
         rec.set_log_time_enabled(False)  # one timeline: flight seconds
         rec.set_log_tick_enabled(False)
-        sinks: list[rr.LogSinkLike] = []
-        if self.path is not None:
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
-            os.close(fd)
-            self._tmp = Path(tmp)
-            sinks.append(rr.FileSink(self._tmp))
-        if self.live:
-            rr.spawn(connect=False, executable_path=rerun_executable(), hide_welcome_screen=True)
-            sinks.append(rr.GrpcSink())
-        rr.set_sinks(*sinks, default_blueprint=blueprint, recording=rec)
-        self.rec = rec
-        if self.name:
-            rec.send_recording_name(self.name)
-        self._log_info(flight)
-        self._log_signals(flight)
-        self._log_vehicle(flight)
-        self._t_last = flight.t_start
-        if config is not None:
-            # the spectrogram's vertical scale is fixed now, from the windows the flight will give
-            windows = max(1, int((flight.duration * config.fs - config.window) // config.stride) + 1)
-            self._band_height = band_height(windows, len(config.channels), config.n_bands)
-            self._log_static_views(config)
+        live = self._live_sink(rec) if self.live else None
+        try:
+            sinks: list[rr.LogSinkLike] = [live] if live is not None else []
+            if self.path is not None:
+                fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+                os.close(fd)
+                self._tmp = Path(tmp)
+                sinks.append(rr.FileSink(self._tmp))
+            rr.set_sinks(*sinks, default_blueprint=blueprint, recording=rec)
+            self.rec = rec
+            if self.name:
+                rec.send_recording_name(self.name)
+            self._log_info(flight)
+            self._log_signals(flight)
+            self._log_vehicle(flight)
+            self._t_last = flight.t_start
+            if config is not None:
+                # the spectrogram's vertical scale is fixed now, from the windows the flight gives
+                windows = max(1, int((flight.duration * config.fs - config.window) // config.stride) + 1)
+                self._band_height = band_height(windows, len(config.channels), config.n_bands)
+                self._log_static_views(config)
+        except BaseException:
+            self.abort()
+            raise
+
+    @staticmethod
+    def _live_sink(rec: rr.RecordingStream) -> rr.GrpcSink:
+        """Connect to the viewer on VIEWER_PORT, spawning one first when none is listening."""
+        if not viewer_listening(VIEWER_PORT):
+            if not has_display():
+                raise PropwatchError(
+                    f"--live: no Rerun viewer is listening on port {VIEWER_PORT} and there is no display "
+                    "to open one on (DISPLAY and WAYLAND_DISPLAY are unset): start one with "
+                    "`rerun --web-viewer`, or write a file with --rrd and open it elsewhere"
+                )
+            rr.spawn(
+                port=VIEWER_PORT, connect=False, executable_path=rerun_executable(), hide_welcome_screen=True,
+                recording=rec,
+            )
+        return rr.GrpcSink(f"rerun+http://127.0.0.1:{VIEWER_PORT}/proxy")
 
     def finish(self, summary: Summary | None = None) -> Path | None:
         """Write what is left (spectrogram, summary), close, and move the file into place."""
@@ -135,7 +172,8 @@ class FlightRecording:
             rec.set_time(ent.TIMELINE, duration=self._t_last)
             rec.log(ent.EVENTS, rr.TextLog(f"summary: {summary.sentence()}", level=rr.TextLogLevel.INFO), static=False)
         self._log_spectrogram()
-        rec.flush()
+        # a live viewer that went away must not hang the end of a replay
+        rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S if self.live else 1e38)
         rec.disconnect()
         self.rec = None
         if self._tmp is not None and self.path is not None:

@@ -5,13 +5,12 @@ from __future__ import annotations
 import logging
 import os
 import subprocess
-import sys
 import tempfile
 import warnings
 from pathlib import Path
 
 from propwatch.errors import CorruptFileError, InputNotFoundError, PropwatchError
-from propwatch.viz.recording import FlightRecording, rerun_executable
+from propwatch.viz.recording import FlightRecording, has_display, rerun_executable
 
 log = logging.getLogger(__name__)
 
@@ -46,13 +45,6 @@ def viewer_command(rrd: Path, web: bool = False, port: int = 9090) -> list[str]:
     if web:
         return [exe, "--web-viewer", "--web-viewer-port", str(port), str(rrd)]
     return [exe, str(rrd)]
-
-
-def has_display() -> bool:
-    """False on Linux without X11 or Wayland (a native viewer window cannot open)."""
-    if not sys.platform.startswith("linux"):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def view(path: str | os.PathLike[str], web: bool = False, port: int = 9090) -> int:

@@ -77,3 +77,17 @@ def test_a_flight_alone_records_signals_and_vehicle_without_estimate_views(tmp_p
     assert len(got[ent.signal_entity("gyro")].t) == len(flight.gyro)
     texts = blueprint_texts(out)
     assert "Gyroscope (rad/s)" in texts and "Damage type probability" not in texts
+
+
+def test_live_without_a_viewer_or_display_is_one_clear_error_and_leaves_nothing(tmp_path, stub_model, monkeypatch):
+    from propwatch.errors import PropwatchError
+    from propwatch.viz.recording import VIEWER_PORT, viewer_listening
+
+    if viewer_listening(VIEWER_PORT):
+        pytest.skip(f"a Rerun viewer is listening on port {VIEWER_PORT}; --live would connect to it")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    sink = RerunSink(tmp_path / "x.rrd", live=True)
+    with pytest.raises(PropwatchError, match="no Rerun viewer is listening .*`rerun --web-viewer`"):
+        sink.open(tone_flight("none", duration=2.0), stub_model)
+    assert list(tmp_path.iterdir()) == []
