@@ -71,6 +71,7 @@ class Controller:
         # One filter bank for both: columns 0-2 the gyro at IMU_GYRO_CUTOFF, 3-5 its derivative
         # at IMU_DGYRO_CUTOFF (one call instead of two: this runs every control step).
         self.filters = Biquad([p.gyro_cutoff_hz] * 3 + [p.dgyro_cutoff_hz] * 3, fs, b)
+        self._filter_in = np.zeros((b, 6))
         self.prev_gyro = np.zeros((b, 3))
         self.integ = np.zeros((b, 3))
         self.vz_integ = np.zeros(b)
@@ -99,7 +100,11 @@ class Controller:
         np.minimum/np.maximum instead of np.clip: the same result with less call overhead on
         these small arrays.
         """
-        filtered = self.filters(np.concatenate([gyro, (gyro - self.prev_gyro) * (1.0 / self.dt)], axis=1))
+        x = self._filter_in  # gyro, then its derivative
+        x[:, :3] = gyro
+        np.subtract(gyro, self.prev_gyro, out=x[:, 3:])
+        x[:, 3:] *= 1.0 / self.dt
+        filtered = self.filters(x)
         self.prev_gyro = gyro
         e = self.rate_sp - filtered[:, :3]
         integ = np.minimum(np.maximum(self.integ + self.rate_i_dt * e, -self.int_lim), self.int_lim)
