@@ -138,3 +138,16 @@ def test_default_blueprint_is_in_the_file(replayed):
     for view in ("Vehicle: rotor colour = damage probability", "Events", "Damage type probability",
                  "Spectrogram: band energy over the flight", "Accelerometer (m/s²)", "acc band spectrum (Hz)"):
         assert view in texts, view
+
+
+def test_spectrogram_covers_every_window_and_channel(rrd, replayed):
+    cfg = replayed["model"].feature_config
+    image = rrd[ent.SPECTROGRAM_IMAGE].static
+    fmt = image["Image:format"][0] if isinstance(image["Image:format"], list) else image["Image:format"]
+    n_windows = len(estimate_lines(replayed))
+    rows = len(cfg.channels) * (cfg.n_bands + 1) - 1
+    assert (fmt["width"], fmt["height"]) == (n_windows, rows)
+    labels = rrd[ent.SPECTROGRAM_LABELS].static["Points2D:labels"]
+    assert labels == list(cfg.channels)
+    cursor = rrd[ent.SPECTROGRAM_CURSOR].column("LineStrips2D:strips")
+    assert [row[0][0][0] for row in cursor] == pytest.approx([i + 0.5 for i in range(n_windows)])

@@ -91,3 +91,17 @@ def test_live_without_a_viewer_or_display_is_one_clear_error_and_leaves_nothing(
     with pytest.raises(PropwatchError, match="no Rerun viewer is listening .*`rerun --web-viewer`"):
         sink.open(tone_flight("none", duration=2.0), stub_model)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_view_records_a_flight_file_with_signals_and_vehicle(tmp_path):
+    from propwatch.flightfile import write_flight
+    from propwatch.viz import entities as ent
+    from propwatch.viz.viewer import flight_rrd
+
+    from .rrd import read
+
+    flight = tone_flight("asymmetric:0:15@1", duration=3.0)
+    src = write_flight(flight, tmp_path / "f.mcap")
+    got = read(flight_rrd(src, tmp_path / "f.rrd"))
+    assert len(got[ent.signal_entity("acc")].t) == len(flight.acc)
+    assert ent.ROTORS in got and ent.TYPE_PROBS not in got
