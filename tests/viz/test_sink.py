@@ -105,3 +105,18 @@ def test_view_records_a_flight_file_with_signals_and_vehicle(tmp_path):
     got = read(flight_rrd(src, tmp_path / "f.rrd"))
     assert len(got[ent.signal_entity("acc")].t) == len(flight.acc)
     assert ent.ROTORS in got and ent.TYPE_PROBS not in got
+
+
+def test_a_real_px4_log_records_with_its_own_attitude(tmp_path):
+    from tests.conftest import data_file
+
+    from propwatch.viz import entities as ent
+    from propwatch.viz.viewer import flight_rrd
+
+    from .rrd import read
+
+    got = read(flight_rrd(data_file("ulog/f450_prop13_asym_0_15mm.ulg"), tmp_path / "f450.rrd"))
+    n_acc = len(got[ent.signal_entity("acc")].t)
+    assert n_acc > 10_000 and len(got[ent.signal_entity("torque")].t) > 10_000
+    q = got[ent.VEHICLE].column("Transform3D:quaternion")
+    assert len(q) > 1000 and len({tuple(row[0]) for row in q[:: len(q) // 10]}) > 5  # it moves
