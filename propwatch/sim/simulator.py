@@ -63,20 +63,39 @@ def _rngs(seed: int) -> dict[str, np.random.Generator]:
     return {n: np.random.default_rng(c) for n, c in zip(names, children)}
 
 
-def _trim(vehicle: Vehicle, p: SimParams, kt: np.ndarray, kq: np.ndarray) -> np.ndarray:
-    """Rotor speeds (B, n) that hold the weight with zero moments (least-norm for n > 4)."""
+def _trim(vehicle: Vehicle, p: SimParams, specs: list[FlightSpec], kt: np.ndarray, kq: np.ndarray) -> np.ndarray:
+    """Rotor speeds (B, n) that hold the weight with zero moments (least-norm for n > 4).
+
+    Raises InvalidValueError for damage the vehicle could not fly with: a rotor needing more than
+    90 % of its full-throttle thrust to hover.
+    """
     xy = vehicle.rotor_xy
     out = np.empty_like(kt)
     for i in range(kt.shape[0]):
         a = np.vstack([np.ones(len(xy)), -xy[:, 1], xy[:, 0], -vehicle.spin * kq[i] / kt[i]])
         thrusts = np.linalg.lstsq(a, np.array([p.weight_n, 0.0, 0.0, 0.0]), rcond=None)[0]
-        if np.any(thrusts <= 0) or np.any(thrusts > kt[i] * p.omega_max**2 * 0.9):
+        limit = kt[i] * p.omega_max**2 * 0.9
+        if np.any(thrusts <= 0) or np.any(thrusts > limit):
+            r = int(np.argmax(thrusts / limit))
             raise InvalidValueError(
-                "the damaged rotor cannot carry its share of the weight at full throttle: "
-                "the vehicle could not fly with this damage"
+                f"{specs[i].label}: the vehicle could not fly with this damage: rotor {r + 1} would need "
+                f"{thrusts[r]:.1f} N to hover and gives at most {limit[r] / 0.9:.1f} N"
             )
         out[i] = np.sqrt(thrusts / kt[i])
     return out
+
+
+def _check_imbalance(p: SimParams, specs: list[FlightSpec], imbalance: np.ndarray, wr: np.ndarray) -> None:
+    """Refuse damage whose rotating imbalance force at hover exceeds the vehicle's weight: the
+    frame (and the real vehicle) would not survive it."""
+    force = np.abs(imbalance) * wr**2
+    for i, spec in enumerate(specs):
+        r = int(np.argmax(force[i]))
+        if force[i, r] > p.weight_n:
+            raise InvalidValueError(
+                f"{spec.label}: the vehicle could not fly with this damage: rotor {r + 1}'s imbalance "
+                f"would shake it with {force[i, r]:.0f} N at hover, more than its {p.weight_n:.0f} N weight"
+            )
 
 
 def _lowpass_noise(rng: np.random.Generator, k: int, fs: float, tau: float) -> np.ndarray:
@@ -173,7 +192,8 @@ def _simulate_batch(
     body = Body(veh, p, rotors.kt, rotors.kq, 1.0 / PHYS_HZ)
     body.set_substeps(CTRL_DIV)
     ctrl = Controller(veh, p, b, CTRL_HZ)
-    body.wr = _trim(veh, p, rotors.kt, rotors.kq)
+    body.wr = _trim(veh, p, specs, rotors.kt, rotors.kq)
+    _check_imbalance(p, specs, rotors.imbalance, body.wr)
     u0 = (body.wr - p.omega_idle) / (p.omega_max - p.omega_idle)
     c0 = u0 @ veh.allocation.T
     ctrl.start(np.zeros((b, 3)), c0[:, :3], c0[:, 3])

@@ -64,6 +64,8 @@ def test_hexa_flies_with_damage_on_rotor_6():
         ({"vehicle": "x8"}, "unknown simulator vehicle 'x8'"),
         ({"duration": 0.5}, "duration must be between"),
         ({"duration": float("nan")}, "duration must be between"),
+        ({"label": "symmetric:70:70@1"}, "could not fly with this damage: rotor 1 would need"),
+        ({"label": "asymmetric:0:60@2"}, "could not fly with this damage: rotor 2's imbalance"),
     ],
 )
 def test_bad_input_gives_a_clear_error(kwargs, message):
