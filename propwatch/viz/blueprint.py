@@ -55,7 +55,7 @@ def default_blueprint(streams: Sequence[str], spectra: Sequence[str] = (), estim
             origin=ent.TYPE_PROBS, name="Damage type probability", axis_y=rrb.ScalarAxis(range=(0.0, 1.0))
         ),
         rrb.TimeSeriesView(
-            origin=ent.ROTOR_PROBS, name="Rotor probability (if damaged)", axis_y=rrb.ScalarAxis(range=(0.0, 1.0))
+            origin=ent.ROTOR_PROBS, name="Rotor damage probability", axis_y=rrb.ScalarAxis(range=(0.0, 1.0))
         ),
         rrb.TimeSeriesView(
             origin=ent.ESTIMATES_ROOT,

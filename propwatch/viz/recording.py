@@ -349,7 +349,7 @@ class FlightRecording:
     def _log_rotors(self, index: list[rr.TimeColumn], p_none: np.ndarray, rotor_probs: np.ndarray) -> None:
         rec = self._require()
         w, n = rotor_probs.shape
-        damage = (1.0 - p_none)[:, None] * rotor_probs  # P(this rotor damaged)
+        damage = rotor_probs  # P(this rotor is damaged): sums to P(damage) = 1 - P(none)
         located = (1.0 - p_none) > LOCATE_THRESHOLD
         best = np.argmax(rotor_probs, axis=1)
         labels = np.array(self._labels * w, dtype=object).reshape(w, n)

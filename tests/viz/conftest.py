@@ -73,7 +73,7 @@ class StubModel:
         type_probs = np.column_stack([1 - p_damage, 0.8 * p_damage, 0.2 * p_damage])
         phase = 3.0 * w[:, :, cfg.channels.index("gyro_z")].mean(axis=1)
         raw = 1.5 + np.cos(phase[:, None] + np.arange(4)[None, :] * np.pi / 2)
-        rotor_probs = raw / raw.sum(axis=1, keepdims=True)
+        rotor_probs = p_damage[:, None] * raw / raw.sum(axis=1, keepdims=True)  # sums to P(damage)
         healthy = np.argmax(type_probs, axis=1) == 0
         cut_sum = np.where(healthy, np.nan, 20.0 * p_damage)
         cut_diff = np.where(healthy, np.nan, 5.0 * p_damage)

@@ -90,7 +90,7 @@ def test_rotor_colours_follow_the_damage_probabilities(rrd, replayed):
     colors = rrd[ent.ROTORS].column("Cylinders3D:colors")[1:]  # row 0: the healthy look at t=0
     assert len(colors) == len(lines)
     for line, row in zip(lines, colors):
-        damage = (1 - line["type_probs"]["none"]) * np.array(line["rotor_probs"])
+        damage = np.array(line["rotor_probs"])  # P(rotor k damaged), summing to P(damage)
         green = np.array([(c >> 16) & 0xFF for c in row])
         # the map runs green -> amber -> red: its green channel falls as the probability rises
         order = np.argsort(damage)
