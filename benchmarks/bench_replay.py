@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -101,21 +100,33 @@ def bench_latency(model) -> None:  # noqa: ANN001
     print(f"latency  windows {lat.size}: wall p50 {np.percentile(lat, 50):.3f} ms, p99 {np.percentile(lat, 99):.3f} ms, "
           f"max {lat.max():.3f} ms (target p99 <= 2 ms); thread CPU time p50 {np.percentile(cpu, 50):.3f} ms, "
           f"p99 {np.percentile(cpu, 99):.3f} ms; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"         baseline batch predict: {per_window_batch:.3f} ms/window -> replay p99 / batch = "
-          f"{np.percentile(lat, 99) / per_window_batch:.1f}x")
+    print(f"         baseline batch predict (Cascade.predict, default thread pools): {per_window_batch:.3f} ms/window; "
+          f"replay mean {lat.mean():.3f} ms/window -> {lat.mean() / per_window_batch:.2f}x")
     print(f"rtf      --speed max: {flight.duration:.0f} s of flight in {wall:.2f} s = {flight.duration / wall:.0f}x real time "
           f"(baseline real time 1x)")
     print(f"verdict  {summary.sentence()} (truth {LABEL}); detection delay after the first window: "
           f"{(summary.first_detected_s or float('nan')) - rec.t[0]:.3f} s")
 
 
+class TargetClock(RealClock):
+    """The real clock, keeping every wall time the pacer asked to wait for."""
+
+    def __init__(self) -> None:
+        self.targets: list[float] = []
+
+    def sleep_until(self, wall: float) -> None:
+        self.targets.append(wall)
+        super().sleep_until(wall)
+
+
 def bench_drift(model) -> None:  # noqa: ANN001
     flight = simulate(label=LABEL, duration=30.0, seed=12)
     rec = Recorder()
-    Replayer(flight, model, clock=RealClock(), speed=1.0, sinks=[rec]).run()
+    clock = TargetClock()
+    Replayer(flight, model, clock=clock, speed=1.0, sinks=[rec]).run()
     t = np.array(rec.t)
-    wall = np.array(rec.wall)
-    err = (wall - wall[0]) - (t - t[0])
+    # an estimate's error: when it reached the sinks minus when its window was due
+    err = np.array(rec.wall) - np.array(clock.targets)
     cfg = model.feature_config
     # baseline: sleep one stride, then process, window after window
     windows = cfg.windows(flight)[1]
@@ -124,8 +135,9 @@ def bench_drift(model) -> None:  # noqa: ANN001
         time.sleep(cfg.stride / cfg.fs)
         model.predict_windows(w[None])
     naive_end = (time.perf_counter() - start) - len(windows) * cfg.stride / cfg.fs
-    print(f"drift    --speed 1, {t[-1] - t[0]:.1f} s: end {1e3 * err[-1]:.2f} ms, max |error| {1e3 * np.abs(err).max():.2f} ms "
-          f"(target < 50 ms)")
+    print(f"drift    --speed 1, {t[-1] - t[0]:.1f} s: at the end {1e3 * err[-1]:.2f} ms late; per window p50 "
+          f"{1e3 * np.median(err):.2f} ms, p99 {1e3 * np.percentile(err, 99):.2f} ms, max {1e3 * err.max():.2f} ms "
+          f"(target < 50 ms at the end)")
     print(f"         baseline naive sleep-per-stride pacer: end drift {1e3 * naive_end:.1f} ms -> "
           f"{abs(naive_end) / max(abs(err[-1]), 1e-6):.0f}x the replay's")
 
@@ -156,7 +168,7 @@ def hour_flight(minutes: float) -> Path:
 
 
 _CHILD = """
-import resource, sys, time, tempfile
+import sys, time, tempfile
 if sys.argv[2]:
     from propwatch.models.modelfile import load_model
     model = load_model(sys.argv[2])
@@ -172,7 +184,9 @@ if sys.argv[1] == "replay":
 else:
     from propwatch.flightfile import read_flight
     n = len(model.predict(read_flight(sys.argv[3])))
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, time.perf_counter() - t0, n)
+# VmHWM, not ru_maxrss: after fork + exec, ru_maxrss still holds the parent's resident size
+hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+print(hwm / 1024, time.perf_counter() - t0, n)
 """
 
 
@@ -228,7 +242,6 @@ def main() -> None:
     bench_drift(model)
     bench_memory(model_path, args.hour_minutes)
     bench_scan(model_path, args.scan_files)
-    print(f"(bench process peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB)")
 
 
 if __name__ == "__main__":

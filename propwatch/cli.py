@@ -160,7 +160,10 @@ def replay(
         from propwatch.viz import RerunSink
 
         sinks.append(RerunSink(path=rrd, live=live))
-    Replayer(flight, cascade, speed=pace, sinks=sinks, start=start, end=end).run()
+    try:
+        Replayer(flight, cascade, speed=pace, sinks=sinks, start=start, end=end).run()
+    except KeyboardInterrupt:  # Ctrl-C during a live replay: outputs already discarded
+        raise typer.Abort() from None
 
 
 # ---- scan ---------------------------------------------------------------------------------

@@ -16,6 +16,7 @@ from threadpoolctl import threadpool_limits
 from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
 from propwatch.flight import Flight
 from propwatch.labels import FAMILIES
+from propwatch.models.features import MIN_RATE_FRACTION
 from propwatch.replay.buffer import WindowBuffer
 from propwatch.replay.clock import Clock, Pacer, RealClock, parse_speed
 from propwatch.replay.decision import DecisionConfig, DecisionLayer
@@ -27,11 +28,6 @@ if TYPE_CHECKING:
     from propwatch.models.cascade import Cascade, Predictions
 
 log = logging.getLogger(__name__)
-
-#: A flight whose signals are logged below this fraction of the model's rate is refused rather
-#: than upsampled (the same rule as batch feature extraction).
-MIN_RATE_FRACTION = 0.9
-
 
 class Replayer:
     """Replays ``flight`` (a Flight, a propwatch .mcap flight file or any log a converter reads)
@@ -83,7 +79,7 @@ class Replayer:
         n_model, n_flight = self.model.vehicle.n_rotors, self.flight.vehicle.n_rotors
         if n_model != n_flight:
             raise ModelError(f"the model is for a {n_model}-rotor vehicle; flight {name} has {n_flight} rotors")
-        rate = min(info.rates_hz[s] for s in cfg.signals)
+        rate = min(info.rates_hz[s] for s in cfg.signals)  # the rule of batch feature extraction
         if rate < MIN_RATE_FRACTION * cfg.fs:
             raise ModelError(
                 f"flight {name} logs its signals at {rate:.1f} Hz but the model was trained at "
@@ -141,16 +137,14 @@ class Replayer:
                 )
             summary = decision.summary()
         except BaseException:
-            for s in opened:
-                abort = getattr(s, "abort", None)
-                if abort is not None:
-                    try:
-                        abort()
-                    except Exception:  # noqa: BLE001 - keep the original error
-                        log.exception("sink %r failed to abort", s)
+            _abort(opened)
             raise
-        for s in opened:
-            s.close(summary)
+        for i, s in enumerate(opened):
+            try:
+                s.close(summary)
+            except BaseException:
+                _abort(opened[i + 1 :])
+                raise
         return summary
 
     def _estimate(self, t_end: float, index: int, window: np.ndarray) -> Estimate:
@@ -159,6 +153,17 @@ class Replayer:
         p = self.model.predict_windows(window[None])
         (est,) = estimates_from_predictions(p, np.array([t_end]), index, 0.0)
         return replace(est, latency_ms=(time.perf_counter() - t0) * 1e3)
+
+
+def _abort(sinks: list[Sink]) -> None:
+    """Let sinks that can discard their partial output do so; keep the original error."""
+    for s in sinks:
+        abort = getattr(s, "abort", None)
+        if abort is not None:
+            try:
+                abort()
+            except Exception:  # noqa: BLE001 - the replay's own error is the one to report
+                log.exception("sink %r failed to abort", s)
 
 
 def estimates_from_predictions(p: Predictions, t_end: np.ndarray, first_index: int = 0, latency_ms: float = 0.0) -> list[Estimate]:

@@ -164,3 +164,14 @@ def test_model_for_another_rotor_count(tiny_model, damaged):
     hexa = replace(damaged, vehicle=PRESETS["hexa-x"])
     with pytest.raises(ModelError, match="4-rotor vehicle"):
         Replayer(hexa, tiny_model)
+
+
+def test_a_sink_failing_to_close_leaves_the_other_outputs_discarded(tiny_model, damaged, tmp_path):
+    class FailsOnClose(Recorder):
+        def close(self, summary):
+            raise OSError("no space left")
+
+    out = tmp_path / "r.jsonl"
+    with pytest.raises(OSError, match="no space"):
+        Replayer(damaged, tiny_model, speed=None, sinks=[FailsOnClose(), JsonlSink(out)], end=3.0).run()
+    assert list(tmp_path.iterdir()) == []
