@@ -13,6 +13,7 @@ EFFECT_LABELS = (
     "symmetric:15:15@1",
     "symmetric:20:20@1",
     "symmetric:25:25@1",
+    "symmetric:40:40@1",
     "symmetric:20:20@2",
     "symmetric:20:20@3",
     "symmetric:20:20@4",
