@@ -108,7 +108,8 @@ def campaign(
         workers = os.cpu_count() or 1
     # fork: workers inherit the imported modules (no re-import of the caller's __main__, which
     # spawn would need guarded); where there is no fork, batches run here one after the other.
-    if "fork" not in multiprocessing.get_all_start_methods():
+    # A daemonic process (a pool worker) may not start children: simulate here too.
+    if "fork" not in multiprocessing.get_all_start_methods() or multiprocessing.current_process().daemon:
         workers = 1
     workers = max(1, min(int(workers), len(batches)))
 
