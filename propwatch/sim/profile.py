@@ -43,7 +43,6 @@ class Setpoints:
     pitch: np.ndarray
     yaw_rate: np.ndarray
     vz: np.ndarray
-    phase: np.ndarray  # (K,) int index into PHASES
 
 
 def phase_index(k: int) -> np.ndarray:
@@ -84,4 +83,4 @@ def setpoints(rngs: list[np.random.Generator], k: int, fs: float) -> Setpoints:
             smooth[:, phase == p_i] = y[:, phase == p_i]
         rows.append(smooth)
     arr = np.stack(rows, axis=1)  # (4, B, k)
-    return Setpoints(arr[0], arr[1], arr[2], arr[3], phase)
+    return Setpoints(arr[0], arr[1], arr[2], arr[3])

@@ -15,7 +15,8 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy import signal
@@ -27,7 +28,7 @@ from propwatch.labels import DamageLabel
 from propwatch.sim import sensors
 from propwatch.sim.controller import Controller
 from propwatch.sim.damage import check_label, rotor_set
-from propwatch.sim.dynamics import GRAVITY, Body, quat_from_euler
+from propwatch.sim.dynamics import Body, quat_from_euler
 from propwatch.sim.params import SimParams, sim_vehicle
 from propwatch.sim.profile import setpoints
 from propwatch.sim.sensors import LOG_HZ, PHYS_HZ, PHYS_PER_LOG
@@ -54,7 +55,7 @@ class FlightSpec:
 
     label: DamageLabel
     seed: int
-    metadata: dict
+    metadata: dict[str, Any] = field(default_factory=dict)
 
 
 def _rngs(seed: int) -> dict[str, np.random.Generator]:
