@@ -131,7 +131,7 @@ def merge_rrds(parts: list[Path], out: Path) -> None:
 
 def run_demo(out: str | os.PathLike[str] = "demo.rrd", progress: Progress | None = None) -> list[DemoFlight]:
     """Run the demo and write ``out``; return each flight's true label and verdict."""
-    from propwatch.models.default import default_model
+    from propwatch.models.default import default_model, default_model_path
     from propwatch.replay.engine import Replayer
     from propwatch.viz import RerunSink
 
@@ -140,7 +140,11 @@ def run_demo(out: str | os.PathLike[str] = "demo.rrd", progress: Progress | None
         raise InvalidValueError(f"the demo writes a Rerun recording: {out} should end in .rrd")
     if not out.parent.is_dir():
         raise InvalidValueError(f"cannot write {out}: folder {out.parent} does not exist")
+    if progress and not default_model_path().is_file():
+        progress("simulate", 0.0)  # the bar starts now; the campaign reports per finished batch
     model = default_model(progress)
+    if progress:
+        progress("flights", 0.0)
     flights = demo_flights(progress)
     results = []
     with tempfile.TemporaryDirectory(prefix="propwatch-demo-", dir=out.parent) as tmp:
@@ -150,10 +154,13 @@ def run_demo(out: str | os.PathLike[str] = "demo.rrd", progress: Progress | None
             truth = flight.label or DamageLabel.none()
             sinks: list = [RerunSink(part, name=f"{name} flight (truth: {truth})")]
             if progress:
+                progress(f"replay {name}", 0.0)
                 sinks.append(_ReplayProgress(f"replay {name}", progress))
             summary = Replayer(flight, model, speed="max", sinks=sinks).run()
             results.append(DemoFlight(name, truth, summary))
             parts.append(part)
+        if progress:
+            progress("write", 0.0)
         merge_rrds(parts, out)
     if progress:
         progress("write", 1.0)
