@@ -289,7 +289,7 @@ def _shown(path: object) -> str:
 @app.command()
 def simulate(
     output: Annotated[str, typer.Option("--output", "-o", help="Output folder for the .mcap flight files.")],
-    vehicle: Annotated[str, typer.Option("--vehicle", help="f450, carbon-quad, hexa, or a TOML file with [params].")] = "f450",
+    vehicle: Annotated[str, typer.Option("--vehicle", help="f450, carbon-quad, hexa, or a vehicle TOML file with a params table.")] = "f450",
     damage: Annotated[str, typer.Option("--damage", help="Damage label, e.g. none, asymmetric:0:15@1.")] = "none",
     duration: Annotated[float, typer.Option("--duration", help="Flight length in seconds.")] = 120.0,
     seed: Annotated[int, typer.Option("--seed", help="Random seed (same seed, same flight).")] = 0,

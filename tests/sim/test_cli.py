@@ -52,3 +52,15 @@ def test_simulate_a_custom_vehicle_from_a_toml_file(tmp_path):
     assert flight.vehicle.name == "heavy450" and flight.vehicle.params["mass_kg"] == 1.8
     # heavier: more thrust at hover than the F450's 0.32
     assert flight.thrust.values.mean() > 0.36
+
+
+def test_bad_campaign_options_fail_with_one_error_line(tmp_path):
+    out = tmp_path / "out"
+    assert_one_error_line(propwatch("simulate", "-o", out, "--campaign", "ieee", "--duration", "2"), "unknown campaign 'ieee'")
+    assert_one_error_line(
+        propwatch("simulate", "-o", out, "--campaign", "paper", "--rotors", "5", "--duration", "2"), "rotors must be"
+    )
+    assert_one_error_line(propwatch("simulate", "-o", out, "--duration", "0"), "duration must be between")
+    (tmp_path / "file").write_text("x")
+    assert_one_error_line(propwatch("simulate", "-o", tmp_path / "file", "--duration", "2"), "not a folder")
+    assert not out.exists()
