@@ -108,7 +108,7 @@ def test_view_records_a_flight_file_with_signals_and_vehicle(tmp_path):
 
 
 def test_a_real_px4_log_records_with_its_own_attitude(tmp_path):
-    from tests.conftest import data_file
+    from conftest import data_file
 
     from propwatch.viz import entities as ent
     from propwatch.viz.viewer import flight_rrd
