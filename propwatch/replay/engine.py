@@ -26,6 +26,7 @@ from propwatch.replay.source import FlightSource
 
 if TYPE_CHECKING:
     from propwatch.models.cascade import Cascade, Predictions
+    from propwatch.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
 
@@ -76,9 +77,7 @@ class Replayer:
                 f"flight {name} lacks {', '.join(missing)}, which the model needs "
                 f"(model signals {','.join(cfg.signals)}; flight has {','.join(info.streams)})"
             )
-        n_model, n_flight = self.model.vehicle.n_rotors, self.flight.vehicle.n_rotors
-        if n_model != n_flight:
-            raise ModelError(f"the model is for a {n_model}-rotor vehicle; flight {name} has {n_flight} rotors")
+        self.rotor_map = rotor_map(self.model.vehicle, self.flight.vehicle, name)
         rate = min(info.rates_hz[s] for s in cfg.signals)  # the rule of batch feature extraction
         if rate < MIN_RATE_FRACTION * cfg.fs:
             raise ModelError(
@@ -151,8 +150,39 @@ class Replayer:
         """Run the model on one window; the latency is real wall time whatever the clock."""
         t0 = time.perf_counter()
         p = self.model.predict_windows(window[None])
-        (est,) = estimates_from_predictions(p, np.array([t_end]), index, 0.0)
+        (est,) = estimates_from_predictions(p, np.array([t_end]), index, 0.0, self.rotor_map)
         return replace(est, latency_ms=(time.perf_counter() - t0) * 1e3)
+
+
+#: Largest azimuth difference (degrees) at which a model's rotor and a flight's rotor match.
+MAX_AZIMUTH_ERROR_DEG = 15.0
+
+
+def rotor_map(model_vehicle: Vehicle, flight_vehicle: Vehicle, name: str = "the flight") -> np.ndarray:
+    """``perm`` with flight rotor ``perm[k] + 1`` at the place of the model's rotor ``k + 1``.
+
+    A model trained on one numbering (say the paper's quad) reports rotors in the flight's own
+    numbering (say PX4 quad-x): rotors are matched by azimuth, and must spin the same way.
+    """
+    n_model, n_flight = model_vehicle.n_rotors, flight_vehicle.n_rotors
+    if n_model != n_flight:
+        raise ModelError(f"the model is for a {n_model}-rotor vehicle; flight {name} has {n_flight} rotors")
+    az_m = np.degrees(np.arctan2(model_vehicle.rotor_xy[:, 1], model_vehicle.rotor_xy[:, 0]))
+    az_f = np.degrees(np.arctan2(flight_vehicle.rotor_xy[:, 1], flight_vehicle.rotor_xy[:, 0]))
+    diff = np.abs((az_m[:, None] - az_f[None, :] + 180.0) % 360.0 - 180.0)
+    perm = np.argmin(diff, axis=1)
+    ok = (
+        np.unique(perm).size == n_model
+        and diff[np.arange(n_model), perm].max() <= MAX_AZIMUTH_ERROR_DEG
+        and np.array_equal(model_vehicle.spin, flight_vehicle.spin[perm])
+    )
+    if not ok:
+        raise ModelError(
+            f"the model's vehicle {model_vehicle.name!r} does not match flight {name}'s vehicle "
+            f"{flight_vehicle.name!r} (rotor positions or spin directions differ); use a model "
+            "trained for this vehicle"
+        )
+    return perm
 
 
 def _abort(sinks: list[Sink]) -> None:
@@ -166,8 +196,19 @@ def _abort(sinks: list[Sink]) -> None:
                 log.exception("sink %r failed to abort", s)
 
 
-def estimates_from_predictions(p: Predictions, t_end: np.ndarray, first_index: int = 0, latency_ms: float = 0.0) -> list[Estimate]:
-    """One Estimate per row of a cascade's Predictions, window ``i`` ending at ``t_end[i]``."""
+def estimates_from_predictions(
+    p: Predictions,
+    t_end: np.ndarray,
+    first_index: int = 0,
+    latency_ms: float = 0.0,
+    perm: np.ndarray | None = None,
+) -> list[Estimate]:
+    """One Estimate per row of a cascade's Predictions, window ``i`` ending at ``t_end[i]``;
+    rotor probabilities renumbered by ``perm`` (see :func:`rotor_map`) when given."""
+    rotor_probs = p.rotor_probs
+    if perm is not None:
+        rotor_probs = np.empty_like(p.rotor_probs)
+        rotor_probs[:, perm] = p.rotor_probs
     out = []
     for i in range(p.type_probs.shape[0]):
         out.append(
@@ -177,7 +218,7 @@ def estimates_from_predictions(p: Predictions, t_end: np.ndarray, first_index: i
                 type_probs={f: float(p.type_probs[i, k]) for k, f in enumerate(FAMILIES)},
                 cut_sum_mm=float(p.cut_sum_mm[i]),
                 cut_diff_mm=float(p.cut_diff_mm[i]),
-                rotor_probs=[float(v) for v in p.rotor_probs[i]],
+                rotor_probs=[float(v) for v in rotor_probs[i]],
                 latency_ms=latency_ms,
                 features=p.features[i],
             )

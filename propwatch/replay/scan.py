@@ -22,7 +22,7 @@ import numpy as np
 
 from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
 from propwatch.replay.decision import DecisionConfig, DecisionLayer
-from propwatch.replay.engine import estimates_from_predictions
+from propwatch.replay.engine import estimates_from_predictions, rotor_map
 from propwatch.replay.sinks import _AtomicFile
 
 if TYPE_CHECKING:
@@ -66,9 +66,10 @@ COLUMNS = tuple(f.name for f in fields(ScanRow))
 
 def analyse_flight(flight: Flight, model: Cascade, decision: DecisionConfig | None = None) -> ScanRow:
     """Batch-predict one flight and summarise it as a row."""
+    perm = rotor_map(model.vehicle, flight.vehicle, flight.source.path or "(in memory)")
     pred = model.predict(flight)
     layer = DecisionLayer(flight.vehicle.n_rotors, decision)
-    for e in estimates_from_predictions(pred, pred.t_end):
+    for e in estimates_from_predictions(pred, pred.t_end, perm=perm):
         layer.update(e)
     s = layer.summary()
     p_none = np.asarray(pred.type_probs)[:, 0]

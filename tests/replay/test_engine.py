@@ -175,3 +175,31 @@ def test_a_sink_failing_to_close_leaves_the_other_outputs_discarded(tiny_model, 
     with pytest.raises(OSError, match="no space"):
         Replayer(damaged, tiny_model, speed=None, sinks=[FailsOnClose(), JsonlSink(out)], end=3.0).run()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_rotors_are_reported_in_the_flights_numbering(tiny_model, damaged):
+    from dataclasses import replace
+
+    from propwatch.replay.engine import rotor_map
+    from propwatch.vehicle import PRESETS
+
+    # paper-quad: 1 FR, 2 FL, 3 RL, 4 RR; px4-quad-x: 1 FR, 2 RL, 3 FL, 4 RR
+    assert list(rotor_map(PRESETS["paper-quad"], PRESETS["px4-quad-x"]) + 1) == [1, 3, 2, 4]
+    px4 = replace(damaged, vehicle=PRESETS["px4-quad-x"])
+    paper, renumbered = Recorder(), Recorder()
+    Replayer(damaged, tiny_model, speed=None, sinks=[paper], end=4.0).run()
+    Replayer(px4, tiny_model, speed=None, sinks=[renumbered], end=4.0).run()
+    for a, b in zip(paper.estimates, renumbered.estimates):
+        assert b.rotor_probs == [a.rotor_probs[0], a.rotor_probs[2], a.rotor_probs[1], a.rotor_probs[3]]
+
+
+def test_model_for_another_geometry_is_refused(tiny_model, damaged):
+    from dataclasses import replace
+
+    import numpy as np
+
+    from propwatch.vehicle import Vehicle
+
+    plus = Vehicle("plus-quad", np.array([[0.2, 0.0], [0.0, -0.2], [-0.2, 0.0], [0.0, 0.2]]), np.array([-1, 1, -1, 1]))
+    with pytest.raises(ModelError, match="does not match"):
+        Replayer(replace(damaged, vehicle=plus), tiny_model)
