@@ -3,6 +3,9 @@ import json
 
 import numpy as np
 import pytest
+from conftest import data_file
+
+from propwatch.converters import read_log
 
 from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
 from propwatch.flight import Flight, Stream
@@ -203,3 +206,12 @@ def test_model_for_another_geometry_is_refused(tiny_model, damaged):
     plus = Vehicle("plus-quad", np.array([[0.2, 0.0], [0.0, -0.2], [-0.2, 0.0], [0.0, 0.2]]), np.array([-1, 1, -1, 1]))
     with pytest.raises(ModelError, match="does not match"):
         Replayer(replace(damaged, vehicle=plus), tiny_model)
+
+
+def test_real_ulog_is_converted_on_the_fly_and_replays_like_batch(tiny_model):
+    path = data_file("ulog/f450_prop13_asym_0_15mm.ulg")
+    rec = Recorder()
+    Replayer(path, tiny_model, speed=None, sinks=[rec], start=20.0, end=30.0).run()
+    batch = tiny_model.predict(read_log(path).slice(20.0, 30.0))
+    np.testing.assert_array_equal([e.t for e in rec.estimates], batch.t_end)
+    np.testing.assert_allclose([list(e.type_probs.values()) for e in rec.estimates], batch.type_probs, atol=1e-6)
