@@ -24,9 +24,12 @@ def one_error(code, err, *fragments):
 
 
 def test_replay_prints_a_verdict_and_writes_outputs(cli, flight_file, tiny_model_file, tmp_path):
-    jl, mc = tmp_path / "r.jsonl", tmp_path / "r.mcap"
-    code, out, err = cli("replay", flight_file, "--model", tiny_model_file, "--speed", "max", "--jsonl", jl, "--mcap-out", mc)
+    jl, mc, rrd = tmp_path / "r.jsonl", tmp_path / "r.mcap", tmp_path / "r.rrd"
+    code, out, err = cli(
+        "replay", flight_file, "--model", tiny_model_file, "--speed", "max", "--jsonl", jl, "--mcap-out", mc, "--rrd", rrd
+    )
     assert code == 0, err
+    assert rrd.read_bytes()[:4] == b"RRF2"  # a Rerun recording (its content is tested in tests/viz)
     assert "rotor " in out and "damage, cut sum" in out and "first detected at" in out
     last = json.loads(jl.read_text().splitlines()[-1])
     assert last["kind"] == "summary" and last["verdict"] == "damaged"
