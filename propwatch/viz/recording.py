@@ -51,8 +51,6 @@ SPREAD_WINDOWS = 16
 VIEWER_PORT = 9876
 #: Longest wait for a live viewer to take the last data at the end of a replay.
 LIVE_FLUSH_TIMEOUT_S = 10.0
-#: A rotor is shown as located when the damage probability 1 - P(none) exceeds this.
-LOCATE_THRESHOLD = 0.5
 FAMILY_TITLES = {"none": "none", "sym_asym": "symmetric/asymmetric", "longitudinal": "longitudinal"}
 _CHANNEL_COLORS = [[231, 76, 60], [46, 204, 113], [52, 152, 219]]
 
@@ -113,6 +111,8 @@ class FlightRecording:
         self._labels: list[str] = []
         self._band_height = 1.0
         self._t_last = 0.0
+        self._declared: int | None = None  # 0-based rotor declared damaged by the decision layer
+        self._last_probs: np.ndarray | None = None
 
     # ---- lifecycle ----------------------------------------------------------------------------
     def start(self, flight: Flight, config: FeatureConfig | None = None) -> None:
@@ -323,14 +323,20 @@ class FlightRecording:
         for path, key, attr in ((ent.CUT_SUM, "sum", "cut_sum_mm"), (ent.CUT_DIFF, "diff", "cut_diff_mm")):
             values = self._with_spread(np.array([getattr(e, attr) for e in estimates], dtype=np.float64), key)
             rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
-        self._log_rotors(index, type_probs[:, 0], rotor_probs)
+        self._log_rotors(index, rotor_probs)
         self._log_windows(index, np.array([e.index for e in estimates]), np.stack([e.features for e in estimates]))
 
     def add_event(self, e: Event) -> None:
-        """One damage declared / cleared line in the event log, at warning level."""
+        """One damage declared / cleared line in the event log, at warning level; the declared
+        rotor is ringed from this window on (until the damage is cleared)."""
         rec = self._require()
         rec.set_time(ent.TIMELINE, duration=e.t)
         rec.log(ent.EVENTS, rr.TextLog(event_text(e), level=rr.TextLogLevel.WARN))
+        declared = e.rotor - 1 if e.event == "damage_declared" and e.rotor is not None else None
+        if declared != self._declared:
+            self._declared = declared
+            if self._last_probs is not None:  # re-draw the window that triggered the event
+                self._log_rotors([rr.TimeColumn(ent.TIMELINE, duration=np.array([e.t]))], self._last_probs[None])
 
     def _with_spread(self, values: np.ndarray, key: str) -> np.ndarray:
         """(W, 3): the estimate and the running mean -/+ std of the last SPREAD_WINDOWS finite
@@ -346,33 +352,50 @@ class FlightRecording:
             out[i, 1:] = (m - s, m + s)
         return out
 
-    def _log_rotors(self, index: list[rr.TimeColumn], p_none: np.ndarray, rotor_probs: np.ndarray) -> None:
+    def _log_rotors(self, index: list[rr.TimeColumn], rotor_probs: np.ndarray) -> None:
+        """Rotor colours from each window's P(rotor k damaged) (they sum to P(damage)); the rotor
+        the decision layer has declared damaged (between its events) is ringed and labelled."""
         rec = self._require()
         w, n = rotor_probs.shape
-        damage = rotor_probs  # P(this rotor is damaged): sums to P(damage) = 1 - P(none)
-        located = (1.0 - p_none) > LOCATE_THRESHOLD
-        best = np.argmax(rotor_probs, axis=1)
+        self._last_probs = rotor_probs[-1]
+        declared = self._declared
         labels = np.array(self._labels * w, dtype=object).reshape(w, n)
-        for i in np.flatnonzero(located):
-            labels[i, best[i]] = f"{self._labels[best[i]]}: damaged {100 * damage[i, best[i]]:.0f}%"
+        if declared is not None:
+            for i in range(w):
+                labels[i, declared] = f"{self._labels[declared]}: damaged {100 * rotor_probs[i, declared]:.0f}%"
         rec.send_columns(
             ent.ROTORS,
             indexes=index,
             columns=[
-                rr.ComponentColumn(rr.Cylinders3D.descriptor_colors(), rr.components.ColorBatch(pack_rgba(damage_rgb(damage)).ravel()), lengths=np.full(w, n)),
-                rr.ComponentColumn(rr.Cylinders3D.descriptor_labels(), rr.components.TextBatch(list(labels.ravel())), lengths=np.full(w, n)),
+                rr.ComponentColumn(
+                    rr.Cylinders3D.descriptor_colors(),
+                    rr.components.ColorBatch(pack_rgba(damage_rgb(rotor_probs)).ravel()),
+                    lengths=np.full(w, n),
+                ),
+                rr.ComponentColumn(
+                    rr.Cylinders3D.descriptor_labels(), rr.components.TextBatch(list(labels.ravel())), lengths=np.full(w, n)
+                ),
             ],
         )
-        rows = np.flatnonzero(located)
-        strips = [ring(self._centers[best[i]], 1.25 * self._radius) for i in rows]
-        counts = located.astype(np.int32)
+        count = 0 if declared is None else 1
+        strips = [] if declared is None else [ring(self._centers[declared], 1.25 * self._radius)] * w
         rec.send_columns(
             ent.LOCATED,
             indexes=index,
             columns=[
-                rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), rr.components.LineStrip3DBatch(strips), lengths=counts),
-                rr.ComponentColumn(rr.LineStrips3D.descriptor_colors(), rr.components.ColorBatch(np.full(len(rows), pack_rgba(np.array([231, 76, 60])))), lengths=counts),
-                rr.ComponentColumn(rr.LineStrips3D.descriptor_radii(), rr.components.RadiusBatch(np.full(len(rows), 0.01, np.float32)), lengths=counts),
+                rr.ComponentColumn(
+                    rr.LineStrips3D.descriptor_strips(), rr.components.LineStrip3DBatch(strips), lengths=np.full(w, count)
+                ),
+                rr.ComponentColumn(
+                    rr.LineStrips3D.descriptor_colors(),
+                    rr.components.ColorBatch(np.full(len(strips), pack_rgba(np.array([231, 76, 60])), dtype=np.uint32)),
+                    lengths=np.full(w, count),
+                ),
+                rr.ComponentColumn(
+                    rr.LineStrips3D.descriptor_radii(),
+                    rr.components.RadiusBatch(np.full(len(strips), 0.01, np.float32)),
+                    lengths=np.full(w, count),
+                ),
             ],
         )
 

@@ -16,13 +16,21 @@ class Entity:
     def __init__(self) -> None:
         self.static: dict[str, list] = {}
         self.times: list[float] = []
+        self.row_ids: list[bytes] = []
         self.columns: dict[str, list] = {}
 
+    def _order(self) -> list[int]:
+        return sorted(range(len(self.times)), key=lambda i: (self.times[i], self.row_ids[i]))
+
     def column(self, component: str) -> list:
-        """One list per temporal row (the component's instances), in time order."""
-        order = np.argsort(self.times, kind="stable")
+        """One list per temporal row (the component's instances), in time then logging order."""
         values = self.columns[component]
-        return [values[i] for i in order]
+        return [values[i] for i in self._order()]
+
+    def latest(self, component: str) -> dict[float, list]:
+        """The last row logged at each time (what the viewer shows there)."""
+        values = self.columns[component]
+        return {self.times[i]: values[i] for i in self._order()}
 
     @property
     def t(self) -> np.ndarray:
@@ -42,6 +50,7 @@ def read(path: Path) -> dict[str, Entity]:
             continue
         n = chunk.num_rows
         ent.times += [td.total_seconds() for td in batch[TIMELINE]]
+        ent.row_ids += batch["rerun.controls.RowId"]
         for k in list(ent.columns) + [c for c in comps if c not in ent.columns]:
             ent.columns.setdefault(k, [None] * (len(ent.times) - n))
             ent.columns[k] += batch[k] if k in batch else [None] * n

@@ -18,6 +18,13 @@ def rrd(replayed):
     return read(replayed["rrd"])
 
 
+def at(rows: dict[float, list], t: float) -> list:
+    """The row logged at time t (nanosecond timestamps: the nearest key)."""
+    key = min(rows, key=lambda x: abs(x - t))
+    assert abs(key - t) < 1e-6
+    return rows[key]
+
+
 def estimate_lines(replayed) -> list[dict]:
     return [line for line in replayed["lines"] if line["kind"] == "estimate"]
 
@@ -87,9 +94,10 @@ def test_spectra_are_the_model_band_energies(rrd, replayed):
 
 def test_rotor_colours_follow_the_damage_probabilities(rrd, replayed):
     lines = estimate_lines(replayed)
-    colors = rrd[ent.ROTORS].column("Cylinders3D:colors")[1:]  # row 0: the healthy look at t=0
-    assert len(colors) == len(lines)
-    for line, row in zip(lines, colors):
+    colors = rrd[ent.ROTORS].latest("Cylinders3D:colors")
+    assert len(colors) == len(lines) + 1  # plus the healthy look at the start
+    for line in lines:
+        row = at(colors, line["t"])
         damage = np.array(line["rotor_probs"])  # P(rotor k damaged), summing to P(damage)
         green = np.array([(c >> 16) & 0xFF for c in row])
         # the map runs green -> amber -> red: its green channel falls as the probability rises
@@ -97,18 +105,26 @@ def test_rotor_colours_follow_the_damage_probabilities(rrd, replayed):
         assert np.all(np.diff(green[order]) <= 1), (damage, green)
 
 
-def test_located_rotor_is_labelled_when_damage_is_likely(rrd, replayed):
+def declared_rotor_at(replayed, t: float) -> int | None:
+    """The rotor declared damaged at time t by the replay's events (None when none is)."""
+    rotor = None
+    for line in replayed["lines"]:
+        if line["kind"] == "event" and line["t"] <= t + 1e-9:
+            rotor = line["rotor"] if line["event"] == "damage_declared" else None
+    return rotor
+
+
+def test_the_declared_rotor_is_ringed_and_labelled_between_its_events(rrd, replayed):
     lines = estimate_lines(replayed)
-    labels = rrd[ent.ROTORS].column("Cylinders3D:labels")[1:]
-    rings = rrd[ent.LOCATED].column("LineStrips3D:strips")
-    assert any(1 - line["type_probs"]["none"] > 0.5 for line in lines), "fixture should look damaged"
-    assert any(1 - line["type_probs"]["none"] <= 0.5 for line in lines), "and healthy somewhere"
-    for line, names, ring in zip(lines, labels, rings):
-        damaged = 1 - line["type_probs"]["none"] > 0.5
-        best = int(np.argmax(line["rotor_probs"]))
-        assert ("damaged" in names[best]) == damaged
-        assert sum("damaged" in n for n in names) == int(damaged)
-        assert len(ring or []) == int(damaged)
+    labels = rrd[ent.ROTORS].latest("Cylinders3D:labels")
+    rings = rrd[ent.LOCATED].latest("LineStrips3D:strips")
+    states = [declared_rotor_at(replayed, line["t"]) for line in lines]
+    assert any(s is not None for s in states) and any(s is None for s in states), "fixture: declare and clear"
+    for line, state in zip(lines, states):
+        t = line["t"]
+        names, ring = at(labels, t), at(rings, t) or []
+        assert len(ring) == (state is not None), t
+        assert [("damaged" in n) for n in names] == [state == k + 1 for k in range(len(names))], (t, names)
 
 
 def test_events_are_logged_at_warning_level(rrd, replayed):
