@@ -14,7 +14,7 @@ import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -123,7 +123,7 @@ def scan_file(path: str, model: str | None = None) -> ScanRow:
         m = _model(model)
         flight = read_log(path)
         row = analyse_flight(flight, m)
-        return ScanRow(**{**asdict(row), "path": path})
+        return replace(row, path=path)
     except PropwatchError as exc:
         return ScanRow(path=path, error=str(exc))
     except Exception as exc:  # noqa: BLE001 - a scan lists every failure and goes on
@@ -208,10 +208,12 @@ def _on_dask(files: list[str], spec: str | None, address: str) -> Iterator[tuple
     except (OSError, TimeoutError) as exc:
         raise InvalidValueError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     try:
-        futures = client.map(scan_file, files, model=spec, pure=False)
+        # workers may run elsewhere: send absolute paths, report the paths as given
+        futures = client.map(scan_file, [str(Path(f).resolve()) for f in files], model=spec, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in dask_completed(futures):
-            yield index[fut.key], fut.result()
+            i = index[fut.key]
+            yield i, replace(fut.result(), path=files[i])
     finally:
         client.close()
 
