@@ -12,8 +12,11 @@ Every figure is printed with a baseline measured in the same run:
   (target <= 400 MB); baseline: reading the whole file and predicting in one batch. Each in a
   fresh process (peak resident set size).
 - scan files/s with ``--jobs 2``; baseline: ``--jobs 1``.
+- acceptance: simulated flights of known damage (seeds not used in training) replayed; the
+  verdict should name the right rotor and type, and declare nothing on healthy flights.
 
     python benchmarks/bench_replay.py [--model MODEL] [--hour-minutes 60] [--scan-files 8]
+                                      [--only latency,drift,memory,scan,acceptance]
 
 The 1-hour flight is simulated once (30 batched 2-minute flights, seeds 0-29, joined end to
 end) and cached under $PROPWATCH_CACHE/bench (default ~/.cache/propwatch/bench).
@@ -230,18 +233,53 @@ def bench_scan(model_path: str | None, n_files: int) -> None:
               f"baseline --jobs 1 {rates[1]:.2f} files/s -> {rates[2] / rates[1]:.2f}x (on {os.cpu_count()} cores)")
 
 
+ACCEPTANCE = (
+    "none", "none", "asymmetric:0:15@1", "asymmetric:0:10@3", "symmetric:10:10@2",
+    "longitudinal:20:20@4", "asymmetric:5:20@2", "symmetric:20:20@4",
+)
+
+
+def bench_acceptance(model) -> None:  # noqa: ANN001
+    """Replay simulated flights of known damage (seeds unseen in training); verdict vs truth."""
+    flights = simulate_batch("f450", [FlightSpec(DamageLabel.parse(lab), 500 + i, {}) for i, lab in enumerate(ACCEPTANCE)], 40.0, False, None)
+    right = 0
+    for lab, f in zip(ACCEPTANCE, flights):
+        s = Replayer(f, model, clock=FakeClock(), speed="max").run()
+        truth = DamageLabel.parse(lab)
+        if truth.type == "none":
+            ok = s.verdict == "healthy"
+        else:
+            want = "longitudinal" if truth.type == "longitudinal" else truth.type
+            ok = s.verdict == "damaged" and s.rotor == truth.rotor and s.damage_type == want
+        right += ok
+        print(f"accept   {lab:22s} {'ok  ' if ok else 'MISS'} {s.verdict:12s} {s.sentence()}")
+    print(f"accept   {right}/{len(ACCEPTANCE)} right (rotor and type for damaged flights, nothing declared for healthy); "
+          f"baseline: chance for the rotor alone is 1/4")
+
+
+SECTIONS = ("latency", "drift", "memory", "scan", "acceptance")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", default=None, help="model file (default: the default model)")
     ap.add_argument("--hour-minutes", type=float, default=60.0, help="length of the long flight")
     ap.add_argument("--scan-files", type=int, default=8)
+    ap.add_argument("--only", default=",".join(SECTIONS), help=f"comma-separated subset of {','.join(SECTIONS)}")
     args = ap.parse_args()
+    only = set(args.only.split(","))
     model = load(args.model)
     model_path = str(Path(args.model).resolve()) if args.model else None
-    bench_latency(model)
-    bench_drift(model)
-    bench_memory(model_path, args.hour_minutes)
-    bench_scan(model_path, args.scan_files)
+    if "latency" in only:
+        bench_latency(model)
+    if "drift" in only:
+        bench_drift(model)
+    if "memory" in only:
+        bench_memory(model_path, args.hour_minutes)
+    if "scan" in only:
+        bench_scan(model_path, args.scan_files)
+    if "acceptance" in only:
+        bench_acceptance(model)
 
 
 if __name__ == "__main__":
