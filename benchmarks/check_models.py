@@ -106,12 +106,16 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
             d = f.mean(axis=0) - target.mean(axis=0)
             acc.setdefault(method, []).append(float(np.linalg.norm(d / scale)))
             acc.setdefault(f"{method}_bands", []).append(float(np.linalg.norm(d[:210])))
+            sig = np.r_[np.arange(210), [210, 214, 218]]  # bands and torque means, not manoeuvre moments
+            acc.setdefault(f"{method}_bands_means", []).append(float(np.linalg.norm(d[sig] / scale[sig])))
             acc.setdefault(f"{method}_torque_yaw_mean", []).append(float(f[:, -4].mean()))
     res = {k: float(np.mean(v)) for k, v in acc.items()}
     out["symmetry_vs_rotation"] = res
     print(f"symmetry vs rotation ({pairs} seed pairs, asymmetric:0:10 on rotor 1 -> rotor 2):")
     print(f"  distance, all features standardised: symmetry {res['symmetry']:.2f}, rotation {res['rotation']:.2f}")
     print(f"  distance, band energies:             symmetry {res['symmetry_bands']:.4f}, rotation {res['rotation_bands']:.4f}")
+    print(f"  distance, bands + torque means, std: symmetry {res['symmetry_bands_means']:.2f}, "
+          f"rotation {res['rotation_bands_means']:.2f}")
     print(f"  mean yaw torque command: rotor-2 flights {res['rotor2_torque_yaw_mean']:+.4f}, symmetry copies "
           f"{res['symmetry_torque_yaw_mean']:+.4f}, rotation copies {res['rotation_torque_yaw_mean']:+.4f}")
 

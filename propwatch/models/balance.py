@@ -8,6 +8,7 @@ fast enough for tens of thousands of windows.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse
 
 
 def kmeans_balance(
@@ -23,26 +24,41 @@ def kmeans_balance(
     return kmeans_cap(x, y, max(target, 1), seed)
 
 
-def kmeans_cap(x: np.ndarray, y: np.ndarray, cap: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """(x, y) with every class of more than ``cap`` samples replaced by ``cap`` centroids."""
+def kmeans_cap(
+    x: np.ndarray, y: np.ndarray, cap: int, seed: int = 0, dims: int = 32
+) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) with every class of more than ``cap`` samples replaced by ``cap`` centroids.
+
+    Clusters are found in the class's leading ``dims`` principal components (K-means cost grows
+    with the dimension; 32 of 222 keep nearly all the spread), with a few passes of
+    MiniBatchKMeans; each centroid is then the mean of its members in the full feature space,
+    so it is a true cluster centroid. Empty clusters are dropped.
+    """
     from sklearn.cluster import MiniBatchKMeans  # training only: keeps scikit-learn out of inference
 
     xs, ys = [], []
     for i, c in enumerate(np.unique(y)):
         xc = x[y == c]
         if xc.shape[0] > cap:
-            # random init and no final labelling pass: k-means++ and the labels dominate the
-            # cost and the centroids are all that is kept
+            z = xc - xc.mean(axis=0)
+            if xc.shape[1] > dims:
+                rng = np.random.default_rng(seed + i)
+                sample = z[rng.choice(z.shape[0], min(z.shape[0], 4000), replace=False)]
+                z = z @ np.linalg.svd(sample, full_matrices=False)[2][:dims].T
             km = MiniBatchKMeans(
                 n_clusters=cap,
                 init="random",
                 random_state=seed + i,
                 n_init=1,
                 batch_size=max(1024, 3 * cap),
-                max_iter=10,
-                compute_labels=False,
+                max_iter=3,
             )
-            xc = km.fit(xc).cluster_centers_
+            labels = km.fit(z).labels_
+            counts = np.bincount(labels, minlength=cap)
+            members = scipy.sparse.csr_matrix(
+                (np.ones(labels.size), (labels, np.arange(labels.size))), shape=(cap, labels.size)
+            )
+            xc = np.asarray(members @ xc)[counts > 0] / counts[counts > 0, None]
         xs.append(xc)
         ys.append(np.full(xc.shape[0], c, dtype=y.dtype))
     return np.concatenate(xs), np.concatenate(ys)

@@ -5,6 +5,11 @@ Stage 1, a linear SVM with probabilities, classifies each window as ``none``, ``
 cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for ``longitudinal``)
 and a linear SVM locates the rotor. Classes are balanced by K-means centroids, as in the paper.
 A family without training data is recorded as missing and always gets probability 0.
+The classifiers' classes are balanced as the paper does: every class larger than the smallest
+becomes that many K-means centroids (the smallest keeps its windows; ``max_per_class`` bounds
+the count for speed, and a cap below the smallest class turns every class into centroids,
+which are smoother than real windows and cost accuracy);
+the estimators train on at most ``max_per_cut`` random windows of each distinct cut.
 
 Per window, the estimates follow the most probable family: ``none`` gives 0 mm; a family
 without a size estimate (no mm labels, or longitudinal's difference) gives NaN.
@@ -24,7 +29,7 @@ from propwatch.errors import InvalidValueError, ModelError
 from propwatch.flight import Flight
 from propwatch.labels import FAMILIES
 from propwatch.models.augment import AUGMENTS
-from propwatch.models.balance import kmeans_balance, kmeans_cap
+from propwatch.models.balance import kmeans_balance
 from propwatch.models.dataset import Dataset, Progress, build_dataset, check_vehicles
 from propwatch.models.features import FeatureConfig
 from propwatch.models.linear import LinearProb, fit_linear_svm
@@ -71,8 +76,8 @@ class Cascade:
         augment: str = "symmetry",
         seed: int = 0,
         epochs: int = 200,
-        max_per_class: int = 1500,
-        max_per_cut: int = 400,
+        max_per_class: int = 5000,
+        max_per_cut: int = 1500,
         val_fraction: float = 0.3,
         hidden: tuple[int, ...] = (32, 8, 4),
     ) -> None:
@@ -178,13 +183,14 @@ class Cascade:
             log.warning("no %s windows with cut sizes in mm: no size estimate for that family", name)
             return None
         x, y = ds.features[ok], y[ok]
-        # one K-means group per distinct cut, so each centroid keeps its target
+        # At most max_per_cut windows of each distinct cut, drawn at random. Not K-means
+        # centroids: averaged windows are less noisy than the windows the estimator sees in
+        # flight, and training on them raised the simulated cut-sum MAE from 2.7 to 3.6 mm.
         key = np.unique(y, axis=0, return_inverse=True)[1].ravel()
-        xb, kb = kmeans_cap(x, key, self.max_per_cut, self.seed)
-        first = np.array([np.flatnonzero(key == k)[0] for k in range(int(key.max()) + 1)])
-        yb = y[first[kb]]
+        rng = np.random.default_rng(self.seed)
+        idx = np.concatenate([rng.permutation(np.flatnonzero(key == k))[: self.max_per_cut] for k in np.unique(key)])
         mlp, info = train_mlp(
-            xb, yb, self.hidden, self.epochs, val_fraction=self.val_fraction, seed=self.seed
+            x[idx], y[idx], self.hidden, self.epochs, val_fraction=self.val_fraction, batch_size=128, seed=self.seed
         )
         info["outputs"] = list(ESTIMATES[name])
         return mlp, info

@@ -72,7 +72,7 @@ def train_mlp(
     epochs: int = 200,
     lr: float = 0.1,
     val_fraction: float = 0.3,
-    batch_size: int = 64,
+    batch_size: int = 128,
     seed: int = 0,
     threads: int = 1,
 ) -> tuple[MLP, dict[str, float]]:

@@ -84,8 +84,29 @@ def synth_campaign() -> list[Flight]:
 
 
 @pytest.fixture(scope="session")
-def fitted(synth_campaign):
-    """A small cascade fitted on the synthetic campaign (few epochs: behaviour, not accuracy)."""
-    from propwatch.models.cascade import Cascade
+def sim():
+    """propwatch.sim.simulate for F450 flights of 20 s, memoised per (label, seed)."""
+    from functools import lru_cache
 
-    return Cascade(epochs=30, max_per_class=200, max_per_cut=100).fit(synth_campaign)
+    from propwatch.sim import simulate
+
+    @lru_cache(maxsize=None)
+    def fly(label: str, seed: int = 0) -> Flight:
+        return simulate("f450", label, duration=20.0, seed=seed)
+
+    return fly
+
+
+@pytest.fixture(scope="session")
+def fitted():
+    """A cascade fitted on a short simulated paper campaign (rotor 1, symmetry augmentation;
+    few epochs, few windows per cut: behaviour and coarse accuracy, not the paper's numbers)."""
+    from propwatch.models.cascade import Cascade
+    from propwatch.sim import campaign
+
+    from propwatch.sim import simulate
+
+    # the campaign has one healthy flight; a few more keep 'none' from being one flight's quirks
+    flights = campaign("paper", rotors="1", duration=20.0, seed=0)
+    flights += [simulate("f450", "none", duration=20.0, seed=s) for s in (1, 2, 3)]
+    return Cascade(epochs=30, max_per_cut=200).fit(flights)

@@ -49,11 +49,12 @@ def test_kmeans_balance_cuts_big_classes_to_centroids() -> None:
     x = np.concatenate([rng.normal(0, 1, (500, 3)), rng.normal(10, 1, (60, 3))])
     y = np.array([0] * 500 + [1] * 60)
     xb, yb = kmeans_balance(x, y)
-    assert np.bincount(yb).tolist() == [60, 60]
+    n0, n1 = np.bincount(yb).tolist()
+    assert n1 == 60 and 50 <= n0 <= 60  # empty clusters are dropped
     np.testing.assert_array_equal(xb[yb == 1], x[y == 1])  # the smallest class is kept as it is
     assert abs(xb[yb == 0].mean()) < 0.5  # centroids stay in their class's cloud
-    xc, yc = kmeans_cap(x, y, 30)
-    assert np.bincount(yc).tolist() == [30, 30]
+    xc, yc = kmeans_cap(x, y, 30, dims=2)
+    assert 25 <= np.bincount(yc)[0] <= 30 and np.bincount(yc)[1] == 30
 
 
 def test_unlabelled_or_mixed_vehicles_are_refused(flights) -> None:

@@ -28,9 +28,9 @@ def _rewrite(src: Path, dst: Path, member: str, data: bytes) -> Path:
     return dst
 
 
-def test_round_trip_predicts_the_same(fitted, model_path, synth) -> None:
+def test_round_trip_predicts_the_same(fitted, model_path, sim) -> None:
     loaded = load_model(model_path)
-    flight = synth("symmetric:20:20@3", seed=77, duration=6)
+    flight = sim("symmetric:20:20@3", 77)
     a, b = fitted.predict(flight), loaded.predict(flight)
     np.testing.assert_array_equal(a.type_probs, b.type_probs)
     np.testing.assert_array_equal(a.cut_sum_mm, b.cut_sum_mm)
