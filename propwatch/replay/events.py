@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from propwatch.errors import InvalidValueError
 from propwatch.labels import FAMILIES
 
 EVENT_KINDS = ("damage_declared", "damage_cleared")
@@ -85,6 +86,10 @@ class Event:
     cut_sum_mm: float | None
     cut_diff_mm: float | None
 
+    def __post_init__(self) -> None:
+        if self.event not in EVENT_KINDS:
+            raise InvalidValueError(f"event must be one of {', '.join(EVENT_KINDS)}, got {self.event!r}")
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON lines object (``kind`` = ``event``)."""
         return {
@@ -117,6 +122,10 @@ class Summary:
     first_detected_s: float | None
     n_windows: int
     damaged_fraction: float
+
+    def __post_init__(self) -> None:
+        if self.verdict not in VERDICTS:
+            raise InvalidValueError(f"verdict must be one of {', '.join(VERDICTS)}, got {self.verdict!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON lines object (``kind`` = ``summary``), the last line of a replay."""

@@ -80,11 +80,6 @@ class OnlineResampler:
         n = int(np.floor((t1 - self.t0) * self.fs + 1e-9)) + 1
         return self._emit(n)
 
-    @property
-    def n_missing(self) -> list[str]:
-        """Grid streams that have not produced a sample yet."""
-        return [s for s in self.grid_streams if s not in self._first]
-
     def _emit(self, k1: int) -> tuple[np.ndarray, np.ndarray] | None:
         if k1 <= self._k:
             return None
@@ -111,7 +106,6 @@ class SourceInfo:
     rates_hz: dict[str, float]  # mean rate of each stream
     t_start: float
     t_end: float
-    streaming: bool  # True when samples come block by block from a file
 
 
 def _flight_blocks(flight: Flight, start: float, end: float, block_s: float) -> Iterator[dict[str, Stream]]:
@@ -156,7 +150,7 @@ class FlightSource:
         self._flight: Flight | None = None
         if isinstance(flight, Flight):
             self._flight = flight
-            self.info = self._info_from_flight(flight, streaming=False)
+            self.info = self._info_from_flight(flight)
             return
         from propwatch.converters import detect_format, read_log
 
@@ -165,10 +159,10 @@ class FlightSource:
             self.info = self._info_from_file(self.path)
         else:
             self._flight = read_log(self.path)
-            self.info = self._info_from_flight(self._flight, streaming=False)
+            self.info = self._info_from_flight(self._flight)
 
     @staticmethod
-    def _info_from_flight(flight: Flight, streaming: bool) -> SourceInfo:
+    def _info_from_flight(flight: Flight) -> SourceInfo:
         streams = flight.streams()
         return SourceInfo(
             flight=flight,
@@ -176,7 +170,6 @@ class FlightSource:
             rates_hz={n: s.rate_hz for n, s in streams.items()},
             t_start=flight.t_start,
             t_end=flight.t_end,
-            streaming=streaming,
         )
 
     @staticmethod
@@ -194,7 +187,7 @@ class FlightSource:
             metadata=header.metadata,
         )
         rates = {n: s.rate_hz for n, s in first.items()}
-        return SourceInfo(flight, tuple(header.streams), rates, header.t_start, header.t_end, streaming=True)
+        return SourceInfo(flight, tuple(header.streams), rates, header.t_start, header.t_end)
 
     def blocks(self) -> Iterator[dict[str, Stream]]:
         """The samples between start and end, block by block, in log-time order."""

@@ -99,3 +99,12 @@ def test_one_low_window_does_not_reset_a_detection():
     layer = DecisionLayer(4, DecisionConfig(declare_prob=0.7, clear_prob=0.3, declare_windows=5, clear_windows=5))
     events = feed(layer, [0.9, 0.9, 0.4, 0.9, 0.9])  # mean 0.8
     assert [(i, e.event) for i, e in events] == [(4, "damage_declared")]
+
+
+def test_events_and_summaries_only_take_known_kinds():
+    from propwatch.replay.events import Event, Summary
+
+    with pytest.raises(InvalidValueError, match="damage_declared, damage_cleared"):
+        Event(1.0, "damage_maybe", 1, "sym_asym", 1.0, 1.0)
+    with pytest.raises(InvalidValueError, match="damaged, healthy, inconclusive"):
+        Summary("broken", None, None, None, None, None, None, None, 0, 0.0)

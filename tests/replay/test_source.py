@@ -48,7 +48,9 @@ def test_grid_waits_for_every_stream():
     flight = irregular_flight(5.0)
     rs = OnlineResampler(flight.streams(), SIGNALS, 222.0)
     assert rs.push({"acc": flight.acc, "gyro": flight.gyro}) is None
-    assert set(rs.n_missing) == {"torque", "thrust", "attitude"}
+    assert rs.push({"torque": flight.torque, "thrust": flight.thrust}) is None  # attitude still missing
+    t, x = rs.push({"attitude": flight.attitude})
+    np.testing.assert_array_equal(x, flight.resample(222.0).signal_matrix(SIGNALS)[: len(t)])
 
 
 def test_end_before_start_is_refused():
