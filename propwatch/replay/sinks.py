@@ -138,11 +138,15 @@ class ConsoleSink:
         self._events: list[Event] = []
         self._latency: list[float] = []
         self._name = ""
+        self._first_t: float | None = None
+        self._stride_s: float | None = None
 
     def open(self, flight: Flight, model: Cascade) -> None:
         from rich.live import Live as _Live
 
         self._name = flight.source.path or "flight"
+        self._stride_s = model.feature_config.stride / model.feature_config.fs
+        self._first_t = None
         if self.live:
             self._live = _Live(console=self.console, auto_refresh=False, transient=True)
             self._live.start()
@@ -168,6 +172,8 @@ class ConsoleSink:
         return table
 
     def estimate(self, e: Estimate) -> None:
+        if self._first_t is None:
+            self._first_t = e.t
         self._latest = e
         self._latency.append(e.latency_ms)
         if self._live is None:
@@ -196,6 +202,7 @@ class ConsoleSink:
             ("cut sum", f"{_fmt(summary.cut_sum_mm)} mm (std {_fmt(summary.cut_sum_std)})"),
             ("cut difference", f"{_fmt(summary.cut_diff_mm)} mm (std {_fmt(summary.cut_diff_std)})"),
             ("first detected", "-" if summary.first_detected_s is None else f"{summary.first_detected_s:.2f} s"),
+            ("detection delay", self._delay(summary)),
             ("windows", str(summary.n_windows)),
             ("damaged windows", f"{100 * summary.damaged_fraction:.1f} %"),
             ("events", str(len(self._events))),
@@ -205,6 +212,13 @@ class ConsoleSink:
             table.add_row(k, v)
         self.console.print(table)
         self.console.print(summary.sentence(), markup=False, highlight=False)
+
+    def _delay(self, summary: Summary) -> str:
+        """First declaration after the first window's end (the earliest a detection can be)."""
+        if summary.first_detected_s is None or self._first_t is None:
+            return "-"
+        delay = summary.first_detected_s - self._first_t
+        return f"{delay:.2f} s after the first window (stride {1e3 * (self._stride_s or 0.0):.0f} ms)"
 
     def abort(self) -> None:
         self._stop()

@@ -20,10 +20,10 @@ EVENT_KEYS = {"kind", "t", "event", "rotor", "family", "cut_sum_mm", "cut_diff_m
 SUMMARY_KEYS = {"kind", "verdict", "rotor", "family", "cut_sum_mm", "cut_sum_std", "cut_diff_mm", "cut_diff_std", "first_detected_s", "n_windows", "damaged_fraction"}
 
 
-def drive(sink, flight, probs):
+def drive(sink, flight, probs, model=None):
     """Feed estimates through a real decision layer into ``sink``, as the engine does."""
     layer = DecisionLayer(4, DecisionConfig(declare_windows=3, clear_windows=3))
-    sink.open(flight, None)
+    sink.open(flight, model)
     ests = []
     for i, p in enumerate(probs):
         e = estimate(1.15 + 0.144 * i, p, rotor=2, index=i, cut=(15.0, float("nan")) if i == 0 else (14.0, 13.0))
@@ -72,11 +72,12 @@ def test_jsonl_into_missing_folder_is_refused(tmp_path):
         JsonlSink(tmp_path / "nope" / "r.jsonl").open(irregular_flight(2.0), None)
 
 
-def test_console_prints_events_and_a_verdict_table():
+def test_console_prints_events_and_a_verdict_table(tiny_model):
     buf = io.StringIO()
     sink = ConsoleSink(Console(file=buf, width=140, force_terminal=False), live=False)
-    drive(sink, irregular_flight(2.0), [0.95] * 6)
+    drive(sink, irregular_flight(2.0), [0.95] * 6, tiny_model)
     text = buf.getvalue()
+    assert "0.29 s after the first window (stride 144 ms)" in text  # declared at the third window
     assert "damage declared: rotor 2" in text
     assert "replay summary" in text and "damaged" in text
     assert "rotor 2: asymmetric damage, cut sum 14.2 mm (std 0.4), difference 13.0 mm" in text
