@@ -493,7 +493,7 @@ def view(
 
     if web:
         err_console.print(f"serving the web viewer on http://localhost:{port} (Ctrl-C to stop)")
-    raise typer.Exit(open_view(file, web=web, port=port))
+    raise typer.Exit(open_view(file, web=web, port=port, status=err_console.status))
 
 
 # ---- demo ---------------------------------------------------------------------------------

@@ -7,6 +7,8 @@ import os
 import subprocess
 import tempfile
 import warnings
+from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 
 from propwatch.errors import CorruptFileError, InputNotFoundError, PropwatchError
@@ -47,9 +49,14 @@ def viewer_command(rrd: Path, web: bool = False, port: int = 9090) -> list[str]:
     return [exe, str(rrd)]
 
 
-def view(path: str | os.PathLike[str], web: bool = False, port: int = 9090) -> int:
-    """Open an .rrd, or a flight file (recorded to a temporary .rrd first), in the viewer;
-    block until it exits and return its exit code."""
+def view(
+    path: str | os.PathLike[str],
+    web: bool = False,
+    port: int = 9090,
+    status: Callable[[str], AbstractContextManager[object]] | None = None,
+) -> int:
+    """Open an .rrd, or a flight file (recorded to a temporary .rrd first, inside ``status(what)``
+    when given: a CLI spinner), in the viewer; block until it exits and return its exit code."""
     p = Path(path)
     if not p.is_file():
         raise InputNotFoundError(f"no such file: {p}")
@@ -58,7 +65,8 @@ def view(path: str | os.PathLike[str], web: bool = False, port: int = 9090) -> i
         _check_display(web, port)
         return _run(viewer_command(p, web, port))
     with tempfile.TemporaryDirectory(prefix="propwatch-view-") as tmp:
-        rrd = flight_rrd(p, Path(tmp) / f"{p.stem}.rrd")
+        with (status or (lambda _: nullcontext()))(f"recording {p.name} for the viewer"):
+            rrd = flight_rrd(p, Path(tmp) / f"{p.stem}.rrd")
         _check_display(web, port)
         return _run(viewer_command(rrd, web, port))
 
