@@ -9,10 +9,16 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+import rerun as rr
+
 from propwatch.flight import Flight, Source, Stream
 from propwatch.labels import FAMILIES, DamageLabel
 from propwatch.vehicle import PRESETS
 
+
+
+# Any data Rerun cannot interpret raises instead of being dropped with a warning.
+rr.set_strict_mode(True)
 
 
 def tone_flight(label: str, seed: int = 0, duration: float = 10.0, fs: float = 222.0, motors: bool = True) -> Flight:
