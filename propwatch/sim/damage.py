@@ -15,9 +15,9 @@ Models and constants:
   costs "around 3 %" (this model: 2.6 %), the damaged rotor's peak leaves the 111 Hz Nyquist
   band only for cuts above 30 mm (30 mm: 105 Hz, 35 mm: 112 Hz, 40 mm: 119 Hz at an 83 Hz
   hover; exponent 4 would put a 20 mm cut past it), and the 0/15 mm propeller peaks at
-  84-88 Hz (this model: 86 Hz). No cut is exact: ``CUT_IMPRECISION`` makes the second tip 10 %
-  longer than asked, leaving a small imbalance that grows with the cut, so the damaged
-  rotor's peak stands out as the paper shows.
+  84-88 Hz (this model: 86 Hz). No cut is exact: ``CUT_IMPRECISION`` makes the second tip 20 %
+  (at most ``CUT_IMPRECISION_MAX_M``, 4 mm) longer than asked, leaving a small imbalance that
+  grows with the cut, so the damaged rotor's peak stands out as the paper shows.
 - **Asymmetric cut** (tips ``c1 != c2``): the same per-blade losses (the rotor's coefficient is
   the blades' mean); a mass imbalance ``U = lambda * |m(c1) - m(c2)|`` with
   ``m(c) = R c - c**2 / 2`` the first moment of a removed tip of uniform linear density
@@ -51,6 +51,7 @@ THRUST_RADIUS_EXPONENT = 2.5
 TORQUE_RADIUS_EXPONENT = 3.5
 TIP_LOSS_M = 0.008
 CUT_IMPRECISION = 0.20
+CUT_IMPRECISION_MAX_M = 0.004
 LONG_TWIST_GAIN = 0.20
 LONG_FLAP_IMBALANCE = 6.0e-5  # kg m rms per unit slit fraction
 LONG_FLAP_THRUST = 0.10
@@ -135,7 +136,7 @@ def rotor_set(labels: list[DamageLabel], n_rotors: int, p: SimParams, rngs: list
             flap_t[i, r] = LONG_FLAP_THRUST * s
             continue
         if label.type == "symmetric":
-            c2 = c2 * (1 + CUT_IMPRECISION)
+            c2 = c2 + min(CUT_IMPRECISION * c2, CUT_IMPRECISION_MAX_M)
         rr = np.array([(radius - effective_cut(c)) / radius for c in (c1, c2)])
         f, g = rr**THRUST_RADIUS_EXPONENT, rr**TORQUE_RADIUS_EXPONENT
         kt[i, r] *= f.mean()

@@ -46,7 +46,7 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   sized to the real log's spectrum floor away from the peak (acc x/y about 0.03, z about 0.4
   (m/s^2)^2/Hz between 10 and 60 Hz).
 - centre of mass 2 mm rms off the rotors' centre, k_T spread 1 % and k_Q 2 % between rotors
-  (motor and propeller tolerances), indoor air turbulence 0.05 N m rms: a healthy flight has
+  (motor and propeller tolerances), indoor air turbulence 0.12 N m rms on roll and pitch (sized to the real log's 1-10 Hz torque command and gyro spectra): a healthy flight has
   small random trims and low-frequency torque activity, as a real one.
 
 The carbon quad (2.1 kg, 14x5.5 propellers) and the hexa (1.9 kg, 10x4.5) are scaled from the
@@ -185,7 +185,7 @@ F450 = SimParams(
     residual_imbalance_kg_m=2.0e-6,
     drag_coeff_n_s_m=0.25,
     cg_offset_m=0.002,
-    turbulence_torque_n_m=0.05,
+    turbulence_torque_n_m=0.12,
     motor_spread=0.01,
     frame_mode_hz=120.0,
     frame_damping=0.35,

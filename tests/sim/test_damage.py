@@ -26,9 +26,9 @@ def test_healthy_rotors_keep_nominal_coefficients_and_a_small_residual_imbalance
 
 def test_symmetric_cut_scales_thrust_with_the_effective_radius():
     rs = _set("symmetric:20:20@2")
-    # 20 mm off each tip, the second 10 % longer (22 mm); the outer 8 mm carried little thrust:
-    # effective cuts 20 - 8 (1 - e^-2.5) = 12.66 mm and 22 - 8 (1 - e^-2.75) = 14.51 mm
-    expected = (((R - 0.012657) / R) ** 2.5 + ((R - 0.014511) / R) ** 2.5) / 2
+    # 20 mm off each tip, the second 20 % longer (24 mm); the outer 8 mm carried little thrust:
+    # effective cuts 20 - 8 (1 - e^-2.5) = 12.66 mm and 24 - 8 (1 - e^-3) = 16.40 mm
+    expected = (((R - 0.012657) / R) ** 2.5 + ((R - 0.016398) / R) ** 2.5) / 2
     # every rotor also has a small random tolerance (1 % rms on k_T): compare with the others
     others = rs.kt[0, [0, 2, 3]]
     assert rs.kt[0, 1] == pytest.approx(F450.kt * expected, rel=0.04)

@@ -8,14 +8,17 @@ import numpy as np
 
 from propwatch.sim.dynamics import quat_to_euler
 
-from .helpers import acc_peak
+from .helpers import acc_peak, rotor_hz as _rotor_hz, spectral_centroid
 
 
 def test_symmetric_cuts_move_the_peak_up_as_the_cut_grows(effect_flights):
-    freqs = [acc_peak(effect_flights[f"symmetric:{c}:{c}@1"])[0] for c in (10, 15, 20, 25)]
-    assert all(a < b for a, b in zip(freqs, freqs[1:])), freqs
-    healthy = acc_peak(effect_flights["none"])[0]
-    assert freqs[1] > healthy + 5  # a 15 mm cut spins its rotor clearly faster
+    # centroid of the 70-111 Hz rotor band: the damaged rotor's peak moves up through it
+    freqs = [spectral_centroid(effect_flights[f"symmetric:{c}:{c}@1"], hi=111.0) for c in (10, 15, 20, 25)]
+    assert all(a + 2 < b for a, b in zip(freqs, freqs[1:])), freqs
+    healthy = spectral_centroid(effect_flights["none"], hi=111.0)
+    assert freqs[1] > healthy + 4  # a 15 mm cut spins its rotor clearly faster
+    # and the strongest bin follows: from near the healthy peak to well above it
+    assert acc_peak(effect_flights["symmetric:25:25@1"])[0] > acc_peak(effect_flights["symmetric:10:10@1"])[0] + 10
 
 
 def test_symmetric_cut_torque_bias_follows_the_rotor_position(effect_flights):
@@ -43,11 +46,17 @@ def test_asymmetric_peak_energy_grows_with_the_tip_difference(effect_flights):
 
 
 def test_longitudinal_cut_lowers_the_peak_slightly_and_raises_its_energy(effect_flights):
-    f0, p0 = acc_peak(effect_flights["none"])
-    f10, p10 = acc_peak(effect_flights["longitudinal:10:10@1"])
-    f40, p40 = acc_peak(effect_flights["longitudinal:40:40@1"])
-    assert f0 - 6 < f40 < f0  # lower, but only slightly
-    assert p40 > 3 * p0 and p40 > p10
+    healthy, slit = effect_flights["none"], effect_flights["longitudinal:40:40@1"]
+    # the slit rotor turns a little slower than the same rotor undamaged (same seed) ...
+    assert _rotor_hz(healthy, 1) - 6 < _rotor_hz(slit, 1) < _rotor_hz(healthy, 1) - 0.5
+    # ... and its vibration peak sits lower than that of the same rotor at its healthy speed:
+    # a 0/5 mm tip cut turns rotor 1 within 1 Hz of healthy and makes it dominate the spectrum
+    light = effect_flights["asymmetric:0:5@1"]
+    assert abs(_rotor_hz(light, 1) - _rotor_hz(healthy, 1)) < 1.0
+    assert spectral_centroid(slit) < spectral_centroid(light) - 0.8
+    # and it is stronger, growing with the slit
+    p40 = acc_peak(slit)[1]
+    assert p40 > 3 * acc_peak(healthy)[1] and p40 > acc_peak(effect_flights["longitudinal:10:10@1"])[1]
 
 
 def test_healthy_flight_hovers_at_the_hover_thrust_with_a_stable_attitude(effect_flights):

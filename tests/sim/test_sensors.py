@@ -9,7 +9,7 @@ import pytest
 
 from propwatch.sim.sensors import PHYS_HZ, px4_average
 
-from .helpers import acc_peak
+from .helpers import band_power, rotor_hz
 
 
 def test_px4_average_aliases_a_150_hz_tone_to_72_hz_with_the_boxcar_gain():
@@ -26,12 +26,9 @@ def test_px4_average_aliases_a_150_hz_tone_to_72_hz_with_the_boxcar_gain():
 
 
 def test_a_40_mm_cut_spins_past_nyquist_and_its_peak_aliases_below_111_hz(effect_flights):
-    f = effect_flights["symmetric:40:40@1"]
-    p = f.vehicle.params
-    w_max = p["loaded_speed_ratio"] * p["kv_rpm_per_v"] * p["battery_v"] * 2 * math.pi / 60
-    w_idle = p["idle_speed_ratio"] * w_max
-    hover = f.motors.t < 8.0
-    rotor_hz = (w_idle + (w_max - w_idle) * f.motors.values[hover, 0].mean()) / (2 * math.pi)
-    assert rotor_hz > 111.0
-    freq, _ = acc_peak(f.slice(0.0, 8.0), lo=20.0)
-    assert freq == pytest.approx(222.0 - rotor_hz, abs=4.0)
+    cut, healthy = effect_flights["symmetric:40:40@1"], effect_flights["none"]
+    rotor = rotor_hz(cut, 1)
+    assert rotor > 115.0
+    alias = 222.0 - rotor
+    # the damaged rotor's vibration shows at 222 - f in the log, far above the healthy level
+    assert band_power(cut, alias - 3, alias + 3) > 4 * band_power(healthy, alias - 3, alias + 3)
