@@ -21,7 +21,7 @@ from typing import IO, TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
-from propwatch.errors import CorruptFileError, InvalidValueError
+from propwatch.errors import CorruptFileError, InvalidValueError, PropwatchError
 from propwatch.labels import FAMILIES
 from propwatch.replay.events import Estimate, Event, Summary
 
@@ -269,28 +269,27 @@ class McapSink:
     """A copy of the flight file with the estimates (``/propwatch/estimate``) and events
     (``/propwatch/event``) added as ROS 2 messages on the flight's own time base.
 
-    ``flight_file`` is the .mcap flight file being replayed; without it (or for other input
-    formats) the flight is first written with :func:`propwatch.flightfile.write_flight`. The copy
-    goes message by message through ``mcap``'s reader and writer (payloads are not decoded).
+    ``flight_file`` is the input being replayed: a propwatch .mcap flight file is copied byte for
+    byte with the new channels appended (:mod:`propwatch.replay.mcap_append`); for other inputs
+    (or none) the flight is first written with :func:`propwatch.flightfile.write_flight`.
     """
 
     def __init__(self, path: str | os.PathLike[str], flight_file: str | os.PathLike[str] | None = None) -> None:
         self.path = Path(path)
-        self.flight_file = Path(flight_file) if flight_file is not None else None
+        self.flight_file = Path(flight_file) if flight_file is not None and _is_flight_file(Path(flight_file)) else None
         self._flight: Flight | None = None
-        self._model: Cascade | None = None
         self._estimates: list[Estimate] = []
         self._events: list[Event] = []
 
     @property
     def needs_samples(self) -> bool:
-        """Only an .mcap flight file can be copied without the samples in memory."""
-        return self.flight_file is None or self.flight_file.suffix.lower() != ".mcap"
+        """A propwatch flight file is copied as it is; anything else is written from the samples."""
+        return self.flight_file is None
 
     def open(self, flight: Flight, model: Cascade) -> None:
         if not self.path.parent.is_dir():
             raise InvalidValueError(f"cannot write {self.path}: folder {self.path.parent} does not exist")
-        self._flight, self._model = flight, model
+        self._flight = flight
         self._estimates, self._events = [], []
 
     def estimate(self, e: Estimate) -> None:
@@ -304,7 +303,7 @@ class McapSink:
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
         written: Path | None = None
         try:
-            base = self.flight_file if not self.needs_samples else None
+            base = self.flight_file
             if base is None:
                 from propwatch.flightfile import write_flight
 
@@ -325,34 +324,18 @@ class McapSink:
         self._estimates, self._events = [], []
 
     def _copy_with_results(self, base: Path, out: IO[bytes], summary: Summary) -> None:
-        from mcap.reader import make_reader
-        from mcap.writer import CompressionType, Writer
-
         # mcap_ros2's own Writer uses this encoder factory; it is not re-exported publicly.
         from mcap_ros2._dynamic import serialize_dynamic
 
-        with base.open("rb") as f:
-            reader = make_reader(f)
-            head = reader.get_header()
-            src = reader.get_summary()
-            if src is None:
-                raise CorruptFileError(f"{base} has no MCAP summary; cannot copy it")
-            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-            t0_ns = int(meta.get("propwatch", {}).get("t0_ns", 0))
-            w = Writer(out, compression=CompressionType.ZSTD)
-            w.start(profile=head.profile, library=head.library)
-            schema_ids = {sid: w.register_schema(s.name, s.encoding, s.data) for sid, s in src.schemas.items()}
-            channel_ids = {
-                cid: w.register_channel(c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), dict(c.metadata))
-                for cid, c in src.channels.items()
-            }
-            for _, channel, message in reader.iter_messages(log_time_order=False):
-                w.add_message(channel_ids[channel.id], message.log_time, message.data, message.publish_time, message.sequence)
+        from propwatch.flightfile import METADATA_NAME
+        from propwatch.replay.mcap_append import NewChannel, append_channels
+
+        t0_ns = _flight_t0_ns(base)
         enc_est = serialize_dynamic(*ESTIMATE_SCHEMA)[ESTIMATE_SCHEMA[0]]
         enc_ev = serialize_dynamic(*EVENT_SCHEMA)[EVENT_SCHEMA[0]]
-        est_ch = w.register_channel(ESTIMATE_TOPIC, "cdr", w.register_schema(ESTIMATE_SCHEMA[0], "ros2msg", ESTIMATE_SCHEMA[1].encode()))
-        ev_ch = w.register_channel(EVENT_TOPIC, "cdr", w.register_schema(EVENT_SCHEMA[0], "ros2msg", EVENT_SCHEMA[1].encode()))
-        for seq, e in enumerate(self._estimates):
+        estimates = NewChannel(ESTIMATE_TOPIC, *ESTIMATE_SCHEMA)
+        events = NewChannel(EVENT_TOPIC, *EVENT_SCHEMA)
+        for e in self._estimates:
             ns = t0_ns + int(round(e.t * 1e9))
             msg = {
                 "header": {"stamp": _stamp(ns), "frame_id": "base_link_frd"},
@@ -365,8 +348,8 @@ class McapSink:
                 "rotor_probs": list(e.rotor_probs),
                 "latency_ms": e.latency_ms,
             }
-            w.add_message(est_ch, ns, enc_est(msg), ns, seq)
-        for seq, e in enumerate(self._events):
+            estimates.messages.append((ns, enc_est(msg)))
+        for e in self._events:
             ns = t0_ns + int(round(e.t * 1e9))
             msg = {
                 "header": {"stamp": _stamp(ns), "frame_id": "base_link_frd"},
@@ -376,11 +359,31 @@ class McapSink:
                 "cut_sum_mm": math.nan if e.cut_sum_mm is None else e.cut_sum_mm,
                 "cut_diff_mm": math.nan if e.cut_diff_mm is None else e.cut_diff_mm,
             }
-            w.add_message(ev_ch, ns, enc_ev(msg), ns, seq)
-        for name, data in meta.items():
-            w.add_metadata(name, data)
-        w.add_metadata("propwatch_replay", {"summary": json.dumps(summary.to_dict()), "verdict": summary.sentence()})
-        w.finish()
+            events.messages.append((ns, enc_ev(msg)))
+        meta = {f"{METADATA_NAME}_replay": {"summary": json.dumps(summary.to_dict()), "verdict": summary.sentence()}}
+        append_channels(base, out, [estimates, events], meta)
+
+
+def _is_flight_file(path: Path) -> bool:
+    from propwatch.converters import detect_format
+
+    try:
+        return detect_format(path) == "mcap"
+    except PropwatchError:  # not readable: the replay itself reports why
+        return False
+
+
+def _flight_t0_ns(path: Path) -> int:
+    """The log time (ns) of flight time 0 in a propwatch flight file."""
+    from mcap.reader import make_reader
+
+    from propwatch.flightfile import METADATA_NAME
+
+    with path.open("rb") as f:
+        meta = next((m.metadata for m in make_reader(f).iter_metadata() if m.name == METADATA_NAME), None)
+    if meta is None or "t0_ns" not in meta:
+        raise CorruptFileError(f"{path} is not a propwatch flight file (no '{METADATA_NAME}' metadata with t0_ns)")
+    return int(meta["t0_ns"])
 
 
 def _stamp(ns: int) -> dict[str, int]:

@@ -215,3 +215,23 @@ def test_real_ulog_is_converted_on_the_fly_and_replays_like_batch(tiny_model):
     batch = tiny_model.predict(read_log(path).slice(20.0, 30.0))
     np.testing.assert_array_equal([e.t for e in rec.estimates], batch.t_end)
     np.testing.assert_allclose([list(e.type_probs.values()) for e in rec.estimates], batch.type_probs, atol=1e-6)
+
+
+def test_mcap_out_of_a_converted_log_is_the_flight_plus_results(tiny_model, tmp_path):
+    from mcap.reader import make_reader
+
+    from propwatch.flightfile import read_flight
+    from propwatch.replay import McapSink
+
+    path = data_file("ulog/f450_prop13_asym_0_15mm.ulg")
+    out = tmp_path / "out.mcap"
+    sink = McapSink(out, flight_file=path)
+    assert sink.needs_samples  # a ULog cannot be copied as it is: the flight is written first
+    Replayer(path, tiny_model, speed=None, sinks=[sink], start=10.0, end=14.0).run()
+    back, original = read_flight(out), read_log(path)
+    np.testing.assert_array_equal(back.acc.values, original.acc.values)
+    with out.open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    assert counts["/propwatch/estimate"] == len(tiny_model.predict(original.slice(10.0, 14.0)))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.mcap"]
