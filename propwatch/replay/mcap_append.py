@@ -4,8 +4,8 @@ The source's bytes up to its DataEnd record are copied verbatim (so every offset
 summary stays valid), then the new schemas, channels, one chunk of the new messages and the
 new metadata records follow, then a fresh summary section holding the old and the new index
 records. Hand-written on ``mcap.records`` because copying through ``mcap``'s reader and writer
-takes one Python call per message: about 50 s for a 1-hour flight file, against well under a
-second here. Output is checked with ``mcap``'s reader in the tests.
+takes one Python call per message: about 50 s for a 1-hour flight file (270 MB), against about
+2 s here (measured with ``propwatch replay --mcap-out``). Output is checked with ``mcap``'s reader in the tests.
 """
 
 from __future__ import annotations
