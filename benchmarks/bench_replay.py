@@ -223,12 +223,14 @@ def bench_scan(model_path: str | None, n_files: int) -> None:
         (root / "corrupt.mcap").write_bytes((root / "flight_00.mcap").read_bytes()[:5000])
         (root / "notes.txt").write_text("not a log\n")
         total = n_files + 2
-        rates = {}
-        for jobs in (1, 2):
-            t0 = time.perf_counter()
-            rows = scan([root], model=model_path, jobs=jobs)
-            rates[jobs] = total / (time.perf_counter() - t0)
-            ok = sum(r.ok for r in rows)
+        scan([root / "flight_00.mcap"], model=model_path, jobs=1)  # load the model once, untimed
+        rates = {1: 0.0, 2: 0.0}
+        for _ in range(2):  # best of two, alternating
+            for jobs in (1, 2):
+                t0 = time.perf_counter()
+                rows = scan([root], model=model_path, jobs=jobs)
+                rates[jobs] = max(rates[jobs], total / (time.perf_counter() - t0))
+                ok = sum(r.ok for r in rows)
         print(f"scan     {total} files ({ok} good, {total - ok} bad, 60 s each): --jobs 2 {rates[2]:.2f} files/s; "
               f"baseline --jobs 1 {rates[1]:.2f} files/s -> {rates[2] / rates[1]:.2f}x (on {os.cpu_count()} cores)")
 

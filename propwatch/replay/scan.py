@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
 from propwatch.replay.decision import DecisionConfig, DecisionLayer
@@ -192,10 +193,17 @@ def _on_pool(files: list[str], spec: str | None, jobs: int) -> Iterator[tuple[in
     # thread of the parent (its progress bar thread only touches the parent's console).
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(files)), mp_context=ctx) as pool:
+    workers = min(jobs, len(files))
+    threads = max(1, (os.cpu_count() or 1) // workers)  # BLAS threads per worker: no oversubscription
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_limit_threads, initargs=(threads,)) as pool:
         futures = {pool.submit(scan_file, f, spec): i for i, f in enumerate(files)}
         for fut in as_completed(futures):
             yield futures[fut], fut.result()
+
+
+def _limit_threads(n: int) -> None:
+    """Pool worker initialiser: at most ``n`` BLAS/OpenMP threads in this process."""
+    threadpool_limits(limits=n)
 
 
 def _on_dask(files: list[str], spec: str | None, address: str) -> Iterator[tuple[int, ScanRow]]:
