@@ -14,14 +14,18 @@ import scipy.sparse
 def kmeans_balance(
     x: np.ndarray, y: np.ndarray, max_per_class: int | None = None, seed: int = 0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Balanced (x, y): every class cut to min(smallest class, max_per_class) samples.
+    """Balanced (x, y): every class cut to the smallest class's size by K-means centroids.
 
-    ``y`` is any label array (a class, or a group id whose targets are constant); classes at or
-    below the target keep their samples, larger ones become K-means centroids.
+    The smallest class keeps its samples, as in the paper. ``max_per_class`` only bounds the
+    cost: when even the smallest class is larger, every class is first subsampled at random to
+    that many samples (real windows, which classify new windows better than centroids).
     """
     classes, counts = np.unique(y, return_counts=True)
-    target = int(counts.min()) if max_per_class is None else min(int(counts.min()), max_per_class)
-    return kmeans_cap(x, y, max(target, 1), seed)
+    if max_per_class is not None and counts.min() > max_per_class:
+        rng = np.random.default_rng(seed)
+        idx = np.concatenate([rng.permutation(np.flatnonzero(y == c))[:max_per_class] for c in classes])
+        return x[np.sort(idx)], y[np.sort(idx)]
+    return kmeans_cap(x, y, max(int(counts.min()), 1), seed)
 
 
 def kmeans_cap(

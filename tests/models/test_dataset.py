@@ -53,6 +53,9 @@ def test_kmeans_balance_cuts_big_classes_to_centroids() -> None:
     assert n1 == 60 and 50 <= n0 <= 60  # empty clusters are dropped
     np.testing.assert_array_equal(xb[yb == 1], x[y == 1])  # the smallest class is kept as it is
     assert abs(xb[yb == 0].mean()) < 0.5  # centroids stay in their class's cloud
+    xs, ys = kmeans_balance(x, y, max_per_class=40)  # both classes larger: random windows
+    assert np.bincount(ys).tolist() == [40, 40]
+    assert all(any(np.array_equal(r, q) for q in x) for r in xs[:5])
     xc, yc = kmeans_cap(x, y, 30, dims=2)
     assert 25 <= np.bincount(yc)[0] <= 30 and np.bincount(yc)[1] == 30
 
