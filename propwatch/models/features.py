@@ -146,12 +146,16 @@ class FeatureConfig:
                 f"windows of shape {w.shape} do not fit this feature config: expected "
                 f"(W, {self.window}, {len(self.channels)}) for channels {','.join(self.channels)}"
             )
-        energies = (self._reference_energies if self.extractor == "reference" else self._fast_energies)(w)
+        i = self.channels.index("torque_roll") if self.has_torque else -1
+        if self.extractor == "reference":
+            energies = self._reference_energies(w)
+            stats = _torque_stats(w[:, :, i : i + 3].astype(np.float64)) if i >= 0 else None
+        else:
+            energies, stats = self._fast_energies(w, i)
         energies = energies / (energies.max(axis=1, keepdims=True) + _NORM_EPS)
         parts = [energies.reshape(w.shape[0], -1).astype(np.float64)]
-        if self.has_torque:
-            i = self.channels.index("torque_roll")
-            parts.append(_torque_stats(w[:, :, i : i + 3].astype(np.float64)))
+        if stats is not None:
+            parts.append(stats)
         return np.concatenate(parts, axis=1)
 
     def flight_features(self, flight: Flight) -> tuple[np.ndarray, np.ndarray]:
@@ -169,8 +173,10 @@ class FeatureConfig:
                 out[k, b] = np.sum(y * y, axis=0)
         return out
 
-    def _fast_energies(self, windows: np.ndarray) -> np.ndarray:
-        """(W, n_bands, C) from one FFT per window and channel plus one projection product."""
+    def _fast_energies(self, windows: np.ndarray, torque_col: int = -1) -> tuple[np.ndarray, np.ndarray | None]:
+        """(W, n_bands, C) energies from one FFT per window and channel plus one projection
+        product, and the (W, 12) torque statistics from the same centred float32 rows (float64
+        sums; the statistics agree with the reference to about 1e-6) when ``torque_col`` >= 0."""
         weights, proj, ranks, step_energy = _fast_tables(self.bands, self.fs, self.window, self.edge_rank)
         n_w, n, n_c = windows.shape
         x = np.ascontiguousarray(np.swapaxes(windows, 1, 2), dtype=np.float32).reshape(-1, n)
@@ -184,7 +190,19 @@ class FeatureConfig:
         if self.edge_rank:
             corr = z[:, nb:] ** 2 * ranks
             energy += corr.reshape(-1, nb, self.edge_rank).sum(axis=2)
-        return np.maximum(energy, 0.0).reshape(n_w, n_c, nb).transpose(0, 2, 1)
+        stats = None
+        if torque_col >= 0:
+            rows = x.reshape(n_w, n_c, n)[:, torque_col : torque_col + 3]  # centred torque rows
+            d2 = rows * rows
+            moments = [(d2 * rows).mean(axis=2, dtype=np.float64), (d2 * d2).mean(axis=2, dtype=np.float64)]
+            m = mean.reshape(n_w, n_c)[:, torque_col : torque_col + 3]
+            # exact central moments of the float32 rows about their own (float64) mean
+            r = rows.mean(axis=2, dtype=np.float64)
+            m2 = d2.mean(axis=2, dtype=np.float64) - r**2
+            m3 = moments[0] - 3 * r * d2.mean(axis=2, dtype=np.float64) + 2 * r**3
+            m4 = moments[1] - 4 * r * moments[0] + 6 * r**2 * d2.mean(axis=2, dtype=np.float64) - 3 * r**4
+            stats = np.stack([m + r, m2, m3, m4], axis=2).reshape(n_w, 12)
+        return np.maximum(energy, 0.0).reshape(n_w, n_c, nb).transpose(0, 2, 1), stats
 
     # ---- storage ----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -31,8 +31,8 @@ def test_fast_matches_reference_on_real_windows(vector) -> None:
     corr = [np.corrcoef(fast[:, i], want[:, i])[0, 1] for i in range(want.shape[1])]
     assert np.nanmedian(corr) > 0.9999
     assert np.nanmin(corr) > 0.95
-    # torque statistics are the same formula in both extractors
-    np.testing.assert_allclose(fast[:, 210:], want[:, 210:], rtol=1e-9)
+    # torque statistics: the same moments, from float32 rows in the fast extractor
+    np.testing.assert_allclose(fast[:, 210:], want[:, 210:], rtol=1e-4)
 
 
 def test_fast_edge_correction_improves_on_plain_weights(vector) -> None:
