@@ -22,7 +22,9 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   its no-load speed) = 1141 rad/s; idle speed 0.2 of that. With a linear speed-per-throttle
   ESC this puts the hover thrust command at about 0.33, as the real ULog logs (0.32 mean
   ``actuator_controls_0`` thrust in flight).
-- motor time constant 35 ms: typical step response of a 22xx motor with a 10-inch propeller.
+- motor time constant 50 ms: a 22xx motor with a 10-inch propeller (about 15 ms mechanical)
+  behind an ESC's throttle filtering; 50 ms also gives the real log's narrow 1/rev peak
+  (about 3 Hz wide over a few seconds of hover) under the turbulence below.
 - rotor hub height 0.04 m above the centre of mass (motor plus propeller adapter).
 - propeller radius 0.127 m (10 in), hub radius 0.012 m, blade tip linear mass density
   0.015 kg/m (tip chord about 12 mm, mean thickness about 1.1 mm, nylon/ABS 1.15 g/cm^3),
@@ -45,9 +47,11 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
 - broadband airframe vibration (prop wash, motor ripple): white noise low-passed at 60 Hz,
   sized to the real log's spectrum floor away from the peak (acc x/y about 0.03, z about 0.4
   (m/s^2)^2/Hz between 10 and 60 Hz).
-- centre of mass 2 mm rms off the rotors' centre, k_T spread 1 % and k_Q 2 % between rotors
-  (motor and propeller tolerances), indoor air turbulence 0.12 N m rms on roll and pitch (sized to the real log's 1-10 Hz torque command and gyro spectra): a healthy flight has
-  small random trims and low-frequency torque activity, as a real one.
+- centre of mass 2 mm rms off the rotors' centre, motors tilted by arm twist (a constant yaw
+  torque of 0.03 N m rms; the real log trims yaw by +0.03 to +0.05), k_T spread 1 % and k_Q 2 %
+  between rotors (motor and propeller tolerances), indoor air turbulence 0.06 N m rms on roll
+  and pitch (tau 0.2 s): a healthy flight has small random trims and low-frequency torque
+  activity, as a real one.
 
 The carbon quad (2.1 kg, 14x5.5 propellers) and the hexa (1.9 kg, 10x4.5) are scaled from the
 same reasoning; their values are estimates, not fits to logs.
@@ -85,6 +89,7 @@ class SimParams:
     drag_coeff_n_s_m: float  # linear translational drag
     cg_offset_m: float  # rms horizontal offset of the centre of mass from the rotors' centre
     turbulence_torque_n_m: float  # rms disturbance torque of the air indoors (roll, pitch)
+    yaw_trim_n_m: float  # rms constant yaw torque of slightly tilted motors (arm twist)
     motor_spread: float  # rms relative spread of k_T between rotors (k_Q: twice this)
     # frame transfer to the IMU (see module docstring)
     frame_mode_hz: float
@@ -177,7 +182,7 @@ F450 = SimParams(
     battery_v=14.8,
     loaded_speed_ratio=0.8,
     idle_speed_ratio=0.2,
-    motor_tau_s=0.035,
+    motor_tau_s=0.05,
     hub_height_m=0.04,
     prop_radius_m=0.127,
     prop_hub_radius_m=0.012,
@@ -185,7 +190,8 @@ F450 = SimParams(
     residual_imbalance_kg_m=2.0e-6,
     drag_coeff_n_s_m=0.25,
     cg_offset_m=0.002,
-    turbulence_torque_n_m=0.12,
+    turbulence_torque_n_m=0.06,
+    yaw_trim_n_m=0.03,
     motor_spread=0.01,
     frame_mode_hz=120.0,
     frame_damping=0.35,

@@ -115,11 +115,12 @@ def _wind(rng: np.random.Generator, k: int, fs: float) -> np.ndarray:
 
 def _disturbance(rng: np.random.Generator, k: int, fs: float, p: SimParams, wind: bool) -> np.ndarray:
     """External torque on the body, (k, 3) N m: the trim of a centre of mass a little off the
-    geometric centre (``cg_offset_m`` rms per horizontal axis, weight x offset), plus air
+    geometric centre (``cg_offset_m`` rms per horizontal axis, weight x offset) and of tilted
+    motors (``yaw_trim_n_m`` rms about z), plus air
     turbulence (first-order, tau 0.2 s, ``turbulence_torque_n_m`` rms on roll and pitch, an eighth
     of it on yaw; three times as much outdoors with wind)."""
     cx, cy = rng.normal(0.0, p.cg_offset_m, 2)
-    trim = np.array([cy * p.weight_n, -cx * p.weight_n, 0.0])
+    trim = np.array([cy * p.weight_n, -cx * p.weight_n, rng.normal(0.0, p.yaw_trim_n_m)])
     level = p.turbulence_torque_n_m * (3.0 if wind else 1.0) * np.array([1.0, 1.0, 1.0 / 8.0])
     return trim + _lowpass_noise(rng, k, fs, 0.2) * level
 
