@@ -48,7 +48,8 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   sized to the real log's spectrum floor away from the peak (acc x/y about 0.03, z about 0.4
   (m/s^2)^2/Hz between 10 and 60 Hz).
 - centre of mass 2 mm rms off the rotors' centre, motors tilted by arm twist (a constant yaw
-  torque of 0.03 N m rms; the real log trims yaw by +0.03 to +0.05), k_T spread 1 % and k_Q 2 %
+  torque of 0.015 N m rms, about 0.02 of yaw command; the real log trims yaw by +0.02 to
+  +0.04, part of it the damaged rotor's lost drag torque), k_T spread 1 % and k_Q 2 %
   between rotors (motor and propeller tolerances), indoor air turbulence 0.06 N m rms on roll
   and pitch (tau 0.2 s): a healthy flight has small random trims and low-frequency torque
   activity, as a real one.
@@ -191,7 +192,7 @@ F450 = SimParams(
     drag_coeff_n_s_m=0.25,
     cg_offset_m=0.002,
     turbulence_torque_n_m=0.06,
-    yaw_trim_n_m=0.03,
+    yaw_trim_n_m=0.015,
     motor_spread=0.01,
     frame_mode_hz=120.0,
     frame_damping=0.35,
