@@ -29,6 +29,7 @@ from propwatch.errors import InvalidValueError, ModelError
 from propwatch.flight import Flight
 from propwatch.labels import FAMILIES
 from propwatch.models.augment import AUGMENTS
+from propwatch.models.blas import single_thread
 from propwatch.models.balance import kmeans_balance
 from propwatch.models.dataset import Dataset, Progress, build_dataset, check_vehicles
 from propwatch.models.features import FeatureConfig
@@ -221,6 +222,10 @@ class Cascade:
     def predict_features(self, features: np.ndarray, t_end: np.ndarray) -> Predictions:
         """Predictions for precomputed (W, F) features."""
         self._check_fitted()
+        with single_thread():
+            return self._predict_features(features, t_end)
+
+    def _predict_features(self, features: np.ndarray, t_end: np.ndarray) -> Predictions:
         f = np.asarray(features, dtype=np.float64)
         if f.ndim != 2 or f.shape[1] != self.feature_config.n_features:
             raise ModelError(f"features of shape {f.shape} do not fit the model ({self.feature_config.n_features} per window)")

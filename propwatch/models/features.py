@@ -29,6 +29,7 @@ import scipy.signal
 
 from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
 from propwatch.flight import SIGNAL_CHANNELS, SIGNALS, Flight
+from propwatch.models.blas import single_thread
 
 EXTRACTORS = ("fast", "reference")
 #: The published code's band edges: [1, 6), [6, 11) ... [101, 106) Hz.
@@ -146,6 +147,10 @@ class FeatureConfig:
                 f"windows of shape {w.shape} do not fit this feature config: expected "
                 f"(W, {self.window}, {len(self.channels)}) for channels {','.join(self.channels)}"
             )
+        with single_thread():
+            return self._extract(w)
+
+    def _extract(self, w: np.ndarray) -> np.ndarray:
         i = self.channels.index("torque_roll") if self.has_torque else -1
         if self.extractor == "reference":
             energies = self._reference_energies(w)

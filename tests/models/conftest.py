@@ -108,5 +108,5 @@ def fitted():
 
     # the campaign has one healthy flight; a few more keep 'none' from being one flight's quirks
     flights = campaign("paper", rotors="1", duration=20.0, seed=0)
-    flights += [simulate("f450", "none", duration=20.0, seed=s) for s in (1, 2, 3)]
+    flights += [simulate("f450", "none", duration=20.0, seed=s) for s in range(1, 7)]
     return Cascade(epochs=30, max_per_cut=200).fit(flights)
