@@ -44,9 +44,10 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   88.5 Hz; mean PSD over 80-95 Hz: gyro x/y real 0.05-0.08, simulated 0.02-0.04 (rad/s)^2/Hz,
   gyro z two orders lower in both; torque roll/pitch real 0.001, simulated 0.001). ``frame_acc_z_coupling``: part of an in-plane hub force that reaches the IMU
   vertically through arm torsion (the real log's acc-z peak is as high as acc-x).
-- broadband airframe vibration (prop wash, motor ripple): white noise low-passed at 60 Hz,
-  sized to the real log's spectrum floor away from the peak (acc x/y about 0.03, z about 0.4
-  (m/s^2)^2/Hz between 10 and 60 Hz).
+- broadband airframe vibration (prop wash, motor ripple): white noise low-passed at 60 Hz plus
+  the frame's response to it (a band around a 70 Hz mode), sized to the real log's spectrum
+  away from the rotor peaks (acc x/y about 0.02 at 10-30 Hz rising to 0.05-0.06 at 30-60 Hz,
+  acc z about 0.3-0.7 (m/s^2)^2/Hz; gyro x/y 1e-5 to 1e-4 (rad/s)^2/Hz at 10-60 Hz).
 - centre of mass 2 mm rms off the rotors' centre, motors tilted by arm twist (a constant yaw
   torque of 0.015 N m rms, about 0.02 of yaw command; the real log trims yaw by +0.02 to
   +0.04, part of it the damaged rotor's lost drag torque), k_T spread 1 % and k_Q 2 %
@@ -103,6 +104,10 @@ class SimParams:
     broadband_acc_m_s2: float  # std at hover of the broadband airframe vibration, x and y
     broadband_acc_z_m_s2: float
     broadband_cutoff_hz: float
+    broadband_mode_hz: float  # frame response to the broadband excitation: a band-pass mode
+    broadband_mode_damping: float
+    broadband_mode_acc_m_s2: float
+    broadband_mode_gyro_rad_s: float
     broadband_gyro_rad_s: float
     # sensor noise densities
     acc_noise_density: float  # m/s^2/sqrt(Hz)
@@ -204,6 +209,10 @@ F450 = SimParams(
     broadband_acc_m_s2=1.5,
     broadband_acc_z_m_s2=5.0,
     broadband_cutoff_hz=60.0,
+    broadband_mode_hz=70.0,
+    broadband_mode_damping=0.25,
+    broadband_mode_acc_m_s2=3.5,
+    broadband_mode_gyro_rad_s=0.08,
     broadband_gyro_rad_s=0.01,
     acc_noise_density=400e-6 * 9.80665,
     gyro_noise_density=math.radians(0.005),

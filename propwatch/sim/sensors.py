@@ -16,7 +16,8 @@ unit vector across the arm and ``kappa`` the arm-torsion coupling into the verti
 rotate with the rotor angle ``psi`` (``e^{j psi}``, with ``(1, -j spin, 0)`` the in-plane
 direction), so a rotor's vibration frequency is its speed, and a speed change moves its peak.
 
-**Broadband vibration**: low-passed white noise, scaled with the mean rotor thrust.
+**Broadband vibration**: a flat low-passed floor plus a band around a frame mode, scaled with
+the mean rotor thrust.
 
 **Sensor noise**: white, at the datasheet densities, sampled at the internal rate.
 
@@ -135,11 +136,22 @@ def flap_envelope(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def broadband(rng: np.random.Generator, n: int, p: SimParams) -> np.ndarray:
-    """Unit-rms white noise through a first-order low-pass at ``broadband_cutoff_hz``, (n, 6):
-    acc xyz then gyro xyz (prop wash and motor ripple: a flat floor under the rotor peaks)."""
+    """Broadband airframe vibration at hover, (n, 6): acc xyz (m/s^2) then gyro xyz (rad/s).
+
+    Two parts (prop wash and motor ripple): a flat floor, white noise low-passed at
+    ``broadband_cutoff_hz``, and the frame's response to it, white noise through a damped mode at
+    ``broadband_mode_hz`` (the real log's spectrum rises from 30 Hz towards the rotor peaks).
+    """
+    flat_rms = np.array([p.broadband_acc_m_s2] * 2 + [p.broadband_acc_z_m_s2] + [p.broadband_gyro_rad_s] * 3)
+    # the frame's vertical response is stronger (acc z) and its yaw response far weaker (gyro z),
+    # as in the real log's spectra
+    mode_rms = np.array([1.0, 1.0, 2.0, 1.0, 1.0, 0.15]) * np.repeat([p.broadband_mode_acc_m_s2, p.broadband_mode_gyro_rad_s], 3)
     a = np.exp(-2 * np.pi * p.broadband_cutoff_hz / PHYS_HZ)
-    x = signal.lfilter([np.sqrt(1 - a * a)], [1.0, -a], rng.standard_normal((n, 6)), axis=0)
-    return x / x.std(axis=0, keepdims=True)
+    flat = signal.lfilter([np.sqrt(1 - a * a)], [1.0, -a], rng.standard_normal((n, 6)), axis=0)
+    wn = 2 * np.pi * p.broadband_mode_hz
+    b, a2 = signal.bilinear([2 * p.broadband_mode_damping * wn, 0.0], [1.0, 2 * p.broadband_mode_damping * wn, wn * wn], fs=PHYS_HZ)
+    mode = signal.lfilter(b, a2, rng.standard_normal((n, 6)), axis=0)
+    return flat * (flat_rms / flat.std(axis=0)) + mode * (mode_rms / mode.std(axis=0))
 
 
 def sensor_noise(rng: np.random.Generator, n: int, p: SimParams) -> np.ndarray:

@@ -184,10 +184,10 @@ def _simulate_batch(
     if np.any(rotors.flap_imbalance > 0) or np.any(rotors.flap_thrust > 0):
         env = np.stack([sensors.flap_envelope(r["flap"], n_phys) for r in rngs])  # (B, N) complex
     env_ctrl = None if env is None else env[:, ::CTRL_DIV].T.copy()  # (K, B)
-    # Broadband vibration at the internal rate (unit rms, float32 to halve the memory); the
+    # Broadband vibration at the internal rate (at hover, float32 to halve the memory); the
     # controller sees its gyro part at the control steps, the log all of it.
     bb = [sensors.broadband(r["broadband"], n_phys, p).astype(np.float32) for r in rngs]
-    bb_gyro = np.stack([x[::CTRL_DIV, 3:] for x in bb], axis=1) * p.broadband_gyro_rad_s  # (K, B, 3)
+    bb_gyro = np.stack([x[::CTRL_DIV, 3:] for x in bb], axis=1)  # (K, B, 3)
     wind_v = np.stack([_wind(r["wind"], k_steps, CTRL_HZ) for r in rngs], axis=1) if wind else None  # (K, B, 3)
     torque_ext = np.stack([_disturbance(r["turbulence"], k_steps, CTRL_HZ, p, wind) for r in rngs], axis=1)
 
@@ -292,10 +292,9 @@ def _flight(
     duration: float,
     wind: bool,
 ) -> Flight:
-    """Bring flight ``i`` to the internal rate, add vibration, broadband ``bb`` (unit rms) and
+    """Bring flight ``i`` to the internal rate, add vibration, broadband ``bb`` (at hover) and
     sensor noise, and log it as PX4 does."""
     n_phys = n_log * PHYS_PER_LOG
-    bb_scale = np.array([p.broadband_acc_m_s2, p.broadband_acc_m_s2, p.broadband_acc_z_m_s2] + [p.broadband_gyro_rad_s] * 3)
     noise = sensors.sensor_noise(_rngs(spec.seed)["noise"], n_phys, p)
     one = vib.select(i)
     acc = np.empty((n_log, 3))
@@ -314,7 +313,7 @@ def _flight(
         scale = ((kt * wr * wr).sum(axis=1) / p.weight_n)[:, None]
         vib_acc, vib_gyro = one.outputs(wr, psi, e)
         a = _to_phys(rec.sf[k0:ke, i].astype(np.float64))[:m] + vib_acc
-        band = bb[j0:j1] * bb_scale
+        band = bb[j0:j1]
         a += band[:, :3] * scale + noise[j0:j1, :3]
         g = _to_phys(rec.w[k0:ke, i].astype(np.float64))[:m] + vib_gyro
         g += band[:, 3:] * scale + noise[j0:j1, 3:]
