@@ -40,9 +40,10 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   but the frame's, which is much larger (the F450's arms and the controller's mount flex).
   Modelled as one damped mode (natural frequency, damping ratio) with a gain per output axis,
   calibrated so that ``asymmetric:0:15@1`` reproduces the real ULog's 1/rev peak (acc-x Welch
-  peak, fs 222 Hz, 256 samples: real 45 (m/s^2)^2/Hz at 86.7 Hz, simulated 120 s flight 30 at
-  88.5 Hz; mean PSD over 80-95 Hz: gyro x/y real 0.05-0.08, simulated 0.02-0.04 (rad/s)^2/Hz,
-  gyro z two orders lower in both; torque roll/pitch real 0.001, simulated 0.001). ``frame_acc_z_coupling``: part of an in-plane hub force that reaches the IMU
+  peak, fs 222 Hz, 256 samples: real 45 (m/s^2)^2/Hz at 86.7 Hz, simulated 120 s flight 34 at
+  85.0 Hz; mean PSD over 80-95 Hz: gyro x/y real 0.05-0.08, simulated 0.03-0.05 (rad/s)^2/Hz,
+  gyro z two orders lower in both; torque roll/pitch real 0.001-0.0014, simulated 0.001-0.002).
+  ``frame_acc_z_coupling``: part of an in-plane hub force that reaches the IMU
   vertically through arm torsion (the real log's acc-z peak is as high as acc-x).
 - broadband airframe vibration (prop wash, motor ripple): white noise low-passed at 60 Hz plus
   the frame's response to it (a band around a 70 Hz mode), sized to the real log's spectrum
