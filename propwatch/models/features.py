@@ -18,7 +18,7 @@ among the signals. With the default 21 bands and all 10 channels that is 222 fea
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any
 
@@ -130,7 +130,9 @@ class FeatureConfig:
                 f"flight {name}: signals logged at {rate:.1f} Hz, too low for features at {self.fs:g} Hz "
                 f"(need at least {MIN_RATE_FRACTION * self.fs:.0f} Hz)"
             )
-        grid = flight.resample(self.fs)
+        # only the streams the features use are resampled (and they alone set the time grid)
+        unused = {n: None for n in ("torque", "thrust", "motors", "attitude") if n not in self.signals}
+        grid = replace(flight, **unused).resample(self.fs)
         matrix = grid.signal_matrix(self.signals)
         if matrix.shape[0] < self.window:
             raise InvalidValueError(
