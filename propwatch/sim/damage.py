@@ -28,9 +28,11 @@ Models and constants:
   blade twists to a higher pitch angle (the paper's conjecture for its lower peak frequency):
   thrust and torque rise by ``LONG_TWIST_GAIN * s`` with ``s`` the mean slit depth over the blade
   length, so the damaged rotor slows down a little (about 3 % for 40 mm slits); the loose strips
-  flap, a random dynamic imbalance ``LONG_FLAP_IMBALANCE * s`` (kg m, rms) plus a vertical 1/rev
-  force ``LONG_FLAP_THRUST * s`` times the rotor thrust, both with a narrowband random envelope
-  (``FLAP_BANDWIDTH_HZ``), so the peak grows with the slit and broadens.
+  flap, mostly out of the rotor plane: a vertical 1/rev force and a rotating hub moment (the
+  blades lifting unequally at 0.7 R) of ``LONG_FLAP_THRUST * s`` times the rotor thrust, plus a
+  smaller in-plane dynamic imbalance ``LONG_FLAP_IMBALANCE * s`` (kg m, rms), all with one
+  narrowband random envelope (``FLAP_BANDWIDTH_HZ``): the peak grows with the slit and is
+  broader than an imbalance's line, and the energy is mostly in acc z and gyro x/y.
 - **Every rotor** has k_T and k_Q a little off nominal (``motor_spread``), keeps a residual imbalance (``residual_imbalance_kg_m`` times a log-normal
   spread of 30 %, random phase), a 1 % aerodynamic imbalance and a 2/rev vertical blade-passing
   force of ``BLADE_PASS_THRUST`` of its thrust: a healthy flight also peaks at its rotor
@@ -53,9 +55,9 @@ TIP_LOSS_M = 0.008
 CUT_IMPRECISION = 0.20
 CUT_IMPRECISION_MAX_M = 0.004
 LONG_TWIST_GAIN = 0.20
-LONG_FLAP_IMBALANCE = 6.0e-5  # kg m rms per unit slit fraction
-LONG_FLAP_THRUST = 0.10
-FLAP_BANDWIDTH_HZ = 2.0
+LONG_FLAP_IMBALANCE = 3.5e-5  # kg m rms per unit slit fraction
+LONG_FLAP_THRUST = 0.60
+FLAP_BANDWIDTH_HZ = 4.0
 BLADE_PASS_THRUST = 0.02
 RESIDUAL_AERO = 0.01
 AERO_RADIUS_FRACTION = 0.7

@@ -120,8 +120,11 @@ def vibration_model(vehicle: Vehicle, p: SimParams, rotors: RotorSet) -> Vibrati
     f1 = rotors.imbalance[..., None] * inplane
     m1 = (r_c * rotors.kt * rotors.aero)[..., None] * hub_moment_dir
     acc1, gyro1 = outputs(f1, m1)
+    # flapping is mostly out of the rotor plane: a vertical 1/rev force and the hub moment of the
+    # blades lifting unequally, plus a smaller in-plane dynamic imbalance
     ff = rotors.flap_imbalance[..., None] * inplane + (rotors.kt * rotors.flap_thrust)[..., None] * z
-    acc_f, gyro_f = outputs(ff, zeros)
+    mf = (r_c * rotors.kt * rotors.flap_thrust)[..., None] * hub_moment_dir
+    acc_f, gyro_f = outputs(ff, mf)
     f2 = (rotors.kt * rotors.blade_pass)[..., None] * z
     acc2, gyro2 = outputs(f2, zeros)
     return VibrationModel(acc1, gyro1, acc_f, gyro_f, acc2, gyro2 / 2, p.frame_mode_hz, p.frame_damping)
