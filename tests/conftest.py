@@ -23,3 +23,18 @@ def data_file(relative: str) -> Path:
     if not path.is_file():
         pytest.skip(f"real flight log not available: {path} is absent")
     return path
+
+
+@pytest.fixture(scope="session")
+def tiny_model():
+    """A small real Cascade fitted once per session on tone flights (see tests/tone_flights.py)."""
+    from tone_flights import fit_tiny_model
+
+    return fit_tiny_model()
+
+
+@pytest.fixture(scope="session")
+def tiny_model_file(tiny_model, tmp_path_factory):
+    from propwatch.models.modelfile import save_model
+
+    return save_model(tiny_model, tmp_path_factory.mktemp("model") / "tiny.pwm")

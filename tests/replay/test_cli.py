@@ -8,7 +8,7 @@ from mcap.reader import make_reader
 from propwatch.flight import Flight
 from propwatch.flightfile import write_flight
 
-from .helpers import tone_flight
+from tone_flights import tone_flight
 
 
 @pytest.fixture(scope="module")

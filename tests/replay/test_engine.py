@@ -14,7 +14,7 @@ from propwatch.models.features import FeatureConfig
 from propwatch.replay import FakeClock, JsonlSink, Replayer
 from propwatch.replay.clock import Clock
 
-from .helpers import tone_flight
+from tone_flights import tone_flight
 
 
 class Recorder:

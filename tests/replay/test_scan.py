@@ -6,7 +6,7 @@ from propwatch.errors import InputNotFoundError
 from propwatch.flightfile import write_flight
 from propwatch.replay.scan import COLUMNS, ScanRow, scan, write_csv
 
-from .helpers import tone_flight
+from tone_flights import tone_flight
 
 
 @pytest.fixture(scope="module")

@@ -12,8 +12,8 @@ from .conftest import tone_flight
 
 
 @pytest.fixture()
-def fast_demo(monkeypatch, stub_model, tmp_path):
-    monkeypatch.setattr(default, "default_model", lambda progress=None: stub_model)
+def fast_demo(monkeypatch, tiny_model, tmp_path):
+    monkeypatch.setattr(default, "default_model", lambda progress=None: tiny_model)
     flights = [("damaged", tone_flight("asymmetric:0:15@1", seed=3, duration=6.0)),
                ("healthy", tone_flight("none", seed=4, duration=6.0))]
     monkeypatch.setattr(demo, "demo_flights", lambda progress=None: flights)

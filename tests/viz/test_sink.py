@@ -34,20 +34,20 @@ class FailingSink:
         pass
 
 
-def test_a_failed_replay_leaves_no_rrd_and_no_temporary_file(tmp_path, stub_model):
+def test_a_failed_replay_leaves_no_rrd_and_no_temporary_file(tmp_path, tiny_model):
     from propwatch.replay.engine import Replayer
 
     out = tmp_path / "x.rrd"
     flight = tone_flight("none", duration=4.0)
     with pytest.raises(Boom):
-        Replayer(flight, stub_model, speed="max", sinks=[RerunSink(out), FailingSink(3)]).run()
+        Replayer(flight, tiny_model, speed="max", sinks=[RerunSink(out), FailingSink(3)]).run()
     assert list(tmp_path.iterdir()) == []
 
 
-def test_missing_output_folder_is_one_clear_error(tmp_path, stub_model):
+def test_missing_output_folder_is_one_clear_error(tmp_path, tiny_model):
     sink = RerunSink(tmp_path / "nope" / "x.rrd")
     with pytest.raises(InvalidValueError, match="folder .*nope does not exist"):
-        sink.open(tone_flight("none", duration=2.0), stub_model)
+        sink.open(tone_flight("none", duration=2.0), tiny_model)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -79,7 +79,7 @@ def test_a_flight_alone_records_signals_and_vehicle_without_estimate_views(tmp_p
     assert "Gyroscope (rad/s)" in texts and "Damage type probability" not in texts
 
 
-def test_live_without_a_viewer_or_display_is_one_clear_error_and_leaves_nothing(tmp_path, stub_model, monkeypatch):
+def test_live_without_a_viewer_or_display_is_one_clear_error_and_leaves_nothing(tmp_path, tiny_model, monkeypatch):
     from propwatch.errors import PropwatchError
     from propwatch.viz.recording import VIEWER_PORT, viewer_listening
 
@@ -89,7 +89,7 @@ def test_live_without_a_viewer_or_display_is_one_clear_error_and_leaves_nothing(
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     sink = RerunSink(tmp_path / "x.rrd", live=True)
     with pytest.raises(PropwatchError, match="no Rerun viewer is listening .*`rerun --web-viewer`"):
-        sink.open(tone_flight("none", duration=2.0), stub_model)
+        sink.open(tone_flight("none", duration=2.0), tiny_model)
     assert list(tmp_path.iterdir()) == []
 
 
