@@ -56,10 +56,11 @@ class DemoFlight:
 
 
 def demo_flight_path(name: str, label: str, seed: int) -> Path:
-    """The cached .mcap of one demo flight (keyed by propwatch version and flight recipe)."""
+    """The cached .mcap of one demo flight (keyed by propwatch and simulator versions and the recipe)."""
     from propwatch.models.default import cache_dir
+    from propwatch.sim import SIM_VERSION
 
-    key = json.dumps([__version__, label, seed, DEMO_DURATION_S], sort_keys=True)
+    key = json.dumps([__version__, SIM_VERSION, label, seed, DEMO_DURATION_S], sort_keys=True)
     return cache_dir() / f"demo-{hashlib.sha256(key.encode()).hexdigest()[:12]}-{name}.mcap"
 
 
