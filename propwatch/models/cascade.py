@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
 from propwatch.errors import InvalidValueError, ModelError
 from propwatch.flight import Flight
 from propwatch.labels import FAMILIES
