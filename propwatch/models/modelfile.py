@@ -62,6 +62,7 @@ def save_model(cascade: Cascade, path: str | Path) -> Path:
         with os.fdopen(fd, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("model.json", json.dumps(meta, indent=1, default=_json_default))
             z.writestr("arrays.npz", buf.getvalue())
+        _default_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -147,3 +148,10 @@ def _json_default(o: Any) -> Any:
     if isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _default_mode(path: str) -> None:
+    """Give a temporary file (0600 from mkstemp) the mode a new file would get (0666 - umask)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
