@@ -346,6 +346,7 @@ def _label_slug(label: object) -> str:
 # ---- train / evaluate ---------------------------------------------------------------------
 def _read_flights(data: list[str], what: str) -> list:  # noqa: ANN202 - list[Flight] (lazy import)
     """Every flight under DATA (files, or folders searched recursively), with a progress bar."""
+    from dataclasses import replace
     from pathlib import Path
 
     from rich.progress import Progress
@@ -367,7 +368,10 @@ def _read_flights(data: list[str], what: str) -> list:  # noqa: ANN202 - list[Fl
     with Progress(console=err_console, transient=True) as bar:
         task = bar.add_task(f"reading {len(files)} flights", total=len(files))
         for f in files:
-            flights.append(read_log(f))
+            flight = read_log(f)
+            if not flight.source.path:  # simulated flights: name them by the file they came from
+                flight = replace(flight, source=replace(flight.source, path=str(f)))
+            flights.append(flight)
             bar.advance(task)
     return flights
 
