@@ -2,7 +2,7 @@
 
 The cache folder is ``$PROPWATCH_CACHE`` when set, else ``~/.cache/propwatch``; the model is
 ``default-f450-<key>.pwm`` there, where ``<key>`` changes with the model format version, the
-propwatch version and the training recipe, so an upgrade retrains instead of loading a stale
+propwatch and simulator versions and the training recipe, so an upgrade retrains instead of loading a stale
 file. Delete the file (or the folder) to force retraining. Within a process the model is
 also kept in memory after the first call.
 """
@@ -43,7 +43,11 @@ def cache_dir() -> Path:
 
 def default_model_path() -> Path:
     """Where the default model is cached (it may not exist yet)."""
-    key = json.dumps({"recipe": RECIPE, "format": FORMAT_VERSION, "propwatch": __version__}, sort_keys=True)
+    from propwatch.sim import SIM_VERSION
+
+    key = json.dumps(
+        {"recipe": RECIPE, "format": FORMAT_VERSION, "propwatch": __version__, "sim": SIM_VERSION}, sort_keys=True
+    )
     return cache_dir() / f"default-f450-{hashlib.sha256(key.encode()).hexdigest()[:12]}.pwm"
 
 
