@@ -26,8 +26,20 @@ log = logging.getLogger(__name__)
 
 CACHE_ENV = "PROPWATCH_CACHE"
 #: The default model's training recipe: the paper's 18 propellers on rotor 1, 60 s flights,
-#: symmetry augmentation to the other rotors, the fast extractor on all signals.
-RECIPE = {"campaign": "paper", "rotors": "1", "vehicle": "f450", "duration": 60.0, "seed": 0, "augment": "symmetry"}
+#: symmetry augmentation to the other rotors, the fast extractor on all signals, plus
+#: ``extra_healthy`` healthy flights of other seeds. The paper's campaign has one healthy
+#: flight; with it alone, healthy simulated flights of unseen seeds were typed healthy in 66 %
+#: of windows (5 flights), with four more healthy flights 97 % (damaged flights 91 % -> 86 %,
+#: the 5 mm cuts looking healthier; rotor 73 % either way).
+RECIPE = {
+    "campaign": "paper",
+    "rotors": "1",
+    "vehicle": "f450",
+    "duration": 60.0,
+    "seed": 0,
+    "augment": "symmetry",
+    "extra_healthy": 4,
+}
 
 #: progress(stage, fraction): stage "simulate" or "train", fraction 0..1.
 StageProgress = Callable[[str, float], None]
@@ -53,7 +65,8 @@ def default_model_path() -> Path:
 
 def train_default(progress: StageProgress | None = None) -> Cascade:
     """Simulate the recipe's campaign and train a cascade on it (about a minute on 2 cores)."""
-    from propwatch.sim import campaign
+    from propwatch.labels import DamageLabel
+    from propwatch.sim import FlightSpec, campaign, simulate_batch
 
     flights = campaign(
         RECIPE["campaign"],
@@ -63,6 +76,10 @@ def train_default(progress: StageProgress | None = None) -> Cascade:
         seed=RECIPE["seed"],
         progress=(lambda f: progress("simulate", f)) if progress else None,
     )
+    healthy = [
+        FlightSpec(DamageLabel.none(), 900_000 + i, {"campaign": "extra-healthy"}) for i in range(RECIPE["extra_healthy"])
+    ]
+    flights += simulate_batch(RECIPE["vehicle"], healthy, RECIPE["duration"])
     cascade = Cascade(FeatureConfig(), augment=RECIPE["augment"], seed=RECIPE["seed"])
     return cascade.fit(flights, progress=(lambda d, n, _: progress("train", d / n)) if progress else None)
 
