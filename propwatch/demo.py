@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from propwatch import __version__
+from propwatch.atomic import publish, temp_beside
 from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
@@ -116,18 +117,15 @@ class _ReplayProgress:
 def merge_rrds(parts: list[Path], out: Path) -> None:
     """Write ``out`` holding every recording of ``parts`` (``rerun rrd merge``; concatenated
     .rrd files do not read back) via a temporary file renamed into place."""
-    from propwatch.viz.recording import publish
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
+    tmp = temp_beside(out)
     try:
-        cmd = [sys.executable, "-m", "rerun_cli", "rrd", "merge", *map(str, parts), "-o", tmp]
+        cmd = [sys.executable, "-m", "rerun_cli", "rrd", "merge", *map(str, parts), "-o", str(tmp)]
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             raise PropwatchError(f"rerun rrd merge failed writing {out}: {done.stderr.strip()[-400:]}")
-        publish(Path(tmp), out)
+        publish(tmp, out)
     finally:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
 
 
 def run_demo(out: str | os.PathLike[str] = "demo.rrd", progress: Progress | None = None) -> list[DemoFlight]:

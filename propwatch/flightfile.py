@@ -32,7 +32,6 @@ from __future__ import annotations
 import json
 import os
 import struct
-import tempfile
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
@@ -60,6 +59,7 @@ from mcap.records import (
 )
 
 from propwatch import __version__
+from propwatch.atomic import atomic_write
 from propwatch.cdr import SCHEMAS, Layout, layout, new_messages
 from propwatch.errors import CorruptFileError, InputNotFoundError, InvalidValueError, UnsupportedFormatError
 from propwatch.flight import Flight, Source, Stream
@@ -194,14 +194,8 @@ def write_flight(flight: Flight, path: str | Path) -> Path:
     if path.is_dir():
         raise InvalidValueError(f"output {path} is a folder; give a file name ending in .mcap")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            _write(flight, f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path, "wb") as f:
+        _write(flight, f)
     return path
 
 

@@ -15,9 +15,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -25,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from propwatch.atomic import atomic_write
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight
 from propwatch.labels import FAMILIES, DamageLabel
@@ -239,20 +238,7 @@ def write_report(rep: dict[str, Any], path: str | Path) -> Path:
     """Write a report as JSON (temporary file, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(rep, fh, indent=1)
-        _default_mode(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path, "w", encoding="utf-8") as fh:
+        json.dump(rep, fh, indent=1)
     return path
 
-
-def _default_mode(path: str) -> None:
-    """Give a temporary file (0600 from mkstemp) the mode a new file would get (0666 - umask)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)

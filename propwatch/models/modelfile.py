@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -20,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from propwatch import __version__
+from propwatch.atomic import atomic_write
 from propwatch.errors import InputNotFoundError, ModelError
 from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
@@ -57,16 +56,9 @@ def save_model(cascade: Cascade, path: str | Path) -> Path:
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("model.json", json.dumps(meta, indent=1, default=_json_default))
-            z.writestr("arrays.npz", buf.getvalue())
-        _default_mode(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("model.json", json.dumps(meta, indent=1, default=_json_default))
+        z.writestr("arrays.npz", buf.getvalue())
     return path
 
 
@@ -149,9 +141,3 @@ def _json_default(o: Any) -> Any:
         return o.tolist()
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
-
-def _default_mode(path: str) -> None:
-    """Give a temporary file (0600 from mkstemp) the mode a new file would get (0666 - umask)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)

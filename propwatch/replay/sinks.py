@@ -13,7 +13,6 @@ import json
 import logging
 import math
 import os
-import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import IO, TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
+from propwatch.atomic import publish, temp_beside
 from propwatch.errors import CorruptFileError, InvalidValueError, PropwatchError
 from propwatch.labels import FAMILIES
 from propwatch.replay.events import Estimate, Event, Summary
@@ -53,15 +53,6 @@ class Sink(Protocol):
         """The replay finished; write what is left and release resources."""
 
 
-def _publish(tmp: Path, path: Path) -> None:
-    """Rename ``tmp`` to ``path`` with the permissions a plain open() would give (mkstemp
-    creates files readable by the owner only)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
-
-
 class _AtomicFile:
     """A text file written under a temporary name next to ``path`` and renamed on commit."""
 
@@ -69,13 +60,12 @@ class _AtomicFile:
         self.path = Path(path)
         if not self.path.parent.is_dir():
             raise InvalidValueError(f"cannot write {self.path}: folder {self.path.parent} does not exist")
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
-        self.tmp = Path(tmp)
-        self.fh: IO[str] = os.fdopen(fd, "w", encoding="utf-8")
+        self.tmp = temp_beside(self.path)
+        self.fh: IO[str] = open(self.tmp, "w", encoding="utf-8")
 
     def commit(self) -> None:
         self.fh.close()
-        _publish(self.tmp, self.path)
+        publish(self.tmp, self.path)
 
     def discard(self) -> None:
         self.fh.close()
@@ -300,20 +290,20 @@ class McapSink:
 
     def close(self, summary: Summary) -> None:
         assert self._flight is not None, "McapSink used before open()"
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        tmp = temp_beside(self.path)
         written: Path | None = None
         try:
             base = self.flight_file
             if base is None:
                 from propwatch.flightfile import write_flight
 
-                written = write_flight(self._flight, Path(tmp).with_suffix(".flight.mcap"))
+                written = write_flight(self._flight, tmp.with_suffix(".flight.mcap"))
                 base = written
-            with os.fdopen(fd, "wb") as out:
+            with open(tmp, "wb") as out:
                 self._copy_with_results(base, out, summary)
-            _publish(Path(tmp), self.path)
+            publish(tmp, self.path)
         except BaseException:
-            Path(tmp).unlink(missing_ok=True)
+            tmp.unlink(missing_ok=True)
             raise
         finally:
             if written is not None:

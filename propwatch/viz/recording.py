@@ -12,7 +12,6 @@ import os
 import shutil
 import socket
 import sys
-import tempfile
 import uuid
 from collections import deque
 from collections.abc import Sequence
@@ -22,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun as rr
 
+from propwatch.atomic import publish, temp_beside
 from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import SIGNAL_CHANNELS, Flight
 from propwatch.labels import FAMILIES
@@ -75,15 +75,6 @@ def rerun_executable() -> str | None:
     return str(local) if local.is_file() else shutil.which("rerun")
 
 
-def publish(tmp: Path, path: Path) -> None:
-    """Give a finished temporary file the usual permissions (mkstemp makes it 0600) and rename
-    it to ``path``."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
-
-
 class FlightRecording:
     """One flight's recording: call :meth:`start`, then :meth:`add_estimates` / :meth:`add_event`
     as the replay goes, then :meth:`finish` (or :meth:`abort`).
@@ -128,9 +119,7 @@ class FlightRecording:
         try:
             sinks: list[rr.LogSinkLike] = [live] if live is not None else []
             if self.path is not None:
-                fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
-                os.close(fd)
-                self._tmp = Path(tmp)
+                self._tmp = temp_beside(self.path)
                 sinks.append(rr.FileSink(self._tmp))
             rr.set_sinks(*sinks, default_blueprint=blueprint, recording=rec)
             self.rec = rec
