@@ -34,7 +34,7 @@ import os
 import struct
 import zlib
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -95,6 +95,18 @@ class FlightHeader:
     t_start: float
     t_end: float
     message_counts: dict[str, int]  # topic -> messages
+
+    def flight(self, streams: dict[str, Stream]) -> Flight:
+        """A Flight of ``streams`` (all of the file's or one block's) with this header's metadata."""
+        return Flight(
+            **streams,
+            start_time=self.start_time,
+            vehicle=self.vehicle,
+            label=self.label,
+            source=self.source,
+            warnings=self.warnings,
+            metadata=self.metadata,
+        )
 
 
 # ---- writing ------------------------------------------------------------------------------
@@ -564,15 +576,7 @@ def read_flight(path: str | Path) -> Flight:
     missing = [s for s in h.streams if s not in parts]
     if missing:
         raise CorruptFileError(f"{path}: no samples for {', '.join(missing)}")
-    return Flight(
-        **_merge(parts),
-        start_time=h.start_time,
-        vehicle=h.vehicle,
-        label=h.label,
-        source=replace(h.source),
-        warnings=h.warnings,
-        metadata=h.metadata,
-    )
+    return h.flight(_merge(parts))
 
 
 def load_any(path: str | Path) -> Flight:

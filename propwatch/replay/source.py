@@ -177,15 +177,7 @@ class FlightSource:
         from propwatch.flightfile import iter_blocks
 
         header, first = next(iter_blocks(path))
-        flight = Flight(
-            **first,
-            start_time=header.start_time,
-            vehicle=header.vehicle,
-            label=header.label,
-            source=header.source,
-            warnings=header.warnings,
-            metadata=header.metadata,
-        )
+        flight = header.flight(first)
         rates = {n: s.rate_hz for n, s in first.items()}
         return SourceInfo(flight, tuple(header.streams), rates, header.t_start, header.t_end)
 
