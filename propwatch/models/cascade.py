@@ -210,8 +210,8 @@ class Cascade:
                 f"model is for vehicle {self.vehicle.name!r} ({self.vehicle.n_rotors} rotors); the flight's "
                 f"vehicle {flight.vehicle.name!r} has {flight.vehicle.n_rotors}"
             )
-        t_end, windows = self.feature_config.windows(flight)
-        return self.predict_windows(windows, t_end)
+        t_end, features = self.feature_config.flight_features(flight)
+        return self.predict_features(features, t_end)
 
     def predict_windows(self, windows: np.ndarray, t_end: np.ndarray | None = None) -> Predictions:
         """Predictions for (W, window, C) windows in the model's channel order."""

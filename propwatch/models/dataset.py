@@ -11,7 +11,7 @@ from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight
 from propwatch.labels import FAMILIES, DamageLabel
 from propwatch.models.augment import augment
-from propwatch.models.features import FeatureConfig, sliding_windows, window_times
+from propwatch.models.features import FeatureConfig, window_times
 from propwatch.vehicle import Vehicle
 
 #: progress(done, total, description): called once per flight.
@@ -105,7 +105,7 @@ def build_dataset(
         for k, (m, label) in enumerate(augment(matrix, config.signals, vehicle, fl.label, augmentation)):
             if k and label.damaged and str(label) in recorded:
                 continue
-            f = config.extract(sliding_windows(m, config.window, config.stride))
+            f = config.matrix_features(m)
             n = f.shape[0]
             parts["features"].append(f)
             parts["t_end"].append(t_end)

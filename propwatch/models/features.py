@@ -7,23 +7,34 @@ among the signals. With the default 21 bands and all 10 channels that is 222 fea
 
 - ``reference``: the published code: a 10th-order Chebyshev-II band-pass (60 dB, second-order
   sections) per band, run from rest over each window, energy = sum of squares of the output.
-- ``fast``: one real FFT per window and channel weighted by each filter's |H(f)|^2 (the
-  circular-convolution energy), plus two exact-or-nearly-exact corrections computed with one
-  matrix product: the window mean's terms (the filter's step response, which the FFT cannot see
-  because |H(0)| = 0) and a rank-``edge_rank`` correction for the filter starting from rest
-  instead of wrapping around (the difference of the exact and circular quadratic forms,
-  restricted to zero-mean signals, by its leading eigenvectors). ``edge_rank=0`` is the plain
-  |H|^2 weighting.
+- ``fast``: the same energies as quadratic forms. The filter run from rest over a window is a
+  lower-triangular Toeplitz matrix T_b, so a band's energy is x' M_b x with M_b = T_b' T_b.
+  On zero-mean windows M_b has ``rank`` eigenvalues that matter (about twice the band's width
+  times the window's length, plus the transition bands) above a flat floor of about 1e-6 of
+  the largest: the Chebyshev-II stop band is equiripple at -60 dB. The energy is then
+  ``sum_k (lambda_k - floor) (u_k . x)^2 + floor |x - mean|^2`` plus the mean's exact terms,
+  all from one float32 matrix product of a flight's windows with the ``B * (rank + 1)``
+  vectors u_k and M_b 1. Measured on the real F450 log (benchmarks/bench_features.py) this is
+  both faster and closer to the reference than one FFT per window weighted by the filters'
+  |H(f)|^2: the filters ring for longer than a window (80 % of an impulse response's energy
+  comes after its first 64 samples), so the start from rest, which no FFT weighting sees,
+  decides many low-energy features; the FFT with a rank-16 correction for it reached a
+  minimum feature correlation of 0.9989 at a third of this speed.
+- Means and central moments come from float64 power sums: running sums along the flight for
+  every window of a signal matrix (``matrix_features``), direct sums for loose windows.
 """
 
 from __future__ import annotations
 
+import math
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
-import scipy.fft
 import scipy.linalg
 import scipy.signal
 
@@ -38,6 +49,9 @@ TORQUE_STATS = ("mean", "m2", "m3", "m4")
 _NORM_EPS = 0.001
 #: A flight logged below this fraction of ``fs`` is refused rather than upsampled.
 MIN_RATE_FRACTION = 0.9
+#: Windows a thread of the fast extractor takes at a time: its products (about 3 MB) stay in
+#: cache between the two matrix products.
+CHUNK_WINDOWS = 256
 
 
 @dataclass(frozen=True)
@@ -50,7 +64,7 @@ class FeatureConfig:
     stride: int = 32
     bands: tuple[tuple[float, float], ...] = DEFAULT_BANDS
     signals: tuple[str, ...] = SIGNALS
-    edge_rank: int = 16
+    rank: int = 12
 
     def __post_init__(self) -> None:
         if self.extractor not in EXTRACTORS:
@@ -66,10 +80,9 @@ class FeatureConfig:
         if not bands or any(not 0 < lo < hi < self.fs / 2 for lo, hi in bands):
             raise InvalidValueError(f"bands must satisfy 0 < low < high < fs/2 = {self.fs / 2:g} Hz")
         object.__setattr__(self, "bands", bands)
-        if self.window < 16 or self.stride < 1 or self.fs <= 0 or not 0 <= self.edge_rank <= self.window:
+        if self.window < 16 or self.stride < 1 or self.fs <= 0 or not 1 <= self.rank < self.window - 1:
             raise InvalidValueError(
-                f"bad window settings: window {self.window}, stride {self.stride}, fs {self.fs}, "
-                f"edge_rank {self.edge_rank}"
+                f"bad window settings: window {self.window}, stride {self.stride}, fs {self.fs}, rank {self.rank}"
             )
 
     # ---- layout ---------------------------------------------------------------------
@@ -149,67 +162,78 @@ class FeatureConfig:
                 f"windows of shape {w.shape} do not fit this feature config: expected "
                 f"(W, {self.window}, {len(self.channels)}) for channels {','.join(self.channels)}"
             )
-        with single_thread():
-            return self._extract(w)
-
-    def _extract(self, w: np.ndarray) -> np.ndarray:
-        i = self.channels.index("torque_roll") if self.has_torque else -1
+        w = w.astype(np.float64, copy=False)
+        i = self._torque_column()
         if self.extractor == "reference":
-            energies = self._reference_energies(w)
-            stats = _torque_stats(w[:, :, i : i + 3].astype(np.float64)) if i >= 0 else None
-        else:
-            energies, stats = self._fast_energies(w, i)
-        energies = energies / (energies.max(axis=1, keepdims=True) + _NORM_EPS)
-        parts = [energies.reshape(w.shape[0], -1).astype(np.float64)]
-        if stats is not None:
-            parts.append(stats)
-        return np.concatenate(parts, axis=1)
+            bands = _normalised(self._reference_energies(w))
+            return _joined(bands, None if i < 0 else _moments(w[:, :, i : i + 3], 4))
+        out = np.empty((w.shape[0], self.n_features))
+
+        def chunk(lo: int, hi: int) -> None:
+            part = w[lo:hi]
+            rows = np.moveaxis(part, 2, 0).astype(np.float32)  # (C, w, window)
+            bands = self._fast_bands(rows, _moments(part, 2))
+            out[lo:hi] = _joined(bands, None if i < 0 else _moments(part[:, :, i : i + 3], 4))
+
+        _in_chunks(w.shape[0], chunk)
+        return out
+
+    def matrix_features(self, matrix: np.ndarray) -> np.ndarray:
+        """Features (W, n_features) of every window of an (N, C) signal matrix at ``fs``: the same
+        values as ``extract(sliding_windows(matrix, window, stride))``, faster for ``fast``
+        (moments from running sums, no copy of the overlapping windows in float64)."""
+        m = np.asarray(matrix, dtype=np.float64)
+        if m.ndim != 2 or m.shape[1] != len(self.channels):
+            raise ModelError(f"a signal matrix of shape {m.shape} does not fit channels {','.join(self.channels)}")
+        if self.extractor == "reference" or m.shape[0] < self.window:
+            return self.extract(sliding_windows(m, self.window, self.stride))
+        n_w = (m.shape[0] - self.window) // self.stride + 1
+        out = np.empty((n_w, self.n_features))
+        i = self._torque_column()
+
+        def chunk(lo: int, hi: int) -> None:
+            part = m[lo * self.stride : (hi - 1) * self.stride + self.window]
+            signals = np.ascontiguousarray(part.T, dtype=np.float32)  # (C, n): a channel's windows are rows
+            rows = np.lib.stride_tricks.sliding_window_view(signals, self.window, axis=1)[:, :: self.stride]
+            bands = self._fast_bands(rows, _running_moments(part, self.window, self.stride, 2))
+            stats = None if i < 0 else _running_moments(part[:, i : i + 3], self.window, self.stride, 4)
+            out[lo:hi] = _joined(bands, stats)
+
+        _in_chunks(n_w, chunk)
+        return out
 
     def flight_features(self, flight: Flight) -> tuple[np.ndarray, np.ndarray]:
         """(t_end (W,), features (W, F)) for every window of a flight."""
-        t_end, w = self.windows(flight)
-        return t_end, self.extract(w)
+        matrix, t = self.signal_matrix(flight)
+        return window_times(t, self.window, self.stride), self.matrix_features(matrix)
+
+    def _torque_column(self) -> int:
+        return self.channels.index("torque_roll") if self.has_torque else -1
 
     def _reference_energies(self, windows: np.ndarray) -> np.ndarray:
         """(W, n_bands, C): the published loop, one window at a time, one filter per band."""
         bank = [_sos(lo, hi, self.fs) for lo, hi in self.bands]
         out = np.empty((windows.shape[0], self.n_bands, windows.shape[2]))
-        for k, win in enumerate(np.asarray(windows, dtype=np.float64)):
+        for k, win in enumerate(windows):
             for b, sos in enumerate(bank):
                 y = scipy.signal.sosfilt(sos, win, axis=0)
                 out[k, b] = np.sum(y * y, axis=0)
         return out
 
-    def _fast_energies(self, windows: np.ndarray, torque_col: int = -1) -> tuple[np.ndarray, np.ndarray | None]:
-        """(W, n_bands, C) energies from one FFT per window and channel plus one projection
-        product, and the (W, 12) torque statistics from the same centred float32 rows (float64
-        sums; the statistics agree with the reference to about 1e-6) when ``torque_col`` >= 0."""
-        weights, proj, ranks, step_energy = _fast_tables(self.bands, self.fs, self.window, self.edge_rank)
-        n_w, n, n_c = windows.shape
-        x = np.ascontiguousarray(np.swapaxes(windows, 1, 2), dtype=np.float32).reshape(-1, n)
-        mean = x.mean(axis=1, dtype=np.float64)
-        x -= mean.astype(np.float32)[:, None]
-        spec = scipy.fft.rfft(x, axis=1, workers=-1).view(np.float32)  # (rows, 2 * bins): re, im
-        energy = (np.square(spec, out=spec) @ weights).astype(np.float64)  # circular energy
-        z = (x @ proj).astype(np.float64)  # (rows, n_bands + sum(ranks))
+    def _fast_bands(self, rows: np.ndarray, moments: np.ndarray) -> np.ndarray:
+        """(w, B * C) normalised band energies of float32 window rows (C, w, window) with their
+        (2, w, C) means and second central moments."""
+        proj, blocks, floor, step = _fast_tables(self.bands, self.fs, self.window, self.rank)
+        n_c, n_w, _ = rows.shape
         nb = self.n_bands
-        energy += mean[:, None] ** 2 * step_energy + 2.0 * mean[:, None] * z[:, :nb]
-        if self.edge_rank:
-            corr = z[:, nb:] ** 2 * ranks
-            energy += corr.reshape(-1, nb, self.edge_rank).sum(axis=2)
-        stats = None
-        if torque_col >= 0:
-            rows = x.reshape(n_w, n_c, n)[:, torque_col : torque_col + 3]  # centred torque rows
-            d2 = rows * rows
-            moments = [(d2 * rows).mean(axis=2, dtype=np.float64), (d2 * d2).mean(axis=2, dtype=np.float64)]
-            m = mean.reshape(n_w, n_c)[:, torque_col : torque_col + 3]
-            # exact central moments of the float32 rows about their own (float64) mean
-            r = rows.mean(axis=2, dtype=np.float64)
-            m2 = d2.mean(axis=2, dtype=np.float64) - r**2
-            m3 = moments[0] - 3 * r * d2.mean(axis=2, dtype=np.float64) + 2 * r**3
-            m4 = moments[1] - 4 * r * moments[0] + 6 * r**2 * d2.mean(axis=2, dtype=np.float64) - 3 * r**4
-            stats = np.stack([m + r, m2, m3, m4], axis=2).reshape(n_w, 12)
-        return np.maximum(energy, 0.0).reshape(n_w, n_c, nb).transpose(0, 2, 1), stats
+        x = rows.reshape(-1, self.window)  # a copy when rows is a strided view
+        z = x @ proj  # (C * w, B + B * rank): c_b . x, then sqrt(lambda - floor) u . x
+        quad = np.square(z[:, nb:], out=z[:, nb:]) @ blocks  # (C * w, B)
+        m = moments[0].T.reshape(-1, 1)
+        e = quad.astype(np.float64) + (moments[1].T.reshape(-1, 1) * self.window) * floor
+        e += (2.0 * m) * z[:, :nb] - (m * m) * step  # the mean's terms, exact
+        np.maximum(e, 0.0, out=e)
+        return _normalised(e.reshape(n_c, n_w, nb).transpose(1, 2, 0))
 
     # ---- storage ----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -220,7 +244,7 @@ class FeatureConfig:
             "stride": self.stride,
             "bands": [list(b) for b in self.bands],
             "signals": list(self.signals),
-            "edge_rank": self.edge_rank,
+            "rank": self.rank,
         }
 
     @classmethod
@@ -233,7 +257,7 @@ class FeatureConfig:
                 int(d["stride"]),
                 tuple((float(lo), float(hi)) for lo, hi in d["bands"]),
                 tuple(str(s) for s in d["signals"]),
-                int(d.get("edge_rank", 16)),
+                int(d["rank"]),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(f"bad feature configuration in model: {exc}") from exc
@@ -254,17 +278,80 @@ def window_times(t: np.ndarray, window: int, stride: int) -> np.ndarray:
     return t[window - 1 :: stride][: (t.shape[0] - window) // stride + 1]
 
 
-def _torque_stats(torque: np.ndarray) -> np.ndarray:
-    """(W, 12): mean then central moments 2, 3, 4 of each torque channel, channel-major.
+def _in_chunks(n: int, work: Callable[[int, int], None]) -> None:
+    """``work(lo, hi)`` over chunks of ``CHUNK_WINDOWS`` windows, one thread per core (numpy's
+    products and ufuncs release the GIL), each with one-thread BLAS: on the 2-core machine that
+    beats OpenBLAS's own threads, which spin while they wait for a core."""
+    spans = [(lo, min(lo + CHUNK_WINDOWS, n)) for lo in range(0, n, CHUNK_WINDOWS)]
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    with single_thread():
+        if len(spans) == 1 or cores == 1:
+            for lo, hi in spans:
+                work(lo, hi)
+            return
+        with ThreadPoolExecutor(min(len(spans), cores)) as pool:
+            for f in [pool.submit(work, lo, hi) for lo, hi in spans]:
+                f.result()
+
+
+def _normalised(energies: np.ndarray) -> np.ndarray:
+    """(W, B * C) band-major features of (W, B, C) energies: each channel over its largest + 0.001."""
+    e = energies / (energies.max(axis=1, keepdims=True) + _NORM_EPS)
+    return e.reshape(e.shape[0], -1)
+
+
+def _joined(bands: np.ndarray, torque: np.ndarray | None) -> np.ndarray:
+    """Band features (W, B * C) followed, with torque, by its (4, W, 3) moments channel-major."""
+    if torque is None:
+        return bands
+    return np.concatenate([bands, torque.transpose(1, 2, 0).reshape(-1, 12)], axis=1)
+
+
+def _moments(windows: np.ndarray, orders: int) -> np.ndarray:
+    """(orders, W, C): mean, then central moments 2 (to ``orders``) of each window and channel.
 
     Written out rather than ``scipy.stats.moment`` (the published code's call, same formula):
     one demeaning instead of three, several times faster on a flight's windows.
     """
-    mean = torque.mean(axis=1, keepdims=True)
-    d = torque - mean
-    d2 = d * d
-    stats = (mean[:, 0], d2.mean(axis=1), (d2 * d).mean(axis=1), (d2 * d2).mean(axis=1))
-    return np.stack(stats, axis=2).reshape(torque.shape[0], 12)
+    mean = windows.mean(axis=1)
+    d = windows - mean[:, None]
+    out = [mean]
+    power = d * d
+    for _ in range(2, orders + 1):
+        out.append(power.mean(axis=1))
+        power = power * d
+    return np.stack(out)
+
+
+def _running_moments(matrix: np.ndarray, window: int, stride: int, orders: int) -> np.ndarray:
+    """:func:`_moments` of every window of an (N, C) matrix from running power sums.
+
+    Each power is summed over blocks of gcd(window, stride) samples once (``einsum``: several
+    times faster than ``sum(axis=1)`` on these shapes), and a window's sum is a difference of
+    the blocks' running sum, several times faster than running sums over samples. The powers are of each channel about its flight mean, so the raw-to-central
+    conversion loses no more than about 1e-12 relative (tested against the direct formula).
+    """
+    centre = matrix.mean(axis=0)
+    g = math.gcd(window, stride)
+    n_w = (matrix.shape[0] - window) // stride + 1
+    used = (n_w - 1) * stride + window  # samples inside some window, a multiple of g
+    a = matrix[:used] - centre
+    starts = np.arange(n_w) * (stride // g)
+    running = np.zeros((used // g + 1, matrix.shape[1]))
+    power = a
+    raw = []  # E[a^p] of each window, p = 1 .. orders
+    for p in range(orders):
+        np.cumsum(np.einsum("bgc->bc", power.reshape(-1, g, a.shape[1])), axis=0, out=running[1:])
+        raw.append((running[starts + window // g] - running[starts]) / window)
+        if p < orders - 1:
+            power = power * a
+    mu = raw[0]
+    out = [mu + centre, np.maximum(raw[1] - mu**2, 0.0)]
+    if orders > 2:
+        out.append(raw[2] - 3 * mu * raw[1] + 2 * mu**3)
+    if orders > 3:
+        out.append(np.maximum(raw[3] - 4 * mu * raw[2] + 6 * mu**2 * raw[1] - 3 * mu**4, 0.0))
+    return np.stack(out)
 
 
 @lru_cache(maxsize=64)
@@ -276,45 +363,33 @@ def _sos(lo: float, hi: float, fs: float) -> np.ndarray:
 def _fast_tables(
     bands: tuple[tuple[float, float], ...], fs: float, n: int, rank: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per-band tables of the fast extractor.
+    """Per-band tables of the fast extractor, from M_b = T_b' T_b (T_b: the filter from rest).
 
-    Returns rfft-bin weights (2 * (n//2+1), B) float32 (|H|^2 with the one-sided Parseval factor,
-    /n, repeated for the interleaved real and imaginary parts),
-    projections (n, B + B*rank) float32 (the mean cross-term vectors M_b 1, then each band's
-    leading eigenvectors of the zero-mean edge correction), the eigenvalues (B*rank,), and the
-    step energies 1' M_b 1 (B,), where M_b is the exact energy form T_b' T_b of the filter
-    started from rest (T_b: truncated convolution by the impulse response).
+    Returns the projections (n, B + B*rank) float32: the mean cross-term vectors M_b 1, then for
+    each band its ``rank`` leading eigenvectors u_k of C M_b C (C: removes the mean) scaled by
+    sqrt(lambda_k - floor_b); the (B*rank, B) float32 0/1 matrix summing each band's squared
+    projections; the floors (B,), the mean of the remaining eigenvalues; the step energies
+    1' M_b 1 (B,).
     """
-    freqs = np.fft.rfftfreq(n, 1.0 / fs)
-    fold = np.full(freqs.shape, 2.0)
-    fold[0] = 1.0
-    if n % 2 == 0:
-        fold[-1] = 1.0
-    ones = np.ones(n)
     impulse = np.zeros(n)
     impulse[0] = 1.0
-    weights, cross, vecs, vals, step = [], [], [], [], []
+    ones = np.ones(n)
+    centre = np.eye(n) - 1.0 / n
+    cross, vecs, floors, step = [], [], [], []
     for lo, hi in bands:
-        sos = _sos(lo, hi, fs)
-        t_mat = scipy.linalg.toeplitz(scipy.signal.sosfilt(sos, impulse), np.zeros(n))
+        t_mat = scipy.linalg.toeplitz(scipy.signal.sosfilt(_sos(lo, hi, fs), impulse), np.zeros(n))
         exact = t_mat.T @ t_mat
-        _, h = scipy.signal.sosfreqz(sos, worN=freqs, fs=fs)
-        h2 = np.abs(h) ** 2
-        weights.append(np.repeat(h2 * fold / n, 2))
+        ev, u = np.linalg.eigh(centre @ exact @ centre)
+        ev, u = ev[::-1], u[:, ::-1]  # descending; the last is the mean's 0
+        floor = float(ev[rank:-1].mean())
+        vecs.append(u[:, :rank] * np.sqrt(np.maximum(ev[:rank] - floor, 0.0)))
+        floors.append(floor)
         cross.append(exact @ ones)
         step.append(ones @ exact @ ones)
-        if rank:
-            circular = scipy.linalg.toeplitz(np.fft.irfft(h2, n=n))
-            d = exact - circular
-            d = d - d.mean(axis=0, keepdims=True) - d.mean(axis=1, keepdims=True) + d.mean()  # C d C
-            ev, u = np.linalg.eigh(d)
-            top = np.argsort(-np.abs(ev))[:rank]
-            vecs.append(u[:, top])
-            vals.append(ev[top])
-    proj = np.column_stack(cross + vecs) if rank else np.column_stack(cross)
+    blocks = np.kron(np.eye(len(bands)), np.ones((rank, 1)))
     return (
-        np.column_stack(weights).astype(np.float32),
-        proj.astype(np.float32),
-        np.concatenate(vals) if rank else np.empty(0),
+        np.column_stack(cross + vecs).astype(np.float32),
+        blocks.astype(np.float32),
+        np.array(floors),
         np.array(step),
     )

@@ -27,7 +27,7 @@ from propwatch.models.mlp import MLP
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 def save_model(cascade: Cascade, path: str | Path) -> Path:

@@ -7,7 +7,14 @@ import pytest
 
 from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
 from propwatch.flight import Flight, Stream
-from propwatch.models.features import FeatureConfig, sliding_windows, window_times
+from propwatch.models.features import (
+    CHUNK_WINDOWS,
+    FeatureConfig,
+    _moments,
+    _running_moments,
+    sliding_windows,
+    window_times,
+)
 from conftest import data_file
 
 
@@ -29,17 +36,41 @@ def test_fast_matches_reference_on_real_windows(vector) -> None:
     fast = FeatureConfig("fast").extract(vector["windows"])
     want = vector["features"]
     corr = [np.corrcoef(fast[:, i], want[:, i])[0, 1] for i in range(want.shape[1])]
-    assert np.nanmedian(corr) > 0.9999
-    assert np.nanmin(corr) > 0.95
-    # torque statistics: the same moments, from float32 rows in the fast extractor
-    np.testing.assert_allclose(fast[:, 210:], want[:, 210:], rtol=1e-4)
+    assert np.nanmedian(corr) > 0.99999
+    assert np.nanmin(corr) > 0.999
+    assert np.abs(fast[:, :210] - want[:, :210]).max() < 0.01
+    # torque statistics: the same float64 moments as the reference
+    np.testing.assert_allclose(fast[:, 210:], want[:, 210:], rtol=1e-9)
 
 
-def test_fast_edge_correction_improves_on_plain_weights(vector) -> None:
+def test_fast_error_falls_with_rank(vector) -> None:
+    """Fewer eigenvectors per band than the filters' effective rank (about 12) lose accuracy."""
     want = vector["features"][:, :210]
-    err_plain = np.abs(FeatureConfig("fast", edge_rank=0).extract(vector["windows"])[:, :210] - want).max()
-    err_fast = np.abs(FeatureConfig("fast").extract(vector["windows"])[:, :210] - want).max()
-    assert err_fast < err_plain / 5
+    errors = [np.abs(FeatureConfig("fast", rank=r).extract(vector["windows"])[:, :210] - want).max() for r in (4, 8, 12)]
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[0] > 10 * errors[2]
+
+
+def test_matrix_features_equal_extract_of_windows() -> None:
+    """The flight path (running-sum moments, strided rows, chunks on threads) gives the values
+    of the window path (direct moments), also across chunk borders."""
+    rng = np.random.default_rng(3)
+    n = 32 * (CHUNK_WINDOWS + 40) + 256  # more than one chunk
+    matrix = np.cumsum(rng.normal(size=(n, 10)), axis=0) * 0.01 + rng.normal(size=(n, 10)) + np.r_[0, 0, -9.8, np.zeros(7)]
+    cfg = FeatureConfig("fast")
+    a = cfg.matrix_features(matrix)
+    b = cfg.extract(sliding_windows(matrix, cfg.window, cfg.stride))
+    assert a.shape == b.shape == ((n - 256) // 32 + 1, 222)
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+def test_running_moments_match_direct_moments() -> None:
+    rng = np.random.default_rng(4)
+    matrix = rng.normal(size=(2000, 3)) * [0.01, 1.0, 50.0] + [0.3, -9.8, 1e3]
+    for window, stride in ((256, 32), (100, 30), (64, 64)):
+        direct = _moments(sliding_windows(matrix, window, stride), 4)
+        running = _running_moments(matrix, window, stride, 4)
+        np.testing.assert_allclose(running, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max())
 
 
 def test_pure_tone_lands_in_its_band() -> None:
@@ -74,7 +105,7 @@ def test_signal_subset_layout() -> None:
 
 
 def test_config_round_trip() -> None:
-    cfg = FeatureConfig("reference", stride=16, signals=("acc", "torque"), edge_rank=4)
+    cfg = FeatureConfig("reference", stride=16, signals=("acc", "torque"), rank=4)
     assert FeatureConfig.from_dict(cfg.to_dict()) == cfg
 
 

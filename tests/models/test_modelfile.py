@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from propwatch.errors import InputNotFoundError, ModelError
-from propwatch.models.modelfile import load_model, read_model_meta, save_model
+from propwatch.models.modelfile import FORMAT_VERSION, load_model, read_model_meta, save_model
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,7 @@ def test_file_holds_no_pickle(model_path) -> None:
         with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
             assert all(npz[k].dtype != object for k in npz.files)  # loads without pickle
     meta = read_model_meta(model_path)
-    assert meta["format_version"] == 1 and meta["feature_config"]["extractor"] == "fast"
+    assert meta["format_version"] == FORMAT_VERSION == 2 and meta["feature_config"]["extractor"] == "fast"
 
 
 def test_other_version_is_refused(model_path, tmp_path) -> None:

@@ -8,7 +8,7 @@ from conftest import data_file
 from propwatch.converters import read_log
 
 from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
-from propwatch.flight import Flight, Stream
+from propwatch.flight import Flight
 from propwatch.flightfile import write_flight
 from propwatch.models.features import FeatureConfig
 from propwatch.replay import FakeClock, JsonlSink, Replayer
