@@ -13,15 +13,17 @@ among the signals. With the default 21 bands and all 10 channels that is 222 fea
   times the window's length, plus the transition bands) above a flat floor of about 1e-6 of
   the largest: the Chebyshev-II stop band is equiripple at -60 dB. The energy is then
   ``sum_k (lambda_k - floor) (u_k . x)^2 + floor |x - mean|^2`` plus the mean's exact terms,
-  all from one float32 matrix product of a flight's windows with the ``B * (rank + 1)``
-  vectors u_k and M_b 1. Measured on the real F450 log (benchmarks/bench_features.py) this is
+  all from one float32 matrix product of a flight's windows with the ``B * (rank + 1) + 1``
+  vectors u_k, M_b 1 and 1/n (the mean). Measured on the real F450 log (benchmarks/bench_features.py) this is
   both faster and closer to the reference than one FFT per window weighted by the filters'
   |H(f)|^2: the filters ring for longer than a window (80 % of an impulse response's energy
   comes after its first 64 samples), so the start from rest, which no FFT weighting sees,
   decides many low-energy features; the FFT with a rank-16 correction for it reached a
-  minimum feature correlation of 0.9989 at a third of this speed.
-- Means and central moments come from float64 power sums: running sums along the flight for
-  every window of a signal matrix (``matrix_features``), direct sums for loose windows.
+  minimum feature correlation of 0.9989 at about a quarter of this speed on one core.
+- Windows go into float32 less an offset (the chunk's mean, or each window's first sample), so
+  gravity on acc z costs no precision; the torque moments come from float64 power sums:
+  running sums along the flight for every window of a signal matrix (``matrix_features``),
+  direct sums for loose windows.
 """
 
 from __future__ import annotations
@@ -166,14 +168,14 @@ class FeatureConfig:
         i = self._torque_column()
         if self.extractor == "reference":
             bands = _normalised(self._reference_energies(w))
-            return _joined(bands, None if i < 0 else _moments(w[:, :, i : i + 3], 4))
+            return _joined(bands, None if i < 0 else _moments(w[:, :, i : i + 3]))
         out = np.empty((w.shape[0], self.n_features))
 
         def chunk(lo: int, hi: int) -> None:
-            part = w[lo:hi]
-            rows = np.moveaxis(part, 2, 0).astype(np.float32)  # (C, w, window)
-            bands = self._fast_bands(rows, _moments(part, 2))
-            out[lo:hi] = _joined(bands, None if i < 0 else _moments(part[:, :, i : i + 3], 4))
+            part = np.moveaxis(w[lo:hi], 2, 0)  # (C, w, window)
+            offset = part[:, :, :1]  # each row's first sample
+            bands = self._fast_bands((part - offset).astype(np.float32), offset[:, :, 0])
+            out[lo:hi] = _joined(bands, None if i < 0 else _moments(w[lo:hi, :, i : i + 3]))
 
         _in_chunks(w.shape[0], chunk)
         return out
@@ -193,10 +195,11 @@ class FeatureConfig:
 
         def chunk(lo: int, hi: int) -> None:
             part = m[lo * self.stride : (hi - 1) * self.stride + self.window]
-            signals = np.ascontiguousarray(part.T, dtype=np.float32)  # (C, n): a channel's windows are rows
+            centre = part.mean(axis=0)
+            signals = np.ascontiguousarray((part - centre).T, dtype=np.float32)  # (C, n)
             rows = np.lib.stride_tricks.sliding_window_view(signals, self.window, axis=1)[:, :: self.stride]
-            bands = self._fast_bands(rows, _running_moments(part, self.window, self.stride, 2))
-            stats = None if i < 0 else _running_moments(part[:, i : i + 3], self.window, self.stride, 4)
+            bands = self._fast_bands(rows, centre[:, None])
+            stats = None if i < 0 else _running_moments(part[:, i : i + 3], self.window, self.stride)
             out[lo:hi] = _joined(bands, stats)
 
         _in_chunks(n_w, chunk)
@@ -220,18 +223,22 @@ class FeatureConfig:
                 out[k, b] = np.sum(y * y, axis=0)
         return out
 
-    def _fast_bands(self, rows: np.ndarray, moments: np.ndarray) -> np.ndarray:
-        """(w, B * C) normalised band energies of float32 window rows (C, w, window) with their
-        (2, w, C) means and second central moments."""
+    def _fast_bands(self, rows: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        """(w, B * C) normalised band energies of windows given as float32 rows (C, w, window)
+        less an ``offset`` (broadcast to (C, w)) that takes out most of their mean (gravity on
+        acc z), so float32 loses nothing to it; the means and sums of squares about them come
+        from the rows in float32, their exact terms are added in float64."""
         proj, blocks, floor, step = _fast_tables(self.bands, self.fs, self.window, self.rank)
         n_c, n_w, _ = rows.shape
         nb = self.n_bands
         x = rows.reshape(-1, self.window)  # a copy when rows is a strided view
-        z = x @ proj  # (C * w, B + B * rank): c_b . x, then sqrt(lambda - floor) u . x
-        quad = np.square(z[:, nb:], out=z[:, nb:]) @ blocks  # (C * w, B)
-        m = moments[0].T.reshape(-1, 1)
-        e = quad.astype(np.float64) + (moments[1].T.reshape(-1, 1) * self.window) * floor
-        e += (2.0 * m) * z[:, :nb] - (m * m) * step  # the mean's terms, exact
+        z = x @ proj  # (C * w, B + B * rank + 1): c_b . x, sqrt(lambda - floor) u . x, mean
+        quad = np.square(z[:, nb:-1], out=z[:, nb:-1]) @ blocks  # (C * w, B)
+        m_rel = z[:, -1:].astype(np.float64)  # the mean less the offset
+        spread = np.einsum("ij,ij->i", x, x).astype(np.float64)[:, None] - self.window * m_rel**2
+        m = m_rel + np.broadcast_to(offset, (n_c, n_w)).reshape(-1, 1)
+        e = quad.astype(np.float64) + np.maximum(spread, 0.0) * floor
+        e += (2.0 * m) * (z[:, :nb] - m_rel * step) + (m * m) * step  # the mean's terms, exact
         np.maximum(e, 0.0, out=e)
         return _normalised(e.reshape(n_c, n_w, nb).transpose(1, 2, 0))
 
@@ -307,29 +314,26 @@ def _joined(bands: np.ndarray, torque: np.ndarray | None) -> np.ndarray:
     return np.concatenate([bands, torque.transpose(1, 2, 0).reshape(-1, 12)], axis=1)
 
 
-def _moments(windows: np.ndarray, orders: int) -> np.ndarray:
-    """(orders, W, C): mean, then central moments 2 (to ``orders``) of each window and channel.
+def _moments(windows: np.ndarray) -> np.ndarray:
+    """(4, W, C): mean and central moments 2, 3, 4 of each window (W, window, C) and channel.
 
     Written out rather than ``scipy.stats.moment`` (the published code's call, same formula):
     one demeaning instead of three, several times faster on a flight's windows.
     """
     mean = windows.mean(axis=1)
     d = windows - mean[:, None]
-    out = [mean]
-    power = d * d
-    for _ in range(2, orders + 1):
-        out.append(power.mean(axis=1))
-        power = power * d
-    return np.stack(out)
+    d2 = d * d
+    return np.stack([mean, d2.mean(axis=1), (d2 * d).mean(axis=1), (d2 * d2).mean(axis=1)])
 
 
-def _running_moments(matrix: np.ndarray, window: int, stride: int, orders: int) -> np.ndarray:
+def _running_moments(matrix: np.ndarray, window: int, stride: int) -> np.ndarray:
     """:func:`_moments` of every window of an (N, C) matrix from running power sums.
 
     Each power is summed over blocks of gcd(window, stride) samples once (``einsum``: several
     times faster than ``sum(axis=1)`` on these shapes), and a window's sum is a difference of
-    the blocks' running sum, several times faster than running sums over samples. The powers are of each channel about its flight mean, so the raw-to-central
-    conversion loses no more than about 1e-12 relative (tested against the direct formula).
+    the blocks' running sum, several times faster than running sums over samples. The powers
+    are of each channel about its mean over the matrix, so the raw-to-central conversion loses
+    no more than about 1e-12 relative (tested against the direct formula).
     """
     centre = matrix.mean(axis=0)
     g = math.gcd(window, stride)
@@ -339,19 +343,17 @@ def _running_moments(matrix: np.ndarray, window: int, stride: int, orders: int) 
     starts = np.arange(n_w) * (stride // g)
     running = np.zeros((used // g + 1, matrix.shape[1]))
     power = a
-    raw = []  # E[a^p] of each window, p = 1 .. orders
-    for p in range(orders):
+    raw = []  # E[a^p] of each window, p = 1 .. 4
+    for p in range(4):
         np.cumsum(np.einsum("bgc->bc", power.reshape(-1, g, a.shape[1])), axis=0, out=running[1:])
         raw.append((running[starts + window // g] - running[starts]) / window)
-        if p < orders - 1:
+        if p < 3:
             power = power * a
-    mu = raw[0]
-    out = [mu + centre, np.maximum(raw[1] - mu**2, 0.0)]
-    if orders > 2:
-        out.append(raw[2] - 3 * mu * raw[1] + 2 * mu**3)
-    if orders > 3:
-        out.append(np.maximum(raw[3] - 4 * mu * raw[2] + 6 * mu**2 * raw[1] - 3 * mu**4, 0.0))
-    return np.stack(out)
+    a1, a2, a3, a4 = raw
+    m2 = np.maximum(a2 - a1**2, 0.0)
+    m3 = a3 - 3 * a1 * a2 + 2 * a1**3
+    m4 = np.maximum(a4 - 4 * a1 * a3 + 6 * a1**2 * a2 - 3 * a1**4, 0.0)
+    return np.stack([a1 + centre, m2, m3, m4])
 
 
 @lru_cache(maxsize=64)
@@ -365,9 +367,9 @@ def _fast_tables(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per-band tables of the fast extractor, from M_b = T_b' T_b (T_b: the filter from rest).
 
-    Returns the projections (n, B + B*rank) float32: the mean cross-term vectors M_b 1, then for
-    each band its ``rank`` leading eigenvectors u_k of C M_b C (C: removes the mean) scaled by
-    sqrt(lambda_k - floor_b); the (B*rank, B) float32 0/1 matrix summing each band's squared
+    Returns the projections (n, B + B*rank + 1) float32: the mean cross-term vectors M_b 1, then
+    for each band its ``rank`` leading eigenvectors u_k of C M_b C (C: removes the mean) scaled
+    by sqrt(lambda_k - floor_b), then 1/n (the window mean); the (B*rank, B) float32 0/1 matrix summing each band's squared
     projections; the floors (B,), the mean of the remaining eigenvalues; the step energies
     1' M_b 1 (B,).
     """
@@ -388,7 +390,7 @@ def _fast_tables(
         step.append(ones @ exact @ ones)
     blocks = np.kron(np.eye(len(bands)), np.ones((rank, 1)))
     return (
-        np.column_stack(cross + vecs).astype(np.float32),
+        np.column_stack(cross + vecs + [ones / n]).astype(np.float32),
         blocks.astype(np.float32),
         np.array(floors),
         np.array(step),

@@ -52,8 +52,10 @@ def test_fast_error_falls_with_rank(vector) -> None:
 
 
 def test_matrix_features_equal_extract_of_windows() -> None:
-    """The flight path (running-sum moments, strided rows, chunks on threads) gives the values
-    of the window path (direct moments), also across chunk borders."""
+    """The flight path (rows less the chunk's mean, running-sum torque moments, chunks on
+    threads) gives the values of the window path (rows less their first sample, direct
+    moments), also across chunk borders: the same to float32 rounding (features are 0 to 1),
+    the torque statistics to float64 rounding."""
     rng = np.random.default_rng(3)
     n = 32 * (CHUNK_WINDOWS + 40) + 256  # more than one chunk
     matrix = np.cumsum(rng.normal(size=(n, 10)), axis=0) * 0.01 + rng.normal(size=(n, 10)) + np.r_[0, 0, -9.8, np.zeros(7)]
@@ -61,15 +63,16 @@ def test_matrix_features_equal_extract_of_windows() -> None:
     a = cfg.matrix_features(matrix)
     b = cfg.extract(sliding_windows(matrix, cfg.window, cfg.stride))
     assert a.shape == b.shape == ((n - 256) // 32 + 1, 222)
-    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a[:, :210], b[:, :210], rtol=0, atol=2e-5)
+    np.testing.assert_allclose(a[:, 210:], b[:, 210:], rtol=1e-9, atol=1e-12)
 
 
 def test_running_moments_match_direct_moments() -> None:
     rng = np.random.default_rng(4)
     matrix = rng.normal(size=(2000, 3)) * [0.01, 1.0, 50.0] + [0.3, -9.8, 1e3]
     for window, stride in ((256, 32), (100, 30), (64, 64)):
-        direct = _moments(sliding_windows(matrix, window, stride), 4)
-        running = _running_moments(matrix, window, stride, 4)
+        direct = _moments(sliding_windows(matrix, window, stride))
+        running = _running_moments(matrix, window, stride)
         np.testing.assert_allclose(running, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max())
 
 
