@@ -195,7 +195,7 @@ class FeatureConfig:
 
         def chunk(lo: int, hi: int) -> None:
             part = m[lo * self.stride : (hi - 1) * self.stride + self.window]
-            centre = part.mean(axis=0)
+            centre = part[:: self.stride].mean(axis=0)  # near the mean is enough for an offset
             signals = np.ascontiguousarray((part - centre).T, dtype=np.float32)  # (C, n)
             rows = np.lib.stride_tricks.sliding_window_view(signals, self.window, axis=1)[:, :: self.stride]
             bands = self._fast_bands(rows, centre[:, None])
@@ -332,10 +332,10 @@ def _running_moments(matrix: np.ndarray, window: int, stride: int) -> np.ndarray
     Each power is summed over blocks of gcd(window, stride) samples once (``einsum``: several
     times faster than ``sum(axis=1)`` on these shapes), and a window's sum is a difference of
     the blocks' running sum, several times faster than running sums over samples. The powers
-    are of each channel about its mean over the matrix, so the raw-to-central conversion loses
+    are of each channel about (nearly) its mean over the matrix, so the raw-to-central conversion loses
     no more than about 1e-12 relative (tested against the direct formula).
     """
-    centre = matrix.mean(axis=0)
+    centre = matrix[::stride].mean(axis=0)  # near the mean is all the precision needs
     g = math.gcd(window, stride)
     n_w = (matrix.shape[0] - window) // stride + 1
     used = (n_w - 1) * stride + window  # samples inside some window, a multiple of g
