@@ -298,6 +298,9 @@ def simulate(
         str | None, typer.Option("--campaign", help="Simulate a whole campaign instead ('paper': its 18 propellers).")
     ] = None,
     rotors: Annotated[str, typer.Option("--rotors", help="Campaign damage on rotor '1' or on 'all' rotors.")] = "1",
+    airframe: Annotated[
+        int, typer.Option("--airframe", help="Seed of the airframe's build trims (centre of mass, motor tilt and tolerances).")
+    ] = 0,
 ) -> None:
     """Simulate flights with a damaged propeller and write them as propwatch MCAP files."""
     from pathlib import Path
@@ -326,10 +329,10 @@ def simulate(
         task = bar.add_task("simulating", total=1.0)
         tick = lambda f: bar.update(task, completed=f)  # noqa: E731
         if campaign is None:
-            flights = [run_simulate(veh, label, duration, seed, wind, progress=tick)]
+            flights = [run_simulate(veh, label, duration, seed, wind, progress=tick, airframe=airframe)]
             names = [f"{name}_{_label_slug(label)}_s{seed}.mcap"]
         else:
-            flights = run_campaign(campaign, rotors, veh, duration, seed, wind, progress=tick)
+            flights = run_campaign(campaign, rotors, veh, duration, seed, wind, progress=tick, airframe=airframe)
             names = [
                 f"{name}_{campaign}_p{f.metadata['propeller']:02d}_{_label_slug(f.label)}_s{seed}.mcap" for f in flights
             ]

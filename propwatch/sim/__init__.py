@@ -1,9 +1,10 @@
 """Physical simulator of multirotor flights with a damaged propeller.
 
-``simulate(vehicle="f450", label=None, duration=120.0, seed=0, wind=False)`` flies one flight;
-``campaign(name="paper", rotors="1", ...)`` flies the paper's 18 propellers together in one
-vectorised batch. Flights come as PX4 logs them: ``sensor_combined`` acc/gyro at 222 Hz
+``simulate(vehicle="f450", label=None, duration=120.0, seed=0, wind=False, airframe=0)`` flies
+one flight; ``campaign(name="paper", rotors="1", ...)`` flies the paper's 18 propellers together
+in one vectorised batch. Flights come as PX4 logs them: ``sensor_combined`` acc/gyro at 222 Hz
 (mean of 9 samples at 1998 Hz), torque/thrust commands, motor outputs and attitude at 333 Hz.
+``airframe`` seeds the vehicle's build trims (:mod:`propwatch.sim.airframe`), ``seed`` the rest.
 """
 
 from __future__ import annotations
@@ -25,13 +26,14 @@ def simulate(
     seed: int = 0,
     wind: bool = False,
     progress: Callable[[float], None] | None = None,
+    airframe: int = 0,
 ) -> Flight:
     """One simulated flight; ``label`` a DamageLabel or its text (``asymmetric:0:15@1``), None for healthy."""
     if label is None:
         label = DamageLabel.none()
     elif isinstance(label, str):
         label = DamageLabel.parse(label)
-    return simulate_batch(vehicle, [FlightSpec(label, int(seed), {})], duration, wind, progress)[0]
+    return simulate_batch(vehicle, [FlightSpec(label, int(seed), {}, int(airframe))], duration, wind, progress)[0]
 
 
 __all__ = [

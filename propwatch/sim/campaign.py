@@ -56,8 +56,9 @@ def paper_label(propeller: int, rotor: int) -> DamageLabel:
     raise InvalidValueError(f"no propeller {propeller} in the paper's campaign")
 
 
-def campaign_specs(name: str, rotors: str, n_rotors: int, seed: int) -> list[FlightSpec]:
-    """One FlightSpec per flight of campaign ``name`` with the damage on rotor 1 or on every rotor."""
+def campaign_specs(name: str, rotors: str, n_rotors: int, seed: int, airframe: int = 0) -> list[FlightSpec]:
+    """One FlightSpec per flight of campaign ``name`` with the damage on rotor 1 or on every rotor,
+    every flight on the airframe of seed ``airframe`` (as the paper flew one F450)."""
     if name not in CAMPAIGNS:
         raise InvalidValueError(f"unknown campaign {name!r}: use one of {', '.join(CAMPAIGNS)}")
     if rotors not in ("1", "all"):
@@ -70,7 +71,8 @@ def campaign_specs(name: str, rotors: str, n_rotors: int, seed: int) -> list[Fli
                 continue  # one healthy flight per campaign
             index = len(specs)
             label = paper_label(number, rotor)
-            specs.append(FlightSpec(label, seed * 100_003 + index, {"campaign": name, "propeller": number}))
+            meta = {"campaign": name, "propeller": number}
+            specs.append(FlightSpec(label, seed * 100_003 + index, meta, int(airframe)))
     return specs
 
 
@@ -94,15 +96,20 @@ def campaign(
     wind: bool = False,
     progress: Callable[[float], None] | None = None,
     workers: int | None = None,
+    airframe: int = 0,
 ) -> list[Flight]:
     """Simulate a whole campaign, batched; flights in table order (rotor by rotor for ``all``).
+
+    All flights fly the airframe of seed ``airframe`` (its build trims, see
+    :mod:`propwatch.sim.airframe`); ``seed`` varies the flights themselves. Campaigns of two seeds
+    on one airframe are the paper's situation; another airframe tests a model on a new vehicle.
 
     Batches run in ``workers`` processes (default: one per CPU, at most the number of batches);
     the first batch runs in this process and reports ``progress`` (0 to 1).
     """
     veh, _ = sim_vehicle(vehicle)
     n_log_samples(duration)  # validate before starting workers
-    specs = campaign_specs(name, str(rotors), veh.n_rotors, seed)
+    specs = campaign_specs(name, str(rotors), veh.n_rotors, seed, airframe)
     batches = partition(specs)
     if workers is None:
         workers = os.cpu_count() or 1

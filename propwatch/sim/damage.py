@@ -33,7 +33,7 @@ Models and constants:
   smaller in-plane dynamic imbalance ``LONG_FLAP_IMBALANCE * s`` (kg m, rms), all with one
   narrowband random envelope (``FLAP_BANDWIDTH_HZ``): the peak grows with the slit and is
   broader than an imbalance's line, and the energy is mostly in acc z and gyro x/y.
-- **Every rotor** has k_T and k_Q a little off nominal (``motor_spread``), keeps a residual imbalance (``residual_imbalance_kg_m`` times a log-normal
+- **Every rotor** has k_T and k_Q a little off nominal (its airframe's motor tolerances), keeps a residual imbalance (``residual_imbalance_kg_m`` times a log-normal
   spread of 30 %, random phase), a 1 % aerodynamic imbalance and a 2/rev vertical blade-passing
   force of ``BLADE_PASS_THRUST`` of its thrust: a healthy flight also peaks at its rotor
   frequencies (and the 2/rev aliases to about 50 Hz in a 222 Hz log).
@@ -47,6 +47,7 @@ import numpy as np
 
 from propwatch.errors import InvalidValueError
 from propwatch.labels import DamageLabel
+from propwatch.sim.airframe import Airframe
 from propwatch.sim.params import SimParams
 
 THRUST_RADIUS_EXPONENT = 2.5
@@ -103,8 +104,10 @@ def _tip_moment(c: float, radius: float) -> float:
     return radius * c - c * c / 2
 
 
-def rotor_set(labels: list[DamageLabel], n_rotors: int, p: SimParams, rngs: list[np.random.Generator]) -> RotorSet:
-    """Coefficients for a batch of flights, one label and one generator per flight."""
+def rotor_set(
+    labels: list[DamageLabel], airframes: list[Airframe], n_rotors: int, p: SimParams, rngs: list[np.random.Generator]
+) -> RotorSet:
+    """Coefficients for a batch of flights, one label, airframe and generator per flight."""
     b = len(labels)
     shape = (b, n_rotors)
     kt = np.full(shape, p.kt)
@@ -116,13 +119,12 @@ def rotor_set(labels: list[DamageLabel], n_rotors: int, p: SimParams, rngs: list
     blade_pass = np.zeros(shape, complex)
     radius = p.prop_radius_m
     blade = p.prop_radius_m - p.prop_hub_radius_m
-    for i, (label, rng) in enumerate(zip(labels, rngs)):
+    for i, (label, frame, rng) in enumerate(zip(labels, airframes, rngs)):
         check_label(label, n_rotors, p)
         phase = rng.uniform(0, 2 * np.pi, (3, n_rotors))
         spread = np.exp(rng.normal(0.0, 0.3, n_rotors))
-        tolerance = rng.normal(0.0, p.motor_spread, (2, n_rotors))
-        kt[i] *= 1 + tolerance[0]
-        kq[i] *= 1 + 2 * tolerance[1]
+        kt[i] *= 1 + frame.kt_tolerance
+        kq[i] *= 1 + frame.kq_tolerance
         imbalance[i] = p.residual_imbalance_kg_m * spread * np.exp(1j * phase[0])
         aero[i] = RESIDUAL_AERO * np.exp(1j * phase[1])
         blade_pass[i] = BLADE_PASS_THRUST * np.exp(1j * phase[2])

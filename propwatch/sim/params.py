@@ -49,12 +49,15 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   the frame's response to it (a band around a 70 Hz mode), sized to the real log's spectrum
   away from the rotor peaks (acc x/y about 0.02 at 10-30 Hz rising to 0.05-0.06 at 30-60 Hz,
   acc z about 0.3-0.7 (m/s^2)^2/Hz; gyro x/y 1e-5 to 1e-4 (rad/s)^2/Hz at 10-60 Hz).
-- centre of mass 2 mm rms off the rotors' centre, motors tilted by arm twist (a constant yaw
-  torque of 0.015 N m rms, about 0.02 of yaw command; the real log trims yaw by +0.02 to
-  +0.04, part of it the damaged rotor's lost drag torque), k_T spread 1 % and k_Q 2 %
-  between rotors (motor and propeller tolerances), indoor air turbulence 0.06 N m rms on roll
-  and pitch (tau 0.2 s): a healthy flight has small random trims and low-frequency torque
-  activity, as a real one.
+- the build of an airframe (drawn once per airframe seed, the same in every flight of it, as
+  the paper flew all 18 propellers on one F450): centre of mass 2 mm rms off the rotors'
+  centre, motors tilted by arm twist (a constant yaw torque of 0.015 N m rms, about 0.02 of
+  yaw command; the real log trims yaw by +0.02 to +0.04, part of it the damaged rotor's lost
+  drag torque), k_T spread 1 % and k_Q 2 % between rotors (motor and propeller tolerances).
+  Per flight: the battery strapped on a little differently (centre of mass 0.7 mm rms more:
+  a 0.5 kg pack placed within about +-2 mm on a 1.5 kg vehicle) and indoor air turbulence
+  0.06 N m rms on roll and pitch (tau 0.2 s): a healthy flight has small trims and
+  low-frequency torque activity, as a real one.
 
 The carbon quad (2.1 kg, 14x5.5 propellers) and the hexa (1.9 kg, 10x4.5) are scaled from the
 same reasoning; their values are estimates, not fits to logs.
@@ -90,9 +93,10 @@ class SimParams:
     blade_tip_density_kg_m: float
     residual_imbalance_kg_m: float
     drag_coeff_n_s_m: float  # linear translational drag
-    cg_offset_m: float  # rms horizontal offset of the centre of mass from the rotors' centre
+    cg_offset_m: float  # rms horizontal offset of the airframe's centre of mass from the rotors' centre
+    battery_offset_m: float  # rms extra offset per flight (battery placement)
     turbulence_torque_n_m: float  # rms disturbance torque of the air indoors (roll, pitch)
-    yaw_trim_n_m: float  # rms constant yaw torque of slightly tilted motors (arm twist)
+    yaw_trim_n_m: float  # rms constant yaw torque of the airframe's slightly tilted motors (arm twist)
     motor_spread: float  # rms relative spread of k_T between rotors (k_Q: twice this)
     # frame transfer to the IMU (see module docstring)
     frame_mode_hz: float
@@ -197,6 +201,7 @@ F450 = SimParams(
     residual_imbalance_kg_m=2.0e-6,
     drag_coeff_n_s_m=0.25,
     cg_offset_m=0.002,
+    battery_offset_m=0.0007,
     turbulence_torque_n_m=0.06,
     yaw_trim_n_m=0.015,
     motor_spread=0.01,

@@ -26,6 +26,7 @@ from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight, Source, Stream
 from propwatch.labels import DamageLabel
 from propwatch.sim import sensors
+from propwatch.sim.airframe import Airframe, build_airframe
 from propwatch.sim.controller import Controller
 from propwatch.sim.damage import check_label, rotor_set
 from propwatch.sim.dynamics import Body, quat_from_euler
@@ -46,16 +47,18 @@ MIN_DURATION_S = 2.0
 MAX_DURATION_S = 3600.0
 _CHUNK_LOG = 2220  # logged samples per post-processing chunk (10 s)
 #: Bumped whenever the simulated flights change for the same seed (caches can key on it).
-SIM_VERSION = 2
+SIM_VERSION = 3
 
 
 @dataclass(frozen=True)
 class FlightSpec:
-    """One flight to simulate: its damage, seed and extra metadata."""
+    """One flight to simulate: its damage, seed, extra metadata and the seed of the airframe
+    that flies it (see :mod:`propwatch.sim.airframe`)."""
 
     label: DamageLabel
     seed: int
     metadata: dict[str, Any] = field(default_factory=dict)
+    airframe: int = 0
 
 
 def _rngs(seed: int) -> dict[str, np.random.Generator]:
@@ -113,14 +116,16 @@ def _wind(rng: np.random.Generator, k: int, fs: float) -> np.ndarray:
     return mean + _lowpass_noise(rng, k, fs, 2.0) * np.array([1.0, 1.0, 0.3])
 
 
-def _disturbance(rng: np.random.Generator, k: int, fs: float, p: SimParams, wind: bool) -> np.ndarray:
-    """External torque on the body, (k, 3) N m: the trim of a centre of mass a little off the
-    geometric centre (``cg_offset_m`` rms per horizontal axis, weight x offset) and of tilted
-    motors (``yaw_trim_n_m`` rms about z), plus air
+def _disturbance(
+    rng: np.random.Generator, frame: Airframe, k: int, fs: float, p: SimParams, wind: bool
+) -> np.ndarray:
+    """External torque on the body, (k, 3) N m: the trim of a centre of mass off the rotors'
+    centre (the airframe's offset plus this flight's battery placement, ``battery_offset_m`` rms
+    per horizontal axis; weight x offset) and of the airframe's tilted motors (about z), plus air
     turbulence (first-order, tau 0.2 s, ``turbulence_torque_n_m`` rms on roll and pitch, an eighth
     of it on yaw; three times as much outdoors with wind)."""
-    cx, cy = rng.normal(0.0, p.cg_offset_m, 2)
-    trim = np.array([cy * p.weight_n, -cx * p.weight_n, rng.normal(0.0, p.yaw_trim_n_m)])
+    cx, cy = frame.cg_m + rng.normal(0.0, p.battery_offset_m, 2)
+    trim = np.array([cy * p.weight_n, -cx * p.weight_n, frame.yaw_trim_n_m])
     level = p.turbulence_torque_n_m * (3.0 if wind else 1.0) * np.array([1.0, 1.0, 1.0 / 8.0])
     return trim + _lowpass_noise(rng, k, fs, 0.2) * level
 
@@ -168,11 +173,12 @@ def _simulate_batch(
     for s in specs:
         check_label(s.label, n, p)
     rngs = [_rngs(s.seed) for s in specs]
+    frames = [build_airframe(s.airframe, n, p) for s in specs]
     b = len(specs)
     log.info("simulating %d %s flights of %g s in one batch", b, sim_name, duration)
     k_steps = n_log * PHYS_PER_LOG // CTRL_DIV
     n_phys = n_log * PHYS_PER_LOG
-    rotors = rotor_set([s.label for s in specs], n, p, [r["damage"] for r in rngs])
+    rotors = rotor_set([s.label for s in specs], frames, n, p, [r["damage"] for r in rngs])
     vib = sensors.vibration_model(veh, p, rotors)
     sp = setpoints([r["profile"] for r in rngs], k_steps, CTRL_HZ)
     # Time-major setpoints for cheap per-step reads; the yaw setpoint integrates the yaw rate.
@@ -189,7 +195,9 @@ def _simulate_batch(
     bb = [sensors.broadband(r["broadband"], n_phys, p).astype(np.float32) for r in rngs]
     bb_gyro = np.stack([x[::CTRL_DIV, 3:] for x in bb], axis=1)  # (K, B, 3)
     wind_v = np.stack([_wind(r["wind"], k_steps, CTRL_HZ) for r in rngs], axis=1) if wind else None  # (K, B, 3)
-    torque_ext = np.stack([_disturbance(r["turbulence"], k_steps, CTRL_HZ, p, wind) for r in rngs], axis=1)
+    torque_ext = np.stack(
+        [_disturbance(r["turbulence"], f, k_steps, CTRL_HZ, p, wind) for r, f in zip(rngs, frames)], axis=1
+    )
 
     body = Body(veh, p, rotors.kt, rotors.kq, 1.0 / PHYS_HZ)
     body.set_substeps(CTRL_DIV)
@@ -328,6 +336,7 @@ def _flight(
             "version": SIM_VERSION,
             "vehicle": sim_name,
             "seed": int(spec.seed),
+            "airframe": int(spec.airframe),
             "duration_s": float(duration),
             "wind": bool(wind),
             "internal_hz": PHYS_HZ,

@@ -7,6 +7,7 @@ import pytest
 
 from propwatch.errors import InvalidValueError
 from propwatch.labels import DamageLabel
+from propwatch.sim.airframe import build_airframe
 from propwatch.sim.damage import rotor_set
 from propwatch.sim.params import F450
 
@@ -14,7 +15,7 @@ R = 0.127  # the F450's 10-inch propeller radius, m
 
 
 def _set(text: str):
-    return rotor_set([DamageLabel.parse(text)], 4, F450, [np.random.default_rng(0)])
+    return rotor_set([DamageLabel.parse(text)], [build_airframe(0, 4, F450)], 4, F450, [np.random.default_rng(0)])
 
 
 def test_healthy_rotors_keep_nominal_coefficients_and_a_small_residual_imbalance():
