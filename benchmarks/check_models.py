@@ -4,9 +4,10 @@
    campaign of another seed: damage-type accuracy on flights with cuts >= 10 mm, rotor
    localisation, MAE of the cut sum; the same with the reference extractor (fast vs reference
    accuracy within one percentage point).
-2. Leave-one-group-out of the 20-20 propeller: each tip's estimate.
+2. Leave-one-group-out of the paper's 20-20 propeller (number 4, symmetric): each tip's estimate.
 3. Symmetry against rotation augmentation: distance of a rotor-2 flight's features to the
-   symmetry- and rotation-augmented copies of the same damage flown on rotor 1.
+   symmetry- and rotation-augmented copies of the same damage flown on rotor 1 (same seed and
+   airframe: the two flights differ only in the damaged rotor).
 4. Real CSVs (acc+gyro, healthy vs damaged carbon quad): train on the first 60 % of each
    flight, evaluate on the last 40 %.
 Usage: .venv/bin/python benchmarks/check_models.py [--duration 120] [--skip-reference] [--json out.json]
@@ -76,9 +77,9 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
             print(f"   {r['label']:22s} " + " ".join(f"{k} {100 * v:5.1f}%" for k, v in r["fractions"].items()) + est)
         if ext == "fast":
             t = time.perf_counter()
-            logo = leave_one_group_out(c, train + test, "20-20")
+            logo = leave_one_group_out(c, train + test, "symmetric:20-20")
             out["logo_20_20"] = logo
-            print(f"[{ext}] LOGO 20-20 ({time.perf_counter() - t:.0f} s): sum {logo['mean_sum']:.2f} diff "
+            print(f"[{ext}] LOGO symmetric 20-20 ({time.perf_counter() - t:.0f} s): sum {logo['mean_sum']:.2f} diff "
                   f"{logo['mean_diff']:.2f} -> tips {logo['d1']:.2f} / {logo['d2']:.2f} mm, errors "
                   f"{logo['error_d1']:+.2f} / {logo['error_d2']:+.2f} mm")
     if not skip_reference:
@@ -88,14 +89,16 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
 
 
 def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
-    """Mean over seed pairs of the distance between a rotor-2 flight and each augmented copy of a
-    rotor-1 flight with the same damage (feature means, standardised by the rotor-2 windows'
-    spread; band energies alone; the yaw torque command's mean)."""
+    """Mean over seeds of the distance between a rotor-2 flight and each augmented copy of the
+    rotor-1 flight of the same seed and airframe with the same damage (feature means,
+    standardised by the rotor-2 windows' spread; band energies alone; the yaw torque command's
+    mean). Same seed: the pilot's setpoints, turbulence and battery placement are the same, so
+    the distance measures the augmentation, not one flight's noise against another's."""
     cfg = FeatureConfig()
     acc: dict[str, list[float]] = {}
     for k in range(pairs):
         on2 = simulate("f450", "asymmetric:0:10@2", duration=duration, seed=100 + k)
-        on1 = simulate("f450", "asymmetric:0:10@1", duration=duration, seed=200 + k)
+        on1 = simulate("f450", "asymmetric:0:10@1", duration=duration, seed=100 + k)
         target = cfg.flight_features(on2)[1]
         m1, _ = cfg.signal_matrix(on1)
         scale = target.std(axis=0) + 1e-9
@@ -111,7 +114,7 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
             acc.setdefault(f"{method}_torque_yaw_mean", []).append(float(f[:, -4].mean()))
     res = {k: float(np.mean(v)) for k, v in acc.items()}
     out["symmetry_vs_rotation"] = res
-    print(f"symmetry vs rotation ({pairs} seed pairs, asymmetric:0:10 on rotor 1 -> rotor 2):")
+    print(f"symmetry vs rotation ({pairs} seeds, asymmetric:0:10 on rotor 1 -> rotor 2, same seed):")
     print(f"  distance, all features standardised: symmetry {res['symmetry']:.2f}, rotation {res['rotation']:.2f}")
     print(f"  distance, band energies:             symmetry {res['symmetry_bands']:.4f}, rotation {res['rotation_bands']:.4f}")
     print(f"  distance, bands + torque means, std: symmetry {res['symmetry_bands_means']:.2f}, "
