@@ -165,13 +165,20 @@ def leave_one_group_out(
 
     As in the paper's baseline comparison, the left-out flights' windows all go through the
     estimator of their damage family (whatever the type stage says); the report gives the
-    mean sum and difference and the implied tips d1 >= d2 with their errors.
+    mean sum and difference and the implied tips d1 >= d2 with their errors. A group without a
+    type that matches two families (``20-20``: the paper's symmetric and longitudinal
+    propellers) is refused: one family's estimator would answer for the other's flights.
     """
     g = parse_group(group)
     out_f = [f for f in flights if in_group(f.label, g)]
     train = [f for f in flights if not in_group(f.label, g)]
     if not out_f:
         raise InvalidValueError(f"no flight has damage {group}; nothing to leave out")
+    if len({f.label.family for f in out_f if f.label is not None}) > 1:
+        kinds = sorted({f.label.type for f in out_f if f.label is not None})
+        raise InvalidValueError(
+            f"group {group} matches {' and '.join(kinds)} flights; name one type, e.g. {kinds[-1]}:{group}"
+        )
     family = out_f[0].label.family  # type: ignore[union-attr]
     params = template.params()
     cascade = Cascade(
