@@ -9,7 +9,11 @@ The classifiers' classes are balanced as the paper does: every class larger than
 becomes that many K-means centroids (the smallest keeps its windows; ``max_per_class`` bounds
 the count for speed, and a cap below the smallest class turns every class into centroids,
 which are smoother than real windows and cost accuracy);
-the estimators train on at most ``max_per_cut`` random windows of each distinct cut.
+the estimators train on at most ``max_per_cut`` random windows of each distinct cut (the
+default 4000 keeps every window of a 120 s paper campaign flown on four rotors: on the
+simulated campaign, 1500 windows a cut gave a sym/asym cut-sum MAE of 4.1 mm over all windows
+of a new seed, 3000 gave 3.4 mm; the MLP is still improving at epoch 200, so more distinct
+windows, not more epochs, is what helps within the paper's 200).
 
 Per window, the estimates follow the most probable family: ``none`` gives 0 mm; a family
 without a size estimate (no mm labels, or longitudinal's difference) gives NaN.
@@ -79,7 +83,7 @@ class Cascade:
         seed: int = 0,
         epochs: int = 200,
         max_per_class: int = 5000,
-        max_per_cut: int = 1500,
+        max_per_cut: int = 4000,
         val_fraction: float = 0.3,
         hidden: tuple[int, ...] = (32, 8, 4),
     ) -> None:
