@@ -1,9 +1,10 @@
 """Acceptance checks of the detection cascade; prints every number the models issue asks for.
 
 1. Simulated accuracy: train on one seeded paper campaign (damage on all rotors), evaluate on a
-   campaign of another seed: damage-type accuracy on flights with cuts >= 10 mm, rotor
-   localisation, MAE of the cut sum; the same with the reference extractor (fast vs reference
-   accuracy within one percentage point).
+   campaign of another seed on the same airframe (as the paper flew one F450): damage-type
+   accuracy on flights with cuts >= 10 mm, rotor localisation, MAE of the cut sum; the same
+   with the reference extractor (fast vs reference accuracy within one percentage point); and
+   the fast model on a campaign of another airframe (other build trims: a new vehicle).
 2. Leave-one-group-out of the paper's 20-20 propeller (number 4, symmetric): each tip's estimate.
 3. Symmetry against rotation augmentation: distance of a rotor-2 flight's features to the
    symmetry- and rotation-augmented copies of the same damage flown on rotor 1 (same seed and
@@ -45,6 +46,25 @@ def big_cut_accuracy(rep: dict) -> float:
     return good / total
 
 
+def summary(rep: dict) -> dict:
+    """The headline numbers of an evaluation report."""
+    return {
+        "type_accuracy": rep["type"]["accuracy"],
+        "type_accuracy_cuts_ge_10mm": big_cut_accuracy(rep),
+        "rotor_accuracy": rep["rotor"]["accuracy"],
+        "mae_sum_mm": rep["estimate"]["mae_sum_mm"],
+        "mae_diff_mm": rep["estimate"]["mae_diff_mm"],
+        "type_confusion": rep["type"]["confusion"],
+        "rotor_confusion": rep["rotor"]["confusion"],
+    }
+
+
+def headline(res: dict) -> str:
+    return (f"type accuracy {100 * res['type_accuracy']:.2f} % (cuts >= 10 mm: "
+            f"{100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), rotor {100 * res['rotor_accuracy']:.2f} %, "
+            f"MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm")
+
+
 def simulated(duration: float, out: dict, skip_reference: bool) -> list:
     t = time.perf_counter()
     train = campaign("paper", rotors="all", duration=duration, seed=0)
@@ -55,20 +75,9 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
         c = Cascade(FeatureConfig(ext)).fit(train)
         fit_s = time.perf_counter() - t
         rep = evaluate(c, test)
-        res = {
-            "fit_s": fit_s,
-            "type_accuracy": rep["type"]["accuracy"],
-            "type_accuracy_cuts_ge_10mm": big_cut_accuracy(rep),
-            "rotor_accuracy": rep["rotor"]["accuracy"],
-            "mae_sum_mm": rep["estimate"]["mae_sum_mm"],
-            "mae_diff_mm": rep["estimate"]["mae_diff_mm"],
-            "type_confusion": rep["type"]["confusion"],
-            "rotor_confusion": rep["rotor"]["confusion"],
-        }
+        res = {"fit_s": fit_s, **summary(rep)}
         out[f"simulated_{ext}"] = res
-        print(f"[{ext}] fit {fit_s:.0f} s; type accuracy {100 * res['type_accuracy']:.2f} % "
-              f"(cuts >= 10 mm: {100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), rotor "
-              f"{100 * res['rotor_accuracy']:.2f} %, MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm")
+        print(f"[{ext}] fit {fit_s:.0f} s; {headline(res)}")
         print(f"[{ext}] type confusion (rows none/sym_asym/longitudinal): {res['type_confusion']}")
         for r in rep["type"]["per_flight"][:18]:
             e = next((p for p in rep["estimate"]["per_flight"] if p["flight"] == r["flight"]), None)
@@ -76,6 +85,10 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
                 f" diff {e['mean_diff']:.1f}±{e['std_diff']:.1f}" if e["mean_diff"] is not None else "")
             print(f"   {r['label']:22s} " + " ".join(f"{k} {100 * v:5.1f}%" for k, v in r["fractions"].items()) + est)
         if ext == "fast":
+            other = summary(evaluate(c, campaign("paper", rotors="all", duration=duration, seed=1, airframe=1)))
+            out["simulated_fast_other_airframe"] = other
+            print(f"[{ext}] test campaign on another airframe (1): {headline(other)}")
+            print(f"[{ext}] rotor confusion, same airframe: {res['rotor_confusion']}; other: {other['rotor_confusion']}")
             t = time.perf_counter()
             logo = leave_one_group_out(c, train + test, "symmetric:20-20")
             out["logo_20_20"] = logo
