@@ -25,7 +25,7 @@ import numpy as np
 
 from propwatch.converters import read_log
 from propwatch.labels import DamageLabel
-from propwatch.models.augment import augment
+from propwatch.models.augment import augment, healthy_trim
 from propwatch.models.cascade import Cascade
 from propwatch.models.evaluate import evaluate, leave_one_group_out, time_split
 from propwatch.models.features import FeatureConfig, sliding_windows
@@ -106,18 +106,20 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
     rotor-1 flight of the same seed and airframe with the same damage (feature means,
     standardised by the rotor-2 windows' spread; band energies alone; the yaw torque command's
     mean). Same seed: the pilot's setpoints, turbulence and battery placement are the same, so
-    the distance measures the augmentation, not one flight's noise against another's."""
+    the distance measures the augmentation, not one flight's noise against another's. The copies
+    keep the airframe's trim, taken from a healthy flight of it, as the cascade's are."""
     cfg = FeatureConfig()
     acc: dict[str, list[float]] = {}
     for k in range(pairs):
         on2 = simulate("f450", "asymmetric:0:10@2", duration=duration, seed=100 + k)
         on1 = simulate("f450", "asymmetric:0:10@1", duration=duration, seed=100 + k)
+        trim = healthy_trim([cfg.signal_matrix(simulate("f450", None, duration=duration, seed=200 + k))[0]])
         target = cfg.flight_features(on2)[1]
         m1, _ = cfg.signal_matrix(on1)
         scale = target.std(axis=0) + 1e-9
         acc.setdefault("rotor2_torque_yaw_mean", []).append(float(target[:, -4].mean()))
         for method in ("symmetry", "rotation"):
-            copies = {str(lab): m for m, lab in augment(m1, cfg.signals, on1.vehicle, on1.label, method)}
+            copies = {str(lab): m for m, lab in augment(m1, cfg.signals, on1.vehicle, on1.label, method, trim)}
             f = cfg.extract(sliding_windows(copies["asymmetric:0:10@2"], cfg.window, cfg.stride))
             d = f.mean(axis=0) - target.mean(axis=0)
             acc.setdefault(method, []).append(float(np.linalg.norm(d / scale)))

@@ -5,6 +5,12 @@ consistent (``Vehicle.symmetries``): acceleration (a polar vector) transforms by
 and torque (axial vectors) by det(R) R. ``rotation`` is what the paper did: rotate every vector
 about z by the angle between the rotors, which keeps the yaw sign even where the target rotor
 spins the other way. Thrust is a scalar and never changes.
+
+What moves with the damage is the flight's deviation from the vehicle's healthy mean signal
+(``trim``): the torque commands that hold a centre of mass off centre or twisted arms belong to
+the airframe, not to the damaged rotor, so a copy keeps them where they are. Moving them too
+put a rotor-1 flight's copy on rotor 2 further from a real rotor-2 flight of the same airframe
+than the paper's rotation did (simulated, ``benchmarks/check_models.py --only symmetry``).
 """
 
 from __future__ import annotations
@@ -53,13 +59,25 @@ def transform_signals(matrix: np.ndarray, signals: tuple[str, ...], r: np.ndarra
     return out
 
 
+def healthy_trim(matrices: list[np.ndarray]) -> np.ndarray | None:
+    """The vehicle's healthy mean signal (C,): the mean over every sample of its healthy
+    flights' (N, C) signal matrices; None without healthy flights."""
+    return np.concatenate(matrices).mean(axis=0) if matrices else None
+
+
 def augment(
-    matrix: np.ndarray, signals: tuple[str, ...], vehicle: Vehicle, label: DamageLabel, method: str
+    matrix: np.ndarray,
+    signals: tuple[str, ...],
+    vehicle: Vehicle,
+    label: DamageLabel,
+    method: str,
+    trim: np.ndarray | None = None,
 ) -> list[tuple[np.ndarray, DamageLabel]]:
     """The flight itself plus one copy per other rotor (nothing added for ``none``).
 
     A healthy flight's copies are healthy flights seen through each symmetry, so they are
-    kept (more healthy data of the same vehicle); damage moves to the target rotor.
+    kept (more healthy data of the same vehicle); damage moves to the target rotor. ``trim``
+    (C,), from :func:`healthy_trim`, stays fixed in every copy; None transforms the whole signal.
     """
     if method not in AUGMENTS:
         raise InvalidValueError(f"unknown augmentation {method!r}: use one of {', '.join(AUGMENTS)}")
@@ -69,9 +87,11 @@ def augment(
     src = label.rotor if label.damaged else 1
     if src is None or not 1 <= src <= vehicle.n_rotors:
         raise InvalidValueError(f"label {label} names rotor {src}, but vehicle {vehicle.name!r} has {vehicle.n_rotors}")
+    fixed = np.zeros(matrix.shape[1]) if trim is None else np.asarray(trim, dtype=np.float64)
+    moving = matrix - fixed
     for dst in range(1, vehicle.n_rotors + 1):
         if dst == src:
             continue
         r, sign = rotor_transform(vehicle, src, dst, method)
-        out.append((transform_signals(matrix, signals, r, sign), label.on_rotor(dst)))
+        out.append((transform_signals(moving, signals, r, sign) + fixed, label.on_rotor(dst)))
     return out

@@ -10,7 +10,7 @@ import numpy as np
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight
 from propwatch.labels import FAMILIES, DamageLabel
-from propwatch.models.augment import augment
+from propwatch.models.augment import augment, healthy_trim
 from propwatch.models.features import FeatureConfig, sliding_windows, window_times
 from propwatch.vehicle import Vehicle
 
@@ -88,7 +88,9 @@ def build_dataset(
     Each flight needs a damage label (``Flight.label``) and the config's signals. A damaged
     flight's copy onto a rotor is skipped when the set already holds a recorded flight with
     that damage on that rotor (a campaign flown on every rotor needs no augmentation);
-    healthy flights are always copied.
+    healthy flights are always copied. Copies keep the healthy flights' mean signal (the
+    vehicle's trim, see :mod:`propwatch.models.augment`) in place: the flights are taken to be
+    of one airframe, as a model is trained per vehicle.
     """
     vehicle = check_vehicles(flights)
     names = tuple(flight_name(f, i) for i, f in enumerate(flights))
@@ -100,9 +102,12 @@ def build_dataset(
                 f"flight {names[i]} has no damage label; set one when converting (--label none, "
                 "--label asymmetric:0:15@1) so it can be used for training or evaluation"
             )
-        matrix, t = config.signal_matrix(fl)
+    healthy = {i: config.signal_matrix(fl) for i, fl in enumerate(flights) if not fl.label.damaged}  # type: ignore[union-attr]
+    trim = healthy_trim([m for m, _ in healthy.values()])
+    for i, fl in enumerate(flights):
+        matrix, t = healthy.pop(i) if i in healthy else config.signal_matrix(fl)
         t_end = window_times(t, config.window, config.stride)
-        for k, (m, label) in enumerate(augment(matrix, config.signals, vehicle, fl.label, augmentation)):
+        for k, (m, label) in enumerate(augment(matrix, config.signals, vehicle, fl.label, augmentation, trim)):  # type: ignore[arg-type]
             if k and label.damaged and str(label) in recorded:
                 continue
             f = config.extract(sliding_windows(m, config.window, config.stride))

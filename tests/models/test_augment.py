@@ -7,7 +7,7 @@ import pytest
 
 from propwatch.errors import InvalidValueError
 from propwatch.labels import DamageLabel
-from propwatch.models.augment import augment, rotor_transform, transform_signals
+from propwatch.models.augment import augment, healthy_trim, rotor_transform, transform_signals
 from propwatch.vehicle import PRESETS
 
 QUAD = PRESETS["paper-quad"]
@@ -71,3 +71,20 @@ def test_subset_columns_follow_signals() -> None:
     r, sign = rotor_transform(QUAD, 1, 2, "symmetry")
     row = np.array([[0.1, 0.2, 0.3, 0.5]])  # gyro + thrust
     np.testing.assert_allclose(transform_signals(row, ("gyro", "thrust"), r, sign)[0], [-0.1, 0.2, -0.3, 0.5])
+
+
+def test_copies_keep_the_healthy_trim_in_place() -> None:
+    # an airframe that needs +0.02 roll and -0.01 yaw torque to hover; a rotor-1 flight holds
+    # that trim plus its damage's share (+0.005 roll, +0.004 yaw)
+    rng = np.random.default_rng(1)
+    healthy = rng.normal(size=(400, 10)) * 0.001
+    healthy[:, 6:9] += [0.02, 0.0, -0.01]
+    trim = healthy_trim([healthy[:200], healthy[200:]])
+    np.testing.assert_allclose(trim, healthy.mean(axis=0))
+    damaged = np.tile(trim, (50, 1))
+    damaged[:, 6:9] += [0.005, 0.0, 0.004]
+    copies = augment(damaged, SIGNALS, QUAD, DamageLabel.parse("symmetric:10:10@1"), "symmetry", trim)
+    out = {str(lab): m for m, lab in copies}
+    # on rotor 2 (a mirror in x-z, yaw flipped): the trim stays, the damage's share moves
+    np.testing.assert_allclose(out["symmetric:10:10@2"][0, 6:9], trim[6:9] + [-0.005, 0.0, -0.004], atol=1e-12)
+    assert healthy_trim([]) is None
