@@ -12,7 +12,13 @@ several times more than a rigid body would. The frame is one damped mode
     gyro = G_gyro * H(f) * I^-1 (p x (F + kappa (F . t) z) + M) / (j w)
 
 with ``F``, ``M`` the hub force and moment phasors, ``p`` the hub position, ``t`` the in-plane
-unit vector across the arm and ``kappa`` the arm-torsion coupling into the vertical. Phasors
+unit vector across the arm and ``kappa`` the arm-torsion coupling into the vertical. ``t`` turns
+with the rotor's spin (``t = -spin * z x arm``): a frame of mirror-symmetric arms has no other
+handedness, so the vehicle stays mirror-symmetric (a rotor and its mirror image across the
+x-z plane, which spins the other way, shake the IMU as mirror images); with ``t = z x arm``
+for every arm, a cw and a ccw rotor put the 1/rev roll/pitch energy on different axes
+(rotor-1 damage roll-heavy, rotor-2 damage pitch-heavy), which only a rotation reproduces.
+The sign keeps rotor 1, the calibration flight's, as calibrated. Phasors
 rotate with the rotor angle ``psi`` (``e^{j psi}``, with ``(1, -j spin, 0)`` the in-plane
 direction), so a rotor's vibration frequency is its speed, and a speed change moves its peak.
 
@@ -100,7 +106,7 @@ def vibration_model(vehicle: Vehicle, p: SimParams, rotors: RotorSet) -> Vibrati
     xy = vehicle.rotor_xy
     pos = np.column_stack([xy, np.full(n, -p.hub_height_m)])  # hub above the centre of mass
     arm = xy / np.linalg.norm(xy, axis=1, keepdims=True)
-    across = np.column_stack([-arm[:, 1], arm[:, 0], np.zeros(n)])
+    across = -spin[:, None] * np.column_stack([-arm[:, 1], arm[:, 0], np.zeros(n)])
     inplane = np.stack([np.ones(n), -1j * spin, np.zeros(n)], axis=1)  # (n, 3)
     hub_moment_dir = np.stack([1j * spin, np.ones(n), np.zeros(n)], axis=1)
     z = np.array([0.0, 0.0, 1.0])
