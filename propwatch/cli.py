@@ -325,16 +325,17 @@ def simulate(
         raise InvalidValueError("give either --damage or --campaign, not both")
     label = DamageLabel.parse(damage)
     sim_vehicle(veh)  # check the vehicle before the progress bar starts
+    frame = f"_a{airframe}" if airframe else ""  # file names of the default airframe carry no suffix
     with Progress(console=err_console, transient=True) as bar:
         task = bar.add_task("simulating", total=1.0)
         tick = lambda f: bar.update(task, completed=f)  # noqa: E731
         if campaign is None:
             flights = [run_simulate(veh, label, duration, seed, wind, progress=tick, airframe=airframe)]
-            names = [f"{name}_{_label_slug(label)}_s{seed}.mcap"]
+            names = [f"{name}_{_label_slug(label)}_s{seed}{frame}.mcap"]
         else:
             flights = run_campaign(campaign, rotors, veh, duration, seed, wind, progress=tick, airframe=airframe)
             names = [
-                f"{name}_{campaign}_p{f.metadata['propeller']:02d}_{_label_slug(f.label)}_s{seed}.mcap" for f in flights
+                f"{name}_{campaign}_p{f.metadata['propeller']:02d}_{_label_slug(f.label)}_s{seed}{frame}.mcap" for f in flights
             ]
     for flight, file_name in zip(flights, names):
         path = write_flight(flight, out / file_name)

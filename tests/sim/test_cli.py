@@ -8,13 +8,15 @@ from propwatch.labels import DamageLabel
 
 
 def test_simulate_writes_one_labelled_flight_file(tmp_path):
-    r = propwatch("simulate", "-o", tmp_path, "--damage", "asymmetric:0:15@1", "--duration", "3", "--seed", "2")
+    r = propwatch(
+        "simulate", "-o", tmp_path, "--damage", "asymmetric:0:15@1", "--duration", "3", "--seed", "2", "--airframe", "3"
+    )
     assert r.returncode == 0, r.stderr
     files = list(tmp_path.glob("*.mcap"))
-    assert [f.name for f in files] == ["f450_asymmetric_0_15_r1_s2.mcap"]
+    assert [f.name for f in files] == ["f450_asymmetric_0_15_r1_s2_a3.mcap"]
     flight = read_flight(files[0])
     assert flight.label == DamageLabel.parse("asymmetric:0:15@1")
-    assert flight.metadata["simulator"]["seed"] == 2
+    assert flight.metadata["simulator"]["seed"] == 2 and flight.metadata["simulator"]["airframe"] == 3
     assert len(flight.acc) == 666 and flight.vehicle.params["mass_kg"] == 1.5
 
 
