@@ -12,8 +12,8 @@ which are smoother than real windows and cost accuracy);
 the estimators train on at most ``max_per_cut`` random windows of each distinct cut (the
 default 4000 keeps every window of a 120 s paper campaign flown on four rotors: on the
 simulated campaign (simulator version 3), 1500 windows a cut gave a sym/asym cut-sum MAE of
-4.1 mm over all windows of a new seed, 3000 gave 3.4 mm; the MLP is still improving at epoch 200, so more distinct
-windows, not more epochs, is what helps within the paper's 200).
+4.1 mm over all windows of a new seed, 3000 gave 3.4 mm; the MLP is still improving at
+epoch 200, so more distinct windows, not more epochs, is what helps within the paper's 200).
 
 Per window, the estimates follow the most probable family: ``none`` gives 0 mm; a family
 without a size estimate (no mm labels, or longitudinal's difference) gives NaN.
