@@ -24,7 +24,6 @@ _AIRFRAME_STREAM = 0xA1F
 class Airframe:
     """Build trims: centre-of-mass offset, yaw trim torque and per-motor coefficient tolerances."""
 
-    seed: int
     cg_m: np.ndarray  # (2,) centre-of-mass offset from the rotors' centre, x and y (body FRD)
     yaw_trim_n_m: float  # constant yaw torque of the tilted motors
     kt_tolerance: np.ndarray  # (n_rotors,) relative k_T deviation per motor
@@ -37,4 +36,4 @@ def build_airframe(seed: int, n_rotors: int, p: SimParams) -> Airframe:
     cg = rng.normal(0.0, p.cg_offset_m, 2)
     yaw = float(rng.normal(0.0, p.yaw_trim_n_m))
     tolerance = rng.normal(0.0, p.motor_spread, (2, n_rotors))
-    return Airframe(int(seed), cg, yaw, tolerance[0], 2 * tolerance[1])
+    return Airframe(cg, yaw, tolerance[0], 2 * tolerance[1])
