@@ -1,12 +1,14 @@
 """Acceptance checks of the detection cascade; prints every number the models issue asks for.
 
 1. Simulated accuracy: train on one seeded paper campaign (damage on all rotors), evaluate on a
-   campaign of another seed: damage-type accuracy on flights with cuts >= 10 mm, rotor
-   localisation, MAE of the cut sum; the same with the reference extractor (fast vs reference
-   accuracy within one percentage point).
-2. Leave-one-group-out of the 20-20 propeller: each tip's estimate.
+   campaign of another seed on the same airframe (as the paper flew one F450): damage-type
+   accuracy on flights with cuts >= 10 mm, rotor localisation, MAE of the cut sum; the same
+   with the reference extractor (fast vs reference accuracy within one percentage point); and
+   the fast model on a campaign of another airframe (other build trims: a new vehicle).
+2. Leave-one-group-out of the paper's 20-20 propeller (number 4, symmetric): each tip's estimate.
 3. Symmetry against rotation augmentation: distance of a rotor-2 flight's features to the
-   symmetry- and rotation-augmented copies of the same damage flown on rotor 1.
+   symmetry- and rotation-augmented copies of the same damage flown on rotor 1 (same seed and
+   airframe: the two flights differ only in the damaged rotor).
 4. Real CSVs (acc+gyro, healthy vs damaged carbon quad): train on the first 60 % of each
    flight, evaluate on the last 40 %.
 Usage: .venv/bin/python benchmarks/check_models.py [--duration 120] [--skip-reference] [--json out.json]
@@ -23,7 +25,7 @@ import numpy as np
 
 from propwatch.converters import read_log
 from propwatch.labels import DamageLabel
-from propwatch.models.augment import augment
+from propwatch.models.augment import augment, healthy_trim
 from propwatch.models.cascade import Cascade
 from propwatch.models.evaluate import evaluate, leave_one_group_out, time_split
 from propwatch.models.features import FeatureConfig, sliding_windows
@@ -44,6 +46,25 @@ def big_cut_accuracy(rep: dict) -> float:
     return good / total
 
 
+def summary(rep: dict) -> dict:
+    """The headline numbers of an evaluation report."""
+    return {
+        "type_accuracy": rep["type"]["accuracy"],
+        "type_accuracy_cuts_ge_10mm": big_cut_accuracy(rep),
+        "rotor_accuracy": rep["rotor"]["accuracy"],
+        "mae_sum_mm": rep["estimate"]["mae_sum_mm"],
+        "mae_diff_mm": rep["estimate"]["mae_diff_mm"],
+        "type_confusion": rep["type"]["confusion"],
+        "rotor_confusion": rep["rotor"]["confusion"],
+    }
+
+
+def headline(res: dict) -> str:
+    return (f"type accuracy {100 * res['type_accuracy']:.2f} % (cuts >= 10 mm: "
+            f"{100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), rotor {100 * res['rotor_accuracy']:.2f} %, "
+            f"MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm")
+
+
 def simulated(duration: float, out: dict, skip_reference: bool) -> list:
     t = time.perf_counter()
     train = campaign("paper", rotors="all", duration=duration, seed=0)
@@ -54,20 +75,9 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
         c = Cascade(FeatureConfig(ext)).fit(train)
         fit_s = time.perf_counter() - t
         rep = evaluate(c, test)
-        res = {
-            "fit_s": fit_s,
-            "type_accuracy": rep["type"]["accuracy"],
-            "type_accuracy_cuts_ge_10mm": big_cut_accuracy(rep),
-            "rotor_accuracy": rep["rotor"]["accuracy"],
-            "mae_sum_mm": rep["estimate"]["mae_sum_mm"],
-            "mae_diff_mm": rep["estimate"]["mae_diff_mm"],
-            "type_confusion": rep["type"]["confusion"],
-            "rotor_confusion": rep["rotor"]["confusion"],
-        }
+        res = {"fit_s": fit_s, **summary(rep)}
         out[f"simulated_{ext}"] = res
-        print(f"[{ext}] fit {fit_s:.0f} s; type accuracy {100 * res['type_accuracy']:.2f} % "
-              f"(cuts >= 10 mm: {100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), rotor "
-              f"{100 * res['rotor_accuracy']:.2f} %, MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm")
+        print(f"[{ext}] fit {fit_s:.0f} s; {headline(res)}")
         print(f"[{ext}] type confusion (rows none/sym_asym/longitudinal): {res['type_confusion']}")
         for r in rep["type"]["per_flight"][:18]:
             e = next((p for p in rep["estimate"]["per_flight"] if p["flight"] == r["flight"]), None)
@@ -75,10 +85,14 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
                 f" diff {e['mean_diff']:.1f}±{e['std_diff']:.1f}" if e["mean_diff"] is not None else "")
             print(f"   {r['label']:22s} " + " ".join(f"{k} {100 * v:5.1f}%" for k, v in r["fractions"].items()) + est)
         if ext == "fast":
+            other = summary(evaluate(c, campaign("paper", rotors="all", duration=duration, seed=1, airframe=1)))
+            out["simulated_fast_other_airframe"] = other
+            print(f"[{ext}] test campaign on another airframe (1): {headline(other)}")
+            print(f"[{ext}] rotor confusion, same airframe: {res['rotor_confusion']}; other: {other['rotor_confusion']}")
             t = time.perf_counter()
-            logo = leave_one_group_out(c, train + test, "20-20")
+            logo = leave_one_group_out(c, train + test, "symmetric:20-20")
             out["logo_20_20"] = logo
-            print(f"[{ext}] LOGO 20-20 ({time.perf_counter() - t:.0f} s): sum {logo['mean_sum']:.2f} diff "
+            print(f"[{ext}] LOGO symmetric 20-20 ({time.perf_counter() - t:.0f} s): sum {logo['mean_sum']:.2f} diff "
                   f"{logo['mean_diff']:.2f} -> tips {logo['d1']:.2f} / {logo['d2']:.2f} mm, errors "
                   f"{logo['error_d1']:+.2f} / {logo['error_d2']:+.2f} mm")
     if not skip_reference:
@@ -88,20 +102,24 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
 
 
 def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
-    """Mean over seed pairs of the distance between a rotor-2 flight and each augmented copy of a
-    rotor-1 flight with the same damage (feature means, standardised by the rotor-2 windows'
-    spread; band energies alone; the yaw torque command's mean)."""
+    """Mean over seeds of the distance between a rotor-2 flight and each augmented copy of the
+    rotor-1 flight of the same seed and airframe with the same damage (feature means,
+    standardised by the rotor-2 windows' spread; band energies alone; the yaw torque command's
+    mean). Same seed: the pilot's setpoints, turbulence and battery placement are the same, so
+    the distance measures the augmentation, not one flight's noise against another's. The copies
+    keep the airframe's trim, taken from a healthy flight of it, as the cascade's are."""
     cfg = FeatureConfig()
     acc: dict[str, list[float]] = {}
     for k in range(pairs):
         on2 = simulate("f450", "asymmetric:0:10@2", duration=duration, seed=100 + k)
-        on1 = simulate("f450", "asymmetric:0:10@1", duration=duration, seed=200 + k)
+        on1 = simulate("f450", "asymmetric:0:10@1", duration=duration, seed=100 + k)
+        trim = healthy_trim([cfg.signal_matrix(simulate("f450", None, duration=duration, seed=200 + k))[0]])
         target = cfg.flight_features(on2)[1]
         m1, _ = cfg.signal_matrix(on1)
         scale = target.std(axis=0) + 1e-9
         acc.setdefault("rotor2_torque_yaw_mean", []).append(float(target[:, -4].mean()))
         for method in ("symmetry", "rotation"):
-            copies = {str(lab): m for m, lab in augment(m1, cfg.signals, on1.vehicle, on1.label, method)}
+            copies = {str(lab): m for m, lab in augment(m1, cfg.signals, on1.vehicle, on1.label, method, trim)}
             f = cfg.extract(sliding_windows(copies["asymmetric:0:10@2"], cfg.window, cfg.stride))
             d = f.mean(axis=0) - target.mean(axis=0)
             acc.setdefault(method, []).append(float(np.linalg.norm(d / scale)))
@@ -111,7 +129,7 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
             acc.setdefault(f"{method}_torque_yaw_mean", []).append(float(f[:, -4].mean()))
     res = {k: float(np.mean(v)) for k, v in acc.items()}
     out["symmetry_vs_rotation"] = res
-    print(f"symmetry vs rotation ({pairs} seed pairs, asymmetric:0:10 on rotor 1 -> rotor 2):")
+    print(f"symmetry vs rotation ({pairs} seeds, asymmetric:0:10 on rotor 1 -> rotor 2, same seed):")
     print(f"  distance, all features standardised: symmetry {res['symmetry']:.2f}, rotation {res['rotation']:.2f}")
     print(f"  distance, band energies:             symmetry {res['symmetry_bands']:.4f}, rotation {res['rotation_bands']:.4f}")
     print(f"  distance, bands + torque means, std: symmetry {res['symmetry_bands_means']:.2f}, "
