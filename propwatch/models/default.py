@@ -28,9 +28,9 @@ CACHE_ENV = "PROPWATCH_CACHE"
 #: The default model's training recipe: the paper's 18 propellers on rotor 1, 60 s flights,
 #: symmetry augmentation to the other rotors, the fast extractor on all signals, plus
 #: ``extra_healthy`` healthy flights of other seeds. The paper's campaign has one healthy
-#: flight; with it alone, healthy simulated flights of unseen seeds were typed healthy in 66 %
-#: of windows (5 flights), with four more healthy flights 97 % (damaged flights 91 % -> 86 %,
-#: the 5 mm cuts looking healthier; rotor 73 % either way).
+#: flight; measured on 12 simulated healthy 2-minute flights of unseen seeds with the replay's
+#: 10-window decision, 4 extra healthy flights left 1 of them declared damaged at some point,
+#: 12 extra none (24 extra: 1), the damaged acceptance flights all found either way.
 RECIPE = {
     "campaign": "paper",
     "rotors": "1",
@@ -38,7 +38,7 @@ RECIPE = {
     "duration": 60.0,
     "seed": 0,
     "augment": "symmetry",
-    "extra_healthy": 4,
+    "extra_healthy": 12,
 }
 
 #: progress(stage, fraction): stage "simulate" or "train", fraction 0..1.

@@ -27,7 +27,10 @@ class DecisionConfig:
 
     declare_prob: float = 0.7
     clear_prob: float = 0.3
-    declare_windows: int = 5
+    #: 10 windows (1.4 s of strides): over 5, 4 of 12 simulated healthy 2-minute flights were
+    #: declared damaged at some point by the default model; over 10 none, and the damaged
+    #: acceptance flights were declared 2.5-4.5 s into the flight (benchmarks/bench_replay.py).
+    declare_windows: int = 10
     clear_windows: int = 10
 
     def __post_init__(self) -> None:
