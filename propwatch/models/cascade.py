@@ -199,7 +199,14 @@ class Cascade:
             x[idx], y[idx], self.hidden, self.epochs, val_fraction=self.val_fraction, batch_size=128, seed=self.seed
         )
         info["outputs"] = list(ESTIMATES[name])
+        info["sum_max_mm"] = float(y[:, 0].max())  # estimates above it are extrapolations
         return mlp, info
+
+    @property
+    def trained_max_sum_mm(self) -> dict[str, float]:
+        """Per damage family with a size estimate, the largest cut sum among its training labels."""
+        est = self.summary_.get("estimators", {}) if self.fitted else {}
+        return {name: float(info["sum_max_mm"]) for name, info in est.items() if "sum_max_mm" in info}
 
     # ---- prediction ---------------------------------------------------------------------------
     def _check_fitted(self) -> None:

@@ -89,8 +89,13 @@ def _mean_damage(estimates: list[Estimate]) -> float:
 class DecisionLayer:
     """Feed estimates in order with :meth:`update`; it returns the events they trigger."""
 
-    def __init__(self, n_rotors: int, config: DecisionConfig | None = None) -> None:
+    def __init__(
+        self, n_rotors: int, config: DecisionConfig | None = None, trained_max_sum_mm: dict[str, float] | None = None
+    ) -> None:
+        """``trained_max_sum_mm`` (``Cascade.trained_max_sum_mm``): per family the largest cut sum
+        the model was trained on, so the summary can say when its estimate is beyond it."""
         self.config = config or DecisionConfig()
+        self.trained_max_sum_mm = dict(trained_max_sum_mm or {})
         self.n_rotors = int(n_rotors)
         self.declared = False
         self._recent: deque[Estimate] = deque(maxlen=max(self.config.declare_windows, self.config.clear_windows))
@@ -168,4 +173,5 @@ class DecisionLayer:
             self.first_detected_s,
             self._n,
             frac,
+            self.trained_max_sum_mm.get(self._stats.best_family),
         )

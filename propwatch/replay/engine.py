@@ -106,7 +106,7 @@ class Replayer:
     def _run(self) -> Summary:
         cfg = self.model.feature_config
         buffer = WindowBuffer(cfg.window, cfg.stride, len(cfg.channels))
-        decision = DecisionLayer(self.flight.vehicle.n_rotors, self.decision_config)
+        decision = DecisionLayer(self.flight.vehicle.n_rotors, self.decision_config, self.model.trained_max_sum_mm)
         # the feature extractor builds its filter tables on first use: not a window's latency
         self.model.predict_windows(np.zeros((1, cfg.window, len(cfg.channels))))
         opened: list[Sink] = []

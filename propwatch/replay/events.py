@@ -110,6 +110,8 @@ class Summary:
     ``verdict`` is ``damaged``, ``healthy`` or ``inconclusive``; rotor, family and the cut
     estimates (mean and std over the windows that voted for the declared damage) are None when
     nothing was declared. ``first_detected_s`` is the flight time of the first declaration.
+    ``cut_sum_trained_max_mm`` is the largest cut sum the model was trained on for the declared
+    family (None when unknown): an estimate above it is an extrapolation, and says so.
     """
 
     verdict: str
@@ -122,6 +124,7 @@ class Summary:
     first_detected_s: float | None
     n_windows: int
     damaged_fraction: float
+    cut_sum_trained_max_mm: float | None = None
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
@@ -141,7 +144,14 @@ class Summary:
             "first_detected_s": _num(self.first_detected_s),
             "n_windows": int(self.n_windows),
             "damaged_fraction": float(self.damaged_fraction),
+            "cut_sum_trained_max_mm": _num(self.cut_sum_trained_max_mm),
         }
+
+    @property
+    def extrapolated(self) -> bool:
+        """True when the cut-sum estimate is above the largest cut the model was trained on."""
+        top = _num(self.cut_sum_trained_max_mm)
+        return top is not None and _num(self.cut_sum_mm) is not None and self.cut_sum_mm > top
 
     @property
     def damage_type(self) -> str | None:
@@ -161,7 +171,8 @@ class Summary:
             return f"{word} ({pct:.0f}% of {self.n_windows} windows looked damaged)"
         parts = [f"rotor {self.rotor}: {self.damage_type} damage"]
         if _num(self.cut_sum_mm) is not None:
-            parts.append(f"cut sum {self.cut_sum_mm:.1f} mm (std {self.cut_sum_std or 0.0:.1f})")
+            beyond = f"; above the {self.cut_sum_trained_max_mm:.0f} mm it was trained on" if self.extrapolated else ""
+            parts.append(f"cut sum {self.cut_sum_mm:.1f} mm (std {self.cut_sum_std or 0.0:.1f}{beyond})")
         if _num(self.cut_diff_mm) is not None:
             parts.append(f"difference {self.cut_diff_mm:.1f} mm (std {self.cut_diff_std or 0.0:.1f})")
         if self.first_detected_s is not None:

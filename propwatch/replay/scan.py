@@ -69,7 +69,7 @@ def analyse_flight(flight: Flight, model: Cascade, decision: DecisionConfig | No
     """Batch-predict one flight and summarise it as a row."""
     perm = rotor_map(model.vehicle, flight.vehicle, flight.source.path or "(in memory)")
     pred = model.predict(flight)
-    layer = DecisionLayer(flight.vehicle.n_rotors, decision)
+    layer = DecisionLayer(flight.vehicle.n_rotors, decision, model.trained_max_sum_mm)
     for e in estimates_from_predictions(pred, pred.t_end, perm=perm):
         layer.update(e)
     s = layer.summary()

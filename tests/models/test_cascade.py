@@ -106,3 +106,9 @@ def test_predict_windows_checks_shape_and_fit(fitted) -> None:
 def test_unknown_augment_is_refused() -> None:
     with pytest.raises(InvalidValueError, match="augmentation"):
         Cascade(augment="mirror")
+
+
+def test_trained_cut_range_is_recorded(fitted) -> None:
+    # the paper campaign's largest cut sums: symmetric 40-40 (80 mm), longitudinal 40-40 (80 mm)
+    assert fitted.trained_max_sum_mm == {"sym_asym": 80.0, "longitudinal": 80.0}
+    assert Cascade().trained_max_sum_mm == {}

@@ -108,3 +108,21 @@ def test_events_and_summaries_only_take_known_kinds():
         Event(1.0, "damage_maybe", 1, "sym_asym", 1.0, 1.0)
     with pytest.raises(InvalidValueError, match="damaged, healthy, inconclusive"):
         Summary("broken", None, None, None, None, None, None, None, 0, 0.0)
+
+
+@pytest.mark.parametrize("cut,flagged", [(60.0, False), (80.0, False), (120.0, True)])
+def test_estimate_above_the_trained_cuts_is_called_an_extrapolation(cut, flagged):
+    layer = DecisionLayer(4, CFG, trained_max_sum_mm={"sym_asym": 80.0})
+    for i in range(4):
+        layer.update(estimate(float(i), 0.9, rotor=2, cut=(cut, 1.0), index=i))
+    s = layer.summary()
+    assert s.cut_sum_trained_max_mm == 80.0 and s.to_dict()["cut_sum_trained_max_mm"] == 80.0
+    assert s.extrapolated is flagged
+    assert ("above the 80 mm it was trained on" in s.sentence()) is flagged
+
+
+def test_without_the_model_range_nothing_is_called_an_extrapolation():
+    layer = DecisionLayer(4, CFG)
+    for i in range(4):
+        layer.update(estimate(float(i), 0.9, cut=(500.0, 1.0), index=i))
+    assert not layer.summary().extrapolated and "trained on" not in layer.summary().sentence()
