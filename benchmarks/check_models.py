@@ -52,6 +52,7 @@ def summary(rep: dict) -> dict:
         "type_accuracy": rep["type"]["accuracy"],
         "type_accuracy_cuts_ge_10mm": big_cut_accuracy(rep),
         "rotor_accuracy": rep["rotor"]["accuracy"],
+        "rotor_flight_accuracy": rep["rotor"]["flight_accuracy"],
         "mae_sum_mm": rep["estimate"]["mae_sum_mm"],
         "mae_diff_mm": rep["estimate"]["mae_diff_mm"],
         "type_confusion": rep["type"]["confusion"],
@@ -61,7 +62,8 @@ def summary(rep: dict) -> dict:
 
 def headline(res: dict) -> str:
     return (f"type accuracy {100 * res['type_accuracy']:.2f} % (cuts >= 10 mm: "
-            f"{100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), rotor {100 * res['rotor_accuracy']:.2f} %, "
+            f"{100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), rotor {100 * res['rotor_accuracy']:.2f} % of windows "
+            f"({100 * res['rotor_flight_accuracy']:.1f} % of flights), "
             f"MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm")
 
 

@@ -464,7 +464,11 @@ def evaluate(
             total = max(sum(row), 1)
             table.add_row(name, *[f"{100 * c / total:.1f}" for c in row])
         console.print(table)
-        console.print(f"rotor accuracy: {pct(r['accuracy'])} %")
+        right = sum(f["true"] == f["predicted"] for f in r["per_flight"])
+        console.print(
+            f"rotor accuracy: {pct(r['accuracy'])} % of windows; by flight (largest mean rotor probability, "
+            f"as a replay's verdict): {right} of {len(r['per_flight'])} flights"
+        )
     e = rep["estimate"]
     if e["per_flight"]:
         table = Table("flight", "label", "sum", "error", "std", "diff", "error", "std", title="cut estimates (mm)")

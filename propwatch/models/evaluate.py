@@ -3,7 +3,9 @@
 Report keys (used by automated checks): ``windows``; ``type.accuracy``, ``type.labels``,
 ``type.confusion`` (rows true, columns predicted, window counts), ``type.per_flight[]``
 (``flight``, ``true``, ``fractions``); ``rotor.accuracy``, ``rotor.confusion`` (over windows of
-damaged flights, null when there are none); ``estimate.mae_sum_mm``, ``estimate.mae_diff_mm``
+damaged flights, null when there are none), ``rotor.flight_accuracy`` and ``rotor.per_flight[]``
+(``flight``, ``true``, ``predicted``: the rotor of the largest mean probability over the flight's
+windows, as a replay's verdict names it); ``estimate.mae_sum_mm``, ``estimate.mae_diff_mm``
 (over windows of damaged flights with cuts in mm that the type stage put in the right family,
 so the family's estimator answered, as the paper evaluates its networks; ``mae_sum_all_mm``
 counts every window, a window classified healthy estimating 0 mm),
@@ -61,7 +63,7 @@ def report(
     n_f = len(FAMILIES)
     conf = np.zeros((n_f, n_f), dtype=np.int64)
     rconf = np.zeros((n_rotors, n_rotors), dtype=np.int64)
-    per_type, per_est = [], []
+    per_type, per_est, per_rotor = [], [], []
     err_sum: list[np.ndarray] = []
     err_diff: list[np.ndarray] = []
     err_all: list[np.ndarray] = []
@@ -81,6 +83,10 @@ def report(
         )
         if lab.damaged and lab.rotor is not None and lab.rotor <= n_rotors:
             np.add.at(rconf, (np.full(len(p), lab.rotor - 1), p.rotor - 1), 1)
+            # the flight's verdict, as the replay's decision layer gives it: the rotor of the
+            # largest mean probability over the flight's windows
+            mean_probs = np.asarray(p.rotor_probs).mean(axis=0) if len(p) else np.zeros(n_rotors)
+            per_rotor.append({"flight": name, "true": lab.rotor, "predicted": int(np.argmax(mean_probs)) + 1})
         if lab.damaged and lab.cut_sum_mm is not None:
             right = fam == true_f
             s, d = p.cut_sum_mm[right], p.cut_diff_mm[right]
@@ -121,6 +127,8 @@ def report(
             "accuracy": _num(np.trace(rconf) / r_total) if r_total else None,
             "labels": [f"M{i + 1}" for i in range(n_rotors)],
             "confusion": rconf.tolist() if r_total else None,
+            "flight_accuracy": _num(np.mean([r["true"] == r["predicted"] for r in per_rotor])) if per_rotor else None,
+            "per_flight": per_rotor,
         },
         "estimate": {
             "mae_sum_mm": _num(np.abs(es).mean()) if es.size else None,

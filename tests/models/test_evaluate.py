@@ -1,12 +1,37 @@
-"""Leave-one-group-out: which flights a group names."""
+"""The evaluation report's rotor tables; leave-one-group-out: which flights a group names."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from propwatch.errors import InvalidValueError
-from propwatch.models.cascade import Cascade
-from propwatch.models.evaluate import leave_one_group_out
+from propwatch.labels import DamageLabel
+from propwatch.models.cascade import Cascade, Predictions
+from propwatch.models.evaluate import leave_one_group_out, report
+
+
+def _predictions(rotor_probs: list[list[float]]) -> Predictions:
+    r = np.array(rotor_probs)
+    n = r.shape[0]
+    types = np.column_stack([1 - r.sum(axis=1), r.sum(axis=1), np.zeros(n)])
+    return Predictions(np.arange(n, dtype=float), types, np.full(n, 10.0), np.full(n, 0.0), r, np.zeros((n, 1)))
+
+
+def test_rotor_by_window_and_by_flight() -> None:
+    """Windows vote one way, the flight's mean probability may say another: both are reported."""
+    # flight a (rotor 2): 2 of 3 windows say rotor 1 narrowly, one says rotor 2 strongly
+    a = _predictions([[0.5, 0.4, 0.0, 0.0], [0.5, 0.4, 0.0, 0.0], [0.0, 0.9, 0.0, 0.0]])
+    # flight b (rotor 3): every window says rotor 3
+    b = _predictions([[0.1, 0.0, 0.8, 0.0]] * 2)
+    labels = [DamageLabel.parse("symmetric:5:5@2"), DamageLabel.parse("symmetric:5:5@3")]
+    rep = report([a, b], labels, ["a", "b"], 4)["rotor"]
+    assert rep["accuracy"] == pytest.approx(3 / 5)  # windows: 1 of 3 in a, 2 of 2 in b
+    assert rep["confusion"][1] == [2, 1, 0, 0] and rep["confusion"][2] == [0, 0, 2, 0]
+    assert rep["per_flight"] == [{"flight": "a", "true": 2, "predicted": 2}, {"flight": "b", "true": 3, "predicted": 3}]
+    assert rep["flight_accuracy"] == 1.0
+    healthy = report([a], [DamageLabel.none()], ["a"], 4)["rotor"]
+    assert healthy["confusion"] is None and healthy["flight_accuracy"] is None and healthy["per_flight"] == []
 
 
 def test_a_group_spanning_two_families_is_refused(synth_campaign) -> None:
