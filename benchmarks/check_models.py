@@ -28,7 +28,7 @@ from propwatch.labels import DamageLabel
 from propwatch.models.augment import augment, healthy_trim
 from propwatch.models.cascade import Cascade
 from propwatch.models.evaluate import evaluate, leave_one_group_out, time_split
-from propwatch.models.features import FeatureConfig, sliding_windows
+from propwatch.models.features import FeatureConfig
 from propwatch.sim import campaign, simulate
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -122,7 +122,7 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
         acc.setdefault("rotor2_torque_yaw_mean", []).append(float(target[:, -4].mean()))
         for method in ("symmetry", "rotation"):
             copies = {str(lab): m for m, lab in augment(m1, cfg.signals, on1.vehicle, on1.label, method, trim)}
-            f = cfg.extract(sliding_windows(copies["asymmetric:0:10@2"], cfg.window, cfg.stride))
+            f = cfg.matrix_features(copies["asymmetric:0:10@2"])
             d = f.mean(axis=0) - target.mean(axis=0)
             acc.setdefault(method, []).append(float(np.linalg.norm(d / scale)))
             acc.setdefault(f"{method}_bands", []).append(float(np.linalg.norm(d[:210])))

@@ -466,8 +466,8 @@ def evaluate(
         console.print(table)
         right = sum(f["true"] == f["predicted"] for f in r["per_flight"])
         console.print(
-            f"rotor accuracy: {pct(r['accuracy'])} % of windows; by flight (largest mean rotor probability, "
-            f"as a replay's verdict): {right} of {len(r['per_flight'])} flights"
+            f"rotor accuracy: {pct(r['accuracy'])} % of windows; by flight (largest mean rotor probability "
+            f"over its windows): {right} of {len(r['per_flight'])} flights"
         )
     e = rep["estimate"]
     if e["per_flight"]:

@@ -5,7 +5,7 @@ Report keys (used by automated checks): ``windows``; ``type.accuracy``, ``type.l
 (``flight``, ``true``, ``fractions``); ``rotor.accuracy``, ``rotor.confusion`` (over windows of
 damaged flights, null when there are none), ``rotor.flight_accuracy`` and ``rotor.per_flight[]``
 (``flight``, ``true``, ``predicted``: the rotor of the largest mean probability over the flight's
-windows, as a replay's verdict names it); ``estimate.mae_sum_mm``, ``estimate.mae_diff_mm``
+windows; a replay's verdict averages only the windows it declared damaged); ``estimate.mae_sum_mm``, ``estimate.mae_diff_mm``
 (over windows of damaged flights with cuts in mm that the type stage put in the right family,
 so the family's estimator answered, as the paper evaluates its networks; ``mae_sum_all_mm``
 counts every window, a window classified healthy estimating 0 mm),
@@ -83,8 +83,8 @@ def report(
         )
         if lab.damaged and lab.rotor is not None and lab.rotor <= n_rotors:
             np.add.at(rconf, (np.full(len(p), lab.rotor - 1), p.rotor - 1), 1)
-            # the flight's verdict, as the replay's decision layer gives it: the rotor of the
-            # largest mean probability over the flight's windows
+            # the flight's rotor: the largest mean probability over all its windows (a replay
+            # averages only the windows its decision layer declared damaged)
             mean_probs = np.asarray(p.rotor_probs).mean(axis=0) if len(p) else np.zeros(n_rotors)
             per_rotor.append({"flight": name, "true": lab.rotor, "predicted": int(np.argmax(mean_probs)) + 1})
         if lab.damaged and lab.cut_sum_mm is not None:
