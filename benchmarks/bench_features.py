@@ -6,7 +6,8 @@ their ratio (target: fast >= 100x), and the per-feature correlation between the 
 and median over the 222 features). ``fast`` is timed on the flight's signal matrix (the batch
 path: ``matrix_features``, the flight's windows repeated ``--tile`` times so the timing is not
 a few milliseconds) and on loose windows (``extract``), each pinned to one core and on all
-cores. Usage: .venv/bin/python benchmarks/bench_features.py [--repeat N] [--tile N]
+cores; then the fast extractor with the cross block (``FeatureConfig(cross=True)``), and its
+correlations against the reference's. Usage: .venv/bin/python benchmarks/bench_features.py [--repeat N] [--tile N]
 """
 
 from __future__ import annotations
@@ -57,6 +58,15 @@ def main() -> None:
         print(f"fast, flight matrix, {label:8s} {m_rate:10.0f} windows/s  ratio {m_rate / ref_rate:6.1f}x (target >= 100x)")
         print(f"fast, loose windows, {label:8s} {w_rate:10.0f} windows/s  ratio {w_rate / ref_rate:6.1f}x")
     os.sched_setaffinity(0, cores)
+    cross_cfg = FeatureConfig("fast", cross=True)
+    c_rate, _ = rate(lambda: cross_cfg.matrix_features(tiled), args.repeat)
+    print(f"fast + cross block, flight matrix, {len(cores)} cores {c_rate:10.0f} windows/s  "
+          f"({cross_cfg.n_features} features; {c_rate / m_rate:.2f} of the plain rate)")
+    cross_ref = FeatureConfig("reference", cross=True).extract(windows[:128])
+    cross_fast = cross_cfg.extract(windows[:128])
+    block = slice(ref.shape[1] - 12, cross_cfg.n_features - 12)
+    diff = np.abs(cross_fast[:, block] - cross_ref[:, block])
+    print(f"cross block fast vs reference on 128 windows: max |difference| {diff.max():.3g}, median {np.median(diff):.2g}")
     fast = fast_cfg.matrix_features(matrix)
     ok = ref.std(axis=0) > 0
     corr = np.array([np.corrcoef(fast[:, i], ref[:, i])[0, 1] for i in np.flatnonzero(ok)])

@@ -11,6 +11,8 @@
    airframe: the two flights differ only in the damaged rotor).
 4. Real CSVs (acc+gyro, healthy vs damaged carbon quad): train on the first 60 % of each
    flight, evaluate on the last 40 %.
+Each simulated check is also run with the cross block (``FeatureConfig(cross=True)``, in-band
+acc/gyro correlations for the rotor stage), and that model names a rotor for the real F450 ULog.
 Usage: .venv/bin/python benchmarks/check_models.py [--duration 120] [--skip-reference] [--json out.json]
 """
 
@@ -97,10 +99,31 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
             print(f"[{ext}] LOGO symmetric 20-20 ({time.perf_counter() - t:.0f} s): sum {logo['mean_sum']:.2f} diff "
                   f"{logo['mean_diff']:.2f} -> tips {logo['d1']:.2f} / {logo['d2']:.2f} mm, errors "
                   f"{logo['error_d1']:+.2f} / {logo['error_d2']:+.2f} mm")
+    t = time.perf_counter()
+    c = Cascade(FeatureConfig(cross=True)).fit(train)
+    fit_s = time.perf_counter() - t
+    res = {"fit_s": fit_s, **summary(evaluate(c, test))}
+    out["simulated_fast_cross"] = res
+    print(f"[fast, cross block] fit {fit_s:.0f} s; {headline(res)}")
+    other = summary(evaluate(c, campaign("paper", rotors="all", duration=duration, seed=1, airframe=1)))
+    out["simulated_fast_cross_other_airframe"] = other
+    print(f"[fast, cross block] test campaign on another airframe (1): {headline(other)}")
+    print(f"[fast, cross block] rotor confusion, same airframe: {res['rotor_confusion']}")
+    real_ulog_rotor(c, out)
     if not skip_reference:
         d = out["simulated_fast"]["type_accuracy"] - out["simulated_reference"]["type_accuracy"]
         print(f"fast - reference type accuracy: {100 * d:+.2f} percentage points")
     return train
+
+
+def real_ulog_rotor(cascade: Cascade, out: dict) -> None:
+    """The rotor a simulator-trained cross model names for the real F450 log (damage on rotor 1):
+    its correlations' signs are the simulated frame's, not necessarily the real one's."""
+    p = cascade.predict(read_log(DATA / "ulog" / "f450_prop13_asym_0_15mm.ulg"))
+    mean = p.rotor_probs.mean(axis=0)
+    out["real_ulog_cross_rotor_probs"] = mean.tolist()
+    print("[fast, cross block] real F450 ULog (rotor 1 damaged): mean rotor probabilities "
+          + ", ".join(f"M{i + 1} {v:.2f}" for i, v in enumerate(mean)))
 
 
 def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
@@ -147,14 +170,15 @@ def real_csv(out: dict) -> None:
         read_log(csv / "carbonquad_M1_Hasymm164_1000g_inertial.csv", label="asymmetric:severity=164code@1"),
     ]
     first, last = time_split(flights, 0.6)
-    c = Cascade(FeatureConfig(signals=("acc", "gyro"))).fit(first)
-    rep = evaluate(c, last)
-    fr = [r["fractions"] for r in rep["type"]["per_flight"]]
-    out["real_csv"] = {"type_accuracy": rep["type"]["accuracy"], "per_flight": rep["type"]["per_flight"],
-                       "families": list(c.families)}
-    print(f"real CSVs (acc+gyro, last 40 %): healthy/damaged accuracy {100 * rep['type']['accuracy']:.2f} % "
-          f"(healthy flight: {100 * fr[0]['none']:.1f} % none; damaged flight: {100 * fr[1]['sym_asym']:.1f} % damaged); "
-          f"model families {c.families}")
+    for cross in (False, True):
+        c = Cascade(FeatureConfig(signals=("acc", "gyro"), cross=cross)).fit(first)
+        rep = evaluate(c, last)
+        fr = [r["fractions"] for r in rep["type"]["per_flight"]]
+        out["real_csv_cross" if cross else "real_csv"] = {
+            "type_accuracy": rep["type"]["accuracy"], "per_flight": rep["type"]["per_flight"], "families": list(c.families)}
+        print(f"real CSVs (acc+gyro{', cross block' if cross else ''}, last 40 %): healthy/damaged accuracy "
+              f"{100 * rep['type']['accuracy']:.2f} % (healthy flight: {100 * fr[0]['none']:.1f} % none; damaged flight: "
+              f"{100 * fr[1]['sym_asym']:.1f} % damaged); model families {c.families}")
 
 
 def main() -> None:

@@ -394,6 +394,14 @@ def train(
     augment: Annotated[str, typer.Option("--augment", help="Copy damage to other rotors: symmetry, rotation or none.")] = "symmetry",
     seed: Annotated[int, typer.Option("--seed", help="Random seed (same data and seed, same model).")] = 0,
     epochs: Annotated[int, typer.Option("--epochs", help="MLP training epochs (the paper: 200).")] = 200,
+    cross: Annotated[
+        bool,
+        typer.Option(
+            "--cross/--no-cross",
+            help="Add in-band acc/gyro correlations (not in the paper): they tell opposite rotors apart; "
+            "train on flights of your own vehicle, as their signs depend on its frame.",
+        ),
+    ] = False,
 ) -> None:
     """Train the detection cascade on labelled flights and write a model file."""
     from rich.progress import Progress
@@ -403,14 +411,15 @@ def train(
     from propwatch.models.features import FeatureConfig
     from propwatch.models.modelfile import save_model
 
-    config = FeatureConfig(extractor, signals=tuple(s.strip() for s in signals.split(",") if s.strip()))
+    config = FeatureConfig(extractor, signals=tuple(s.strip() for s in signals.split(",") if s.strip()), cross=cross)
     cascade = Cascade(config, augment=augment, seed=seed, epochs=epochs)  # validates before reading data
     flights = _read_flights(data, "training")
     with Progress(console=err_console, transient=True) as bar:
         cascade.fit(flights, progress=_stage_bar(bar, "features"))
     path = save_model(cascade, output)
     s = cascade.summary_
-    console.print(f"trained on {s['flights']} flights, {s['windows']} windows ({config.extractor} features, {','.join(config.signals)}, augment {augment})")
+    features = f"{config.extractor} features{' with cross correlations' if config.cross else ''}"
+    console.print(f"trained on {s['flights']} flights, {s['windows']} windows ({features}, {','.join(config.signals)}, augment {augment})")
     table = Table("stage", "samples", "detail")
     table.add_row("damage type", str(s["type_samples"]), ", ".join(s["families"]))
     for fam, r in s["rotor"].items():

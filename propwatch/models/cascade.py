@@ -3,7 +3,8 @@
 Stage 1, a linear SVM with probabilities, classifies each window as ``none``, ``sym_asym`` or
 ``longitudinal`` (FAMILIES). For each damage family the data supports, an MLP estimates the
 cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for ``longitudinal``)
-and a linear SVM locates the rotor. Classes are balanced by K-means centroids, as in the paper.
+and a linear SVM locates the rotor; with the feature config's cross block
+(``FeatureConfig(cross=True)``) the rotor stage alone also gets the in-band correlations. Classes are balanced by K-means centroids, as in the paper.
 A family without training data is recorded as missing and always gets probability 0.
 The classifiers' classes are balanced as the paper does: every class larger than the smallest
 becomes that many K-means centroids (the smallest keeps its windows; ``max_per_class`` bounds
@@ -144,7 +145,7 @@ class Cascade:
                 f"training data has only {only!r} windows ({len(ds.flight_names)} flights); the damage-type "
                 f"classifier needs at least two of {', '.join(FAMILIES)}"
             )
-        x, fam = kmeans_balance(ds.features, ds.family, self.max_per_class, self.seed)
+        x, fam = kmeans_balance(self._paper(ds.features), ds.family, self.max_per_class, self.seed)
         type_model = fit_linear_svm(x, fam, self.seed)
         summary: dict[str, Any] = {
             "windows": len(ds),
@@ -188,7 +189,7 @@ class Cascade:
         if not ok.any():
             log.warning("no %s windows with cut sizes in mm: no size estimate for that family", name)
             return None
-        x, y = ds.features[ok], y[ok]
+        x, y = self._paper(ds.features[ok]), y[ok]
         # At most max_per_cut windows of each distinct cut, drawn at random. Not K-means
         # centroids: averaged windows are less noisy than the windows the estimator sees in
         # flight, and training on them raised the simulated cut-sum MAE from 2.7 to 3.6 mm.
@@ -208,7 +209,18 @@ class Cascade:
         est = self.summary_.get("estimators", {}) if self.fitted else {}
         return {name: float(info["sum_max_mm"]) for name, info in est.items() if "sum_max_mm" in info}
 
+    def _paper(self, features: np.ndarray) -> np.ndarray:
+        """The columns the type and size stages use: all but the cross block, which only the
+        rotor stage gets (with it, the type stage and the estimators did worse on the
+        simulated campaign: type 89.5 vs 90.7 %, cut-sum MAE 4.25 vs 3.71 mm)."""
+        cols = self.feature_config.paper_columns
+        return features if cols is None else features[:, cols]
+
     # ---- prediction ---------------------------------------------------------------------------
+    def estimate(self, family: str, features: np.ndarray) -> np.ndarray:
+        """Size estimates (W, outputs) in mm, at least 0, of a family's estimator on (W, F) features."""
+        return np.maximum(self.estimators_[family].predict(self._paper(features)), 0.0)
+
     def _check_fitted(self) -> None:
         if not self.fitted:
             raise ModelError("this cascade is not fitted: call fit(flights) or load a model file")
@@ -244,7 +256,7 @@ class Cascade:
         n = f.shape[0]
         probs = np.zeros((n, len(FAMILIES)))
         if n:
-            p = self.type_model_.predict_proba(f)
+            p = self.type_model_.predict_proba(self._paper(f))
             for j, c in enumerate(self.type_model_.classes):
                 probs[:, int(c)] = p[:, j]
         best = np.argmax(probs, axis=1)
@@ -264,7 +276,7 @@ class Cascade:
                     rotor_probs[:, int(r) - 1] += probs[:, fi] * pr[:, j]
             sel = best == fi
             if name in self.estimators_ and sel.any():
-                est = np.maximum(self.estimators_[name].predict(f[sel]), 0.0)
+                est = self.estimate(name, f[sel])
                 cut_sum[sel] = est[:, 0]
                 if est.shape[1] > 1:
                     cut_diff[sel] = np.minimum(est[:, 1], est[:, 0])

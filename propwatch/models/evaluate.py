@@ -201,11 +201,10 @@ def leave_one_group_out(
     ).fit(train, progress)
     if family not in cascade.estimators_:
         raise InvalidValueError(f"without {group} the training flights have no {family} damage to learn sizes from")
-    est = cascade.estimators_[family]
     sums, diffs, fam_counts = [], [], np.zeros(len(FAMILIES))
     for f in out_f:
         p = cascade.predict(f)
-        e = np.maximum(est.predict(p.features), 0.0)
+        e = cascade.estimate(family, p.features)
         sums.append(e[:, 0])
         if e.shape[1] > 1:
             diffs.append(np.minimum(e[:, 1], e[:, 0]))

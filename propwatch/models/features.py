@@ -5,6 +5,13 @@ band-major (index ``band * C + channel``), each channel's energies divided by it
 + 0.001, then ``[mean, m2, m3, m4]`` (central moments) of each torque channel when torque is
 among the signals. With the default 21 bands and all 10 channels that is 222 features.
 
+``cross=True`` (not in the paper) inserts, between the energies and the torque statistics,
+``n_bands * P`` correlations, band-major: for each of the ``CROSS_PAIRS`` present, the
+correlation of the two channels' band-passed demeaned windows (432 features with all signals).
+They carry the relative sign of acc and gyro axes at the 1/rev frequency, which tells opposite
+rotors apart where the energies cannot (see ``CROSS_PAIRS``); the cascade feeds them to its
+rotor stage only.
+
 - ``reference``: the published code: a 10th-order Chebyshev-II band-pass (60 dB, second-order
   sections) per band, run from rest over each window, energy = sum of squares of the output.
 - ``fast``: the same energies as quadratic forms. The filter run from rest over a window is a
@@ -48,7 +55,26 @@ EXTRACTORS = ("fast", "reference")
 #: The published code's band edges: [1, 6), [6, 11) ... [101, 106) Hz.
 DEFAULT_BANDS: tuple[tuple[float, float], ...] = tuple((1.0 + 5 * i, 6.0 + 5 * i) for i in range(21))
 TORQUE_STATS = ("mean", "m2", "m3", "m4")
+#: Channel pairs of the optional ``cross`` block: in each band, the correlation of the two
+#: channels' band-passed (demeaned) windows. A propeller's 1/rev force is the same on opposite
+#: rotors of one spin, but its yaw torque (r x F) changes sign with the rotor's position, and a
+#: mirror (neighbours of opposite spin) flips acc y, gyro x and gyro z: these pairs are those
+#: whose sign one of the two maps flips. Band energies are blind to that sign.
+CROSS_PAIRS: tuple[tuple[str, str], ...] = (
+    ("acc_x", "gyro_z"),
+    ("acc_y", "gyro_z"),
+    ("gyro_x", "gyro_z"),
+    ("gyro_y", "gyro_z"),
+    ("acc_x", "gyro_x"),
+    ("acc_y", "gyro_y"),
+    ("acc_x", "gyro_y"),
+    ("acc_y", "gyro_x"),
+    ("acc_z", "acc_x"),
+    ("acc_z", "acc_y"),
+)
 _NORM_EPS = 0.001
+#: Added under the square root of a correlation's energies: a band with no energy correlates 0.
+_CROSS_EPS = 1e-30
 #: A flight logged below this fraction of ``fs`` is refused rather than upsampled.
 MIN_RATE_FRACTION = 0.9
 #: Windows a thread of the fast extractor takes at a time: its products (about 3 MB) stay in
@@ -67,6 +93,7 @@ class FeatureConfig:
     bands: tuple[tuple[float, float], ...] = DEFAULT_BANDS
     signals: tuple[str, ...] = SIGNALS
     rank: int = 12
+    cross: bool = False
 
     def __post_init__(self) -> None:
         if self.extractor not in EXTRACTORS:
@@ -102,13 +129,33 @@ class FeatureConfig:
         return "torque" in self.signals
 
     @property
+    def cross_pairs(self) -> tuple[tuple[int, int], ...]:
+        """Column pairs (into ``channels``) of the cross block; empty unless ``cross``."""
+        if not self.cross:
+            return ()
+        ch = self.channels
+        return tuple((ch.index(a), ch.index(b)) for a, b in CROSS_PAIRS if a in ch and b in ch)
+
+    @property
+    def paper_columns(self) -> np.ndarray | None:
+        """Indices of the paper's features (band energies, torque statistics) among all; None
+        when there is no cross block (then all of them are)."""
+        if not self.cross_pairs:
+            return None
+        n_bands = self.n_bands * len(self.channels)
+        n_cross = self.n_bands * len(self.cross_pairs)
+        return np.r_[np.arange(n_bands), np.arange(n_bands + n_cross, self.n_features)]
+
+    @property
     def n_features(self) -> int:
-        return self.n_bands * len(self.channels) + (12 if self.has_torque else 0)
+        return self.n_bands * (len(self.channels) + len(self.cross_pairs)) + (12 if self.has_torque else 0)
 
     @property
     def names(self) -> tuple[str, ...]:
-        """One name per feature, e.g. ``acc_x@1-6Hz`` and ``torque_roll:m2``."""
+        """One name per feature, e.g. ``acc_x@1-6Hz``, ``acc_x*gyro_z@81-86Hz`` and ``torque_roll:m2``."""
         out = [f"{c}@{lo:g}-{hi:g}Hz" for lo, hi in self.bands for c in self.channels]
+        ch = self.channels
+        out += [f"{ch[a]}*{ch[b]}@{lo:g}-{hi:g}Hz" for lo, hi in self.bands for a, b in self.cross_pairs]
         if self.has_torque:
             out += [f"{c}:{s}" for c in SIGNAL_CHANNELS["torque"] for s in TORQUE_STATS]
         return tuple(out)
@@ -167,15 +214,15 @@ class FeatureConfig:
         w = w.astype(np.float64, copy=False)
         i = self._torque_column()
         if self.extractor == "reference":
-            bands = _normalised(self._reference_energies(w))
-            return _joined(bands, None if i < 0 else _moments(w[:, :, i : i + 3]))
+            energies, cross = self._reference_bands(w)
+            return _joined(_normalised(energies), cross, None if i < 0 else _moments(w[:, :, i : i + 3]))
         out = np.empty((w.shape[0], self.n_features))
 
         def chunk(lo: int, hi: int) -> None:
             part = np.moveaxis(w[lo:hi], 2, 0)  # (C, w, window)
             offset = part[:, :, :1]  # each row's first sample
-            bands = self._fast_bands((part - offset).astype(np.float32), offset[:, :, 0])
-            out[lo:hi] = _joined(bands, None if i < 0 else _moments(w[lo:hi, :, i : i + 3]))
+            bands, cross = self._fast_bands((part - offset).astype(np.float32), offset[:, :, 0])
+            out[lo:hi] = _joined(bands, cross, None if i < 0 else _moments(w[lo:hi, :, i : i + 3]))
 
         _in_chunks(w.shape[0], chunk)
         return out
@@ -198,9 +245,9 @@ class FeatureConfig:
             centre = part[:: self.stride].mean(axis=0)  # near the mean is enough for an offset
             signals = np.ascontiguousarray((part - centre).T, dtype=np.float32)  # (C, n)
             rows = np.lib.stride_tricks.sliding_window_view(signals, self.window, axis=1)[:, :: self.stride]
-            bands = self._fast_bands(rows, centre[:, None])
+            bands, cross = self._fast_bands(rows, centre[:, None])
             stats = None if i < 0 else _running_moments(part[:, i : i + 3], self.window, self.stride)
-            out[lo:hi] = _joined(bands, stats)
+            out[lo:hi] = _joined(bands, cross, stats)
 
         _in_chunks(n_w, chunk)
         return out
@@ -213,34 +260,60 @@ class FeatureConfig:
     def _torque_column(self) -> int:
         return self.channels.index("torque_roll") if self.has_torque else -1
 
-    def _reference_energies(self, windows: np.ndarray) -> np.ndarray:
-        """(W, n_bands, C): the published loop, one window at a time, one filter per band."""
+    def _reference_bands(self, windows: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The published loop, one window at a time, one filter per band: energies (W, n_bands, C),
+        and with ``cross`` the correlations (W, n_bands * P) of the band-passed demeaned windows
+        (the output less the mean's step response, by linearity)."""
         bank = [_sos(lo, hi, self.fs) for lo, hi in self.bands]
+        steps = [scipy.signal.sosfilt(sos, np.ones(self.window))[:, None] for sos in bank]
+        pairs = self.cross_pairs
+        a, b = [p[0] for p in pairs], [p[1] for p in pairs]
         out = np.empty((windows.shape[0], self.n_bands, windows.shape[2]))
+        cross = np.empty((windows.shape[0], self.n_bands, len(pairs)))
         for k, win in enumerate(windows):
-            for b, sos in enumerate(bank):
+            mean = win.mean(axis=0)
+            for j, sos in enumerate(bank):
                 y = scipy.signal.sosfilt(sos, win, axis=0)
-                out[k, b] = np.sum(y * y, axis=0)
-        return out
+                out[k, j] = np.sum(y * y, axis=0)
+                if pairs:
+                    d = y - steps[j] * mean
+                    e = np.sum(d * d, axis=0)
+                    cross[k, j] = np.sum(d[:, a] * d[:, b], axis=0) / np.sqrt(e[a] * e[b] + _CROSS_EPS)
+        return out, (np.clip(cross, -1.0, 1.0).reshape(windows.shape[0], -1) if pairs else None)
 
-    def _fast_bands(self, rows: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    def _fast_bands(self, rows: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """(w, B * C) normalised band energies of windows given as float32 rows (C, w, window)
         less an ``offset`` (broadcast to (C, w)) that takes out most of their mean (gravity on
         acc z), so float32 loses nothing to it; the means and sums of squares about them come
-        from the rows in float32, their exact terms are added in float64."""
+        from the rows in float32, their exact terms are added in float64. With ``cross``, also
+        the (w, B * P) correlations: the same quadratic forms with two channels' projections."""
         proj, blocks, floor, step = _fast_tables(self.bands, self.fs, self.window, self.rank)
         n_c, n_w, _ = rows.shape
         nb = self.n_bands
         x = rows.reshape(-1, self.window)  # a copy when rows is a strided view
         z = x @ proj  # (C * w, B + B * rank + 1): c_b . x, sqrt(lambda - floor) u . x, mean
+        pairs = self.cross_pairs
+        a, b = [p[0] for p in pairs], [p[1] for p in pairs]
+        if pairs:  # before the projections are squared in place
+            zc, xc = z[:, nb:-1].reshape(n_c, n_w, -1), x.reshape(n_c, n_w, -1)
+            prod = (zc[a] * zc[b]).reshape(len(pairs) * n_w, -1) @ blocks  # (P * w, B)
+            dots = np.einsum("pwt,pwt->pw", xc[a], xc[b]).astype(np.float64)
         quad = np.square(z[:, nb:-1], out=z[:, nb:-1]) @ blocks  # (C * w, B)
         m_rel = z[:, -1:].astype(np.float64)  # the mean less the offset
         spread = np.einsum("ij,ij->i", x, x).astype(np.float64)[:, None] - self.window * m_rel**2
+        centred = quad.astype(np.float64) + np.maximum(spread, 0.0) * floor  # energies about the mean
+        cross = None
+        if pairs:
+            mc = m_rel.reshape(n_c, n_w)
+            cov = prod.astype(np.float64).reshape(len(pairs), n_w, nb)
+            cov += (dots - self.window * mc[a] * mc[b])[:, :, None] * floor
+            ec = np.maximum(centred, 0.0).reshape(n_c, n_w, nb)
+            corr = np.clip(cov / np.sqrt(ec[a] * ec[b] + _CROSS_EPS), -1.0, 1.0)
+            cross = corr.transpose(1, 2, 0).reshape(n_w, -1)  # band-major, like the energies
         m = m_rel + np.broadcast_to(offset, (n_c, n_w)).reshape(-1, 1)
-        e = quad.astype(np.float64) + np.maximum(spread, 0.0) * floor
-        e += (2.0 * m) * (z[:, :nb] - m_rel * step) + (m * m) * step  # the mean's terms, exact
+        e = centred + (2.0 * m) * (z[:, :nb] - m_rel * step) + (m * m) * step  # the mean's terms, exact
         np.maximum(e, 0.0, out=e)
-        return _normalised(e.reshape(n_c, n_w, nb).transpose(1, 2, 0))
+        return _normalised(e.reshape(n_c, n_w, nb).transpose(1, 2, 0)), cross
 
     # ---- storage ----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -252,6 +325,7 @@ class FeatureConfig:
             "bands": [list(b) for b in self.bands],
             "signals": list(self.signals),
             "rank": self.rank,
+            "cross": self.cross,
         }
 
     @classmethod
@@ -265,6 +339,7 @@ class FeatureConfig:
                 tuple((float(lo), float(hi)) for lo, hi in d["bands"]),
                 tuple(str(s) for s in d["signals"]),
                 int(d["rank"]),
+                bool(d.get("cross", False)),  # absent in models of 0.2.0: the paper's features
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(f"bad feature configuration in model: {exc}") from exc
@@ -307,11 +382,13 @@ def _normalised(energies: np.ndarray) -> np.ndarray:
     return e.reshape(e.shape[0], -1)
 
 
-def _joined(bands: np.ndarray, torque: np.ndarray | None) -> np.ndarray:
-    """Band features (W, B * C) followed, with torque, by its (4, W, 3) moments channel-major."""
-    if torque is None:
-        return bands
-    return np.concatenate([bands, torque.transpose(1, 2, 0).reshape(-1, 12)], axis=1)
+def _joined(bands: np.ndarray, cross: np.ndarray | None, torque: np.ndarray | None) -> np.ndarray:
+    """Band features (W, B * C), then the cross block (W, B * P) if any, then with torque its
+    (4, W, 3) moments channel-major."""
+    parts = [bands] + ([] if cross is None else [cross])
+    if torque is not None:
+        parts.append(torque.transpose(1, 2, 0).reshape(-1, 12))
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
 
 def _moments(windows: np.ndarray) -> np.ndarray:

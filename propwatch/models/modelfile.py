@@ -27,7 +27,9 @@ from propwatch.models.mlp import MLP
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
+#: Versions this propwatch reads: 2 has no ``cross`` in its feature config (the paper's features).
+READS_VERSIONS = (2, 3)
 
 
 def save_model(cascade: Cascade, path: str | Path) -> Path:
@@ -125,11 +127,11 @@ def _meta(z: zipfile.ZipFile, path: Path) -> dict[str, Any]:
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise ModelError(f"{path} is not a propwatch model file")
     version = meta.get("format_version")
-    if version != FORMAT_VERSION:
+    if version not in READS_VERSIONS:
         raise ModelError(
             f"model file {path} has format version {version} (written by propwatch "
-            f"{meta.get('propwatch_version', '?')}); this propwatch ({__version__}) reads version "
-            f"{FORMAT_VERSION}: retrain it with `propwatch train`"
+            f"{meta.get('propwatch_version', '?')}); this propwatch ({__version__}) reads versions "
+            f"{', '.join(map(str, READS_VERSIONS))}: retrain it with `propwatch train`"
         )
     return meta
 

@@ -47,15 +47,28 @@ def sim():
 
 
 @pytest.fixture(scope="session")
-def fitted():
-    """A cascade fitted on a short simulated paper campaign (rotor 1, symmetry augmentation;
-    few epochs, few windows per cut: behaviour and coarse accuracy, not the paper's numbers)."""
-    from propwatch.models.cascade import Cascade
-    from propwatch.sim import campaign
+def training_flights() -> list[Flight]:
+    """A short simulated paper campaign (rotor 1) and six more healthy flights: the campaign
+    has one healthy flight, and a few more keep 'none' from being one flight's quirks."""
+    from propwatch.sim import campaign, simulate
 
-    from propwatch.sim import simulate
-
-    # the campaign has one healthy flight; a few more keep 'none' from being one flight's quirks
     flights = campaign("paper", rotors="1", duration=20.0, seed=0)
-    flights += [simulate("f450", "none", duration=20.0, seed=s) for s in range(1, 7)]
-    return Cascade(epochs=30, max_per_cut=200).fit(flights)
+    return flights + [simulate("f450", "none", duration=20.0, seed=s) for s in range(1, 7)]
+
+
+@pytest.fixture(scope="session")
+def fitted(training_flights):
+    """A cascade fitted on ``training_flights`` (symmetry augmentation; few epochs, few windows
+    per cut: behaviour and coarse accuracy, not the paper's numbers)."""
+    from propwatch.models.cascade import Cascade
+
+    return Cascade(epochs=30, max_per_cut=200).fit(training_flights)
+
+
+@pytest.fixture(scope="session")
+def fitted_cross(training_flights):
+    """The same cascade with the cross block (FeatureConfig(cross=True))."""
+    from propwatch.models.cascade import Cascade
+    from propwatch.models.features import FeatureConfig
+
+    return Cascade(FeatureConfig(cross=True), epochs=30, max_per_cut=200).fit(training_flights)

@@ -112,3 +112,23 @@ def test_trained_cut_range_is_recorded(fitted) -> None:
     # the paper campaign's largest cut sums: symmetric 40-40 (80 mm), longitudinal 40-40 (80 mm)
     assert fitted.trained_max_sum_mm == {"sym_asym": 80.0, "longitudinal": 80.0}
     assert Cascade().trained_max_sum_mm == {}
+
+
+def test_cross_block_feeds_the_rotor_stage_only(fitted, fitted_cross, sim) -> None:
+    """With the cross block the type and size stages are the plain model's (same columns, same
+    seed); the rotor stage also gets the correlations and tells opposite rotors apart better on
+    small cuts, where the paper's features have only the sign of a small torque trim."""
+    flights = {r: [sim(f"asymmetric:0:5@{r}", 400 + s) for s in range(2)] for r in (1, 3)}
+    right = {"plain": [], "cross": []}
+    for rotor, fls in flights.items():
+        for fl in fls:
+            a, b = fitted.predict(fl), fitted_cross.predict(fl)
+            # the same to rounding (a column subset changes the products' memory layout)
+            np.testing.assert_allclose(b.type_probs, a.type_probs, rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(b.cut_sum_mm, a.cut_sum_mm, rtol=1e-9, atol=1e-9)
+            assert b.features.shape[1] == 432
+            damaged = a.family == 1
+            right["plain"].append(np.mean(a.rotor[damaged] == rotor))
+            right["cross"].append(np.mean(b.rotor[damaged] == rotor))
+    assert np.mean(right["cross"]) > 0.9, right
+    assert np.mean(right["cross"]) > np.mean(right["plain"]) + 0.05, right

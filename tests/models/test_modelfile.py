@@ -47,7 +47,7 @@ def test_file_holds_no_pickle(model_path) -> None:
         with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
             assert all(npz[k].dtype != object for k in npz.files)  # loads without pickle
     meta = read_model_meta(model_path)
-    assert meta["format_version"] == FORMAT_VERSION == 2 and meta["feature_config"]["extractor"] == "fast"
+    assert meta["format_version"] == FORMAT_VERSION == 3 and meta["feature_config"]["extractor"] == "fast"
 
 
 def test_other_version_is_refused(model_path, tmp_path) -> None:
@@ -56,6 +56,20 @@ def test_other_version_is_refused(model_path, tmp_path) -> None:
     bad = _rewrite(model_path, tmp_path / "v99.pwm", "model.json", json.dumps(meta).encode())
     with pytest.raises(ModelError, match="format version 99"):
         load_model(bad)
+
+
+def test_version_2_files_still_load(fitted, model_path, sim, tmp_path) -> None:
+    """Files of 0.2.0 (format 2) have no ``cross`` in their feature config: the paper's features."""
+    meta = read_model_meta(model_path)
+    meta["format_version"] = 2
+    del meta["feature_config"]["cross"]
+    old = load_model(_rewrite(model_path, tmp_path / "v2.pwm", "model.json", json.dumps(meta).encode()))
+    assert not old.feature_config.cross
+    flight = sim("symmetric:20:20@3", 77)
+    np.testing.assert_array_equal(old.predict(flight).rotor_probs, fitted.predict(flight).rotor_probs)
+    meta["format_version"] = 1
+    with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3"):
+        load_model(_rewrite(model_path, tmp_path / "v1.pwm", "model.json", json.dumps(meta).encode()))
 
 
 def test_truncated_and_foreign_files(model_path, tmp_path) -> None:
