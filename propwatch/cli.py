@@ -44,6 +44,17 @@ def main(
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
 
 
+def _is_usage_error(exc: Exception) -> bool:
+    """A bad command line (unknown option or command, missing argument, bad value): click's
+    exceptions, or those of the copy of click that typer 0.2x vendors (``typer._click``), which
+    do not derive from click's."""
+    import click
+
+    if isinstance(exc, click.exceptions.ClickException):
+        return True
+    return any(c.__name__ == "ClickException" and c.__module__.endswith("click.exceptions") for c in type(exc).__mro__)
+
+
 def run() -> None:
     """Entry point: user errors print one line and exit 2; internal errors exit 1."""
     try:
@@ -58,11 +69,11 @@ def run() -> None:
         err_console.print("aborted", markup=False)
         sys.exit(130)
     except Exception as exc:  # noqa: BLE001 - the one place that turns bugs into exit code 1
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
+        if _is_usage_error(exc):  # one line, like every other user error
+            ctx = getattr(exc, "ctx", None)
+            hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+            err_console.print(f"error: {exc.format_message()}{hint}", markup=False, highlight=False, soft_wrap=True)  # type: ignore[attr-defined]
+            sys.exit(exc.exit_code)  # type: ignore[attr-defined]
         if _state["debug"]:
             import traceback
 

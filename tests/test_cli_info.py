@@ -1,5 +1,6 @@
 import json
 
+import pytest
 from mcap.writer import Writer
 
 from cli_helpers import assert_one_error_line, propwatch
@@ -52,3 +53,21 @@ def test_info_bad_inputs_give_one_error_line_and_write_nothing(tmp_path):
         w.finish()
     assert_one_error_line(propwatch("info", foreign), "foreign.mcap")
     assert set(tmp_path.iterdir()) - before == {notes, good, truncated, foreign}
+
+
+@pytest.mark.parametrize(
+    ("args", "fragments"),
+    [
+        (("info", "--bogus"), ("No such option: --bogus", "propwatch info --help")),
+        (("nosuchcommand",), ("No such command", "propwatch --help")),
+        (("train",), ("Missing argument", "propwatch train --help")),
+        (("simulate", "-o", "out", "--duration", "abc"), ("--duration",)),
+    ],
+)
+def test_bad_command_lines_give_one_error_line(tmp_path, args, fragments):
+    """Usage errors (typer's vendored click raises its own exception classes) are user errors:
+    exit 2 and one line, not an 'internal error'."""
+    result = propwatch(*args, cwd=tmp_path)
+    assert_one_error_line(result, *fragments)
+    assert "internal error" not in result.stderr
+    assert not any(tmp_path.iterdir())
