@@ -133,20 +133,27 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
     mean). Same seed: the pilot's setpoints, turbulence and battery placement are the same, so
     the distance measures the augmentation, not one flight's noise against another's. The copies
     keep the airframe's trim, taken from a healthy flight of it, as the cascade's are."""
-    cfg = FeatureConfig()
+    cfg = FeatureConfig(cross=True)  # the paper's features are all but the cross block
+    paper = cfg.paper_columns
+    n_bands = cfg.n_bands * len(cfg.channels)
+    block = np.arange(n_bands, cfg.n_features - 12)
     acc: dict[str, list[float]] = {}
     for k in range(pairs):
         on2 = simulate("f450", "asymmetric:0:10@2", duration=duration, seed=100 + k)
         on1 = simulate("f450", "asymmetric:0:10@1", duration=duration, seed=100 + k)
         trim = healthy_trim([cfg.signal_matrix(simulate("f450", None, duration=duration, seed=200 + k))[0]])
-        target = cfg.flight_features(on2)[1]
+        full = cfg.flight_features(on2)[1]
+        target = full[:, paper]
         m1, _ = cfg.signal_matrix(on1)
         scale = target.std(axis=0) + 1e-9
         acc.setdefault("rotor2_torque_yaw_mean", []).append(float(target[:, -4].mean()))
         for method in ("symmetry", "rotation"):
             copies = {str(lab): m for m, lab in augment(m1, cfg.signals, on1.vehicle, on1.label, method, trim)}
-            f = cfg.matrix_features(copies["asymmetric:0:10@2"])
+            f_full = cfg.matrix_features(copies["asymmetric:0:10@2"])
+            f = f_full[:, paper]
             d = f.mean(axis=0) - target.mean(axis=0)
+            dc = f_full[:, block].mean(axis=0) - full[:, block].mean(axis=0)
+            acc.setdefault(f"{method}_cross", []).append(float(np.linalg.norm(dc)))
             acc.setdefault(method, []).append(float(np.linalg.norm(d / scale)))
             acc.setdefault(f"{method}_bands", []).append(float(np.linalg.norm(d[:210])))
             sig = np.r_[np.arange(210), [210, 214, 218]]  # bands and torque means, not manoeuvre moments
@@ -159,6 +166,7 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
     print(f"  distance, band energies:             symmetry {res['symmetry_bands']:.4f}, rotation {res['rotation_bands']:.4f}")
     print(f"  distance, bands + torque means, std: symmetry {res['symmetry_bands_means']:.2f}, "
           f"rotation {res['rotation_bands_means']:.2f}")
+    print(f"  distance, cross block (correlations): symmetry {res['symmetry_cross']:.2f}, rotation {res['rotation_cross']:.2f}")
     print(f"  mean yaw torque command: rotor-2 flights {res['rotor2_torque_yaw_mean']:+.4f}, symmetry copies "
           f"{res['symmetry_torque_yaw_mean']:+.4f}, rotation copies {res['rotation_torque_yaw_mean']:+.4f}")
 
