@@ -311,7 +311,7 @@ class FeatureConfig:
             corr = np.clip(cov / np.sqrt(ec[a] * ec[b] + _CROSS_EPS), -1.0, 1.0)
             cross = corr.transpose(1, 2, 0).reshape(n_w, -1)  # band-major, like the energies
         m = m_rel + np.broadcast_to(offset, (n_c, n_w)).reshape(-1, 1)
-        e = centred + (2.0 * m) * (z[:, :nb] - m_rel * step) + (m * m) * step  # the mean's terms, exact
+        e = centred + ((2.0 * m) * (z[:, :nb] - m_rel * step) + (m * m) * step)  # the mean's terms, exact
         np.maximum(e, 0.0, out=e)
         return _normalised(e.reshape(n_c, n_w, nb).transpose(1, 2, 0)), cross
 
