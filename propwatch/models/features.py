@@ -109,6 +109,10 @@ class FeatureConfig:
         if not bands or any(not 0 < lo < hi < self.fs / 2 for lo, hi in bands):
             raise InvalidValueError(f"bands must satisfy 0 < low < high < fs/2 = {self.fs / 2:g} Hz")
         object.__setattr__(self, "bands", bands)
+        if self.cross and not self.cross_pairs:
+            raise InvalidValueError(
+                f"the cross block correlates acc and gyro axes; signals {','.join(self.signals)} have none of its pairs"
+            )
         if self.window < 16 or self.stride < 1 or self.fs <= 0 or not 1 <= self.rank < self.window - 1:
             raise InvalidValueError(
                 f"bad window settings: window {self.window}, stride {self.stride}, fs {self.fs}, rank {self.rank}"

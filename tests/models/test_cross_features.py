@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from propwatch.errors import InvalidValueError
 from propwatch.models.augment import augment
 from propwatch.models.features import CHUNK_WINDOWS, CROSS_PAIRS, FeatureConfig, sliding_windows
 from propwatch.sim import simulate
@@ -47,9 +48,12 @@ def test_layout() -> None:
     assert cross.n_features == 21 * (10 + 10) + 12 == len(cross.names) == len(set(cross.names))
     assert cross.names[:210] == plain.names[:210] and cross.names[-12:] == plain.names[-12:]
     assert cross.names[210] == "acc_x*gyro_z@1-6Hz" and cross.names[220] == "acc_x*gyro_z@6-11Hz"
-    # pairs need both channels: acc alone keeps acc_z*acc_x and acc_z*acc_y, torque alone none
+    # pairs need both channels: acc alone keeps acc_z*acc_x and acc_z*acc_y, gyro alone its two
+    # with gyro_z, torque and thrust none (refused: the block would be empty)
     assert FeatureConfig(signals=("acc",), cross=True).n_features == 21 * (3 + 2)
-    assert FeatureConfig(signals=("torque",), cross=True).n_features == FeatureConfig(signals=("torque",)).n_features
+    assert FeatureConfig(signals=("gyro",), cross=True).n_features == 21 * (3 + 2)
+    with pytest.raises(InvalidValueError, match="none of its pairs"):
+        FeatureConfig(signals=("torque", "thrust"), cross=True)
     assert not plain.cross_pairs
 
 
