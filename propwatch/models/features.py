@@ -7,7 +7,7 @@ among the signals. With the default 21 bands and all 10 channels that is 222 fea
 
 ``cross=True`` (not in the paper) inserts, between the energies and the torque statistics,
 ``n_bands * P`` correlations, band-major: for each of the ``CROSS_PAIRS`` present, the
-correlation of the two channels' band-passed demeaned windows (432 features with all signals).
+correlation of the two channels' band-passed demeaned windows (390 features with all signals).
 They carry the relative sign of acc and gyro axes at the 1/rev frequency, which tells opposite
 rotors apart where the energies cannot (see ``CROSS_PAIRS``); the cascade feeds them to its
 rotor stage only.
@@ -57,9 +57,12 @@ DEFAULT_BANDS: tuple[tuple[float, float], ...] = tuple((1.0 + 5 * i, 6.0 + 5 * i
 TORQUE_STATS = ("mean", "m2", "m3", "m4")
 #: Channel pairs of the optional ``cross`` block: in each band, the correlation of the two
 #: channels' band-passed (demeaned) windows. A propeller's 1/rev force is the same on opposite
-#: rotors of one spin, but its yaw torque (r x F) changes sign with the rotor's position, and a
-#: mirror (neighbours of opposite spin) flips acc y, gyro x and gyro z: these pairs are those
-#: whose sign one of the two maps flips. Band energies are blind to that sign.
+#: rotors of one spin, but its yaw torque (r x F) changes sign with the rotor's position: seen
+#: from rotor 1, the opposite rotor's vibration has acc z and gyro z flipped. The mirror onto a
+#: neighbour of opposite spin flips acc y, gyro x and gyro z. These are the acc/gyro pairs whose
+#: sign one of the two maps flips (acc_x*gyro_y and acc_y*gyro_x flip under neither; with them
+#: the simulated rotor stage did no better: 95.63 against 95.72 % of windows). Band energies
+#: are blind to these signs.
 CROSS_PAIRS: tuple[tuple[str, str], ...] = (
     ("acc_x", "gyro_z"),
     ("acc_y", "gyro_z"),
@@ -67,8 +70,6 @@ CROSS_PAIRS: tuple[tuple[str, str], ...] = (
     ("gyro_y", "gyro_z"),
     ("acc_x", "gyro_x"),
     ("acc_y", "gyro_y"),
-    ("acc_x", "gyro_y"),
-    ("acc_y", "gyro_x"),
     ("acc_z", "acc_x"),
     ("acc_z", "acc_y"),
 )

@@ -126,7 +126,7 @@ def test_cross_block_feeds_the_rotor_stage_only(fitted, fitted_cross, sim) -> No
             # the same to rounding (a column subset changes the products' memory layout)
             np.testing.assert_allclose(b.type_probs, a.type_probs, rtol=1e-9, atol=1e-12)
             np.testing.assert_allclose(b.cut_sum_mm, a.cut_sum_mm, rtol=1e-9, atol=1e-9)
-            assert b.features.shape[1] == 432
+            assert b.features.shape[1] == 390
             damaged = a.family == 1
             right["plain"].append(np.mean(a.rotor[damaged] == rotor))
             right["cross"].append(np.mean(b.rotor[damaged] == rotor))

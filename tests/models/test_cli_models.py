@@ -74,8 +74,8 @@ def test_train_cross_stores_the_block(capsys, monkeypatch, data_dir, tmp_path) -
     assert code == 0, err
     assert "fast features with cross correlations" in out
     loaded = load_model(model)
-    assert loaded.feature_config.cross and loaded.feature_config.n_features == 432
-    assert loaded.rotor_models_["sym_asym"].n_features == 432 and loaded.type_model_.n_features == 222
+    assert loaded.feature_config.cross and loaded.feature_config.n_features == 390
+    assert loaded.rotor_models_["sym_asym"].n_features == 390 and loaded.type_model_.n_features == 222
 
 
 def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:

@@ -44,10 +44,10 @@ def test_tone_correlation_follows_phase(extractor, phase, lo, hi) -> None:
 
 def test_layout() -> None:
     plain, cross = FeatureConfig(), FeatureConfig(cross=True)
-    assert len(cross.cross_pairs) == len(CROSS_PAIRS) == 10
-    assert cross.n_features == 21 * (10 + 10) + 12 == len(cross.names) == len(set(cross.names))
+    assert len(cross.cross_pairs) == len(CROSS_PAIRS) == 8
+    assert cross.n_features == 21 * (10 + 8) + 12 == len(cross.names) == len(set(cross.names))
     assert cross.names[:210] == plain.names[:210] and cross.names[-12:] == plain.names[-12:]
-    assert cross.names[210] == "acc_x*gyro_z@1-6Hz" and cross.names[220] == "acc_x*gyro_z@6-11Hz"
+    assert cross.names[210] == "acc_x*gyro_z@1-6Hz" and cross.names[218] == "acc_x*gyro_z@6-11Hz"
     # pairs need both channels: acc alone keeps acc_z*acc_x and acc_z*acc_y, gyro alone its two
     # with gyro_z, torque and thrust none (refused: the block would be empty)
     assert FeatureConfig(signals=("acc",), cross=True).n_features == 21 * (3 + 2)
