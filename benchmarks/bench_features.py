@@ -64,8 +64,7 @@ def main() -> None:
           f"({cross_cfg.n_features} features; {c_rate / m_rate:.2f} of the plain rate)")
     cross_ref = FeatureConfig("reference", cross=True).extract(windows[:128])
     cross_fast = cross_cfg.extract(windows[:128])
-    block = slice(ref.shape[1] - 12, cross_cfg.n_features - 12)
-    diff = np.abs(cross_fast[:, block] - cross_ref[:, block])
+    diff = np.abs(cross_cfg.correlations(cross_fast) - cross_cfg.correlations(cross_ref))
     print(f"cross block fast vs reference on 128 windows: max |difference| {diff.max():.3g}, median {np.median(diff):.2g}")
     fast = fast_cfg.matrix_features(matrix)
     ok = ref.std(axis=0) > 0

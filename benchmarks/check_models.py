@@ -135,8 +135,6 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
     keep the airframe's trim, taken from a healthy flight of it, as the cascade's are."""
     cfg = FeatureConfig(cross=True)  # the paper's features are all but the cross block
     paper = cfg.paper_columns
-    n_bands = cfg.n_bands * len(cfg.channels)
-    block = np.arange(n_bands, cfg.n_features - 12)
     acc: dict[str, list[float]] = {}
     for k in range(pairs):
         on2 = simulate("f450", "asymmetric:0:10@2", duration=duration, seed=100 + k)
@@ -152,7 +150,7 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
             f_full = cfg.matrix_features(copies["asymmetric:0:10@2"])
             f = f_full[:, paper]
             d = f.mean(axis=0) - target.mean(axis=0)
-            dc = f_full[:, block].mean(axis=0) - full[:, block].mean(axis=0)
+            dc = cfg.correlations(f_full).mean(axis=0) - cfg.correlations(full).mean(axis=0)
             acc.setdefault(f"{method}_cross", []).append(float(np.linalg.norm(dc)))
             acc.setdefault(method, []).append(float(np.linalg.norm(d / scale)))
             acc.setdefault(f"{method}_bands", []).append(float(np.linalg.norm(d[:210])))

@@ -27,10 +27,7 @@ BANDS = (16, 17)  # [81, 86) and [86, 91) Hz
 
 def one_rev(cfg: FeatureConfig, features: np.ndarray) -> np.ndarray:
     """(W, P) correlations averaged over the 1/rev bands."""
-    n = cfg.n_bands * len(cfg.channels)
-    p = len(cfg.cross_pairs)
-    block = features[:, n : n + cfg.n_bands * p].reshape(-1, cfg.n_bands, p)
-    return block[:, list(BANDS)].mean(axis=1)
+    return cfg.correlations(features)[:, list(BANDS)].mean(axis=1)
 
 
 def main() -> None:

@@ -4,7 +4,8 @@ Stage 1, a linear SVM with probabilities, classifies each window as ``none``, ``
 ``longitudinal`` (FAMILIES). For each damage family the data supports, an MLP estimates the
 cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for ``longitudinal``)
 and a linear SVM locates the rotor; with the feature config's cross block
-(``FeatureConfig(cross=True)``) the rotor stage alone also gets the in-band correlations. Classes are balanced by K-means centroids, as in the paper.
+(``FeatureConfig(cross=True)``) the rotor stage alone also gets the in-band correlations.
+Classes are balanced by K-means centroids, as in the paper.
 A family without training data is recorded as missing and always gets probability 0.
 The classifiers' classes are balanced as the paper does: every class larger than the smallest
 becomes that many K-means centroids (the smallest keeps its windows; ``max_per_class`` bounds

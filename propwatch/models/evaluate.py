@@ -255,4 +255,3 @@ def write_report(rep: dict[str, Any], path: str | Path) -> Path:
     with atomic_write(path, "w", encoding="utf-8") as fh:
         json.dump(rep, fh, indent=1)
     return path
-

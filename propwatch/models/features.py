@@ -40,7 +40,7 @@ import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -133,7 +133,8 @@ class FeatureConfig:
     def has_torque(self) -> bool:
         return "torque" in self.signals
 
-    @property
+    # Cached: the cascade asks for these on every prediction, a replay once a window.
+    @cached_property
     def cross_pairs(self) -> tuple[tuple[int, int], ...]:
         """Column pairs (into ``channels``) of the cross block; empty unless ``cross``."""
         if not self.cross:
@@ -141,15 +142,22 @@ class FeatureConfig:
         ch = self.channels
         return tuple((ch.index(a), ch.index(b)) for a, b in CROSS_PAIRS if a in ch and b in ch)
 
-    @property
+    @cached_property
+    def _cross_columns(self) -> tuple[list[int], list[int]]:
+        """The first and the second channel of every cross pair, as index lists."""
+        return [a for a, _ in self.cross_pairs], [b for _, b in self.cross_pairs]
+
+    @cached_property
     def paper_columns(self) -> np.ndarray | None:
-        """Indices of the paper's features (band energies, torque statistics) among all; None
-        when there is no cross block (then all of them are)."""
+        """Indices (read-only) of the paper's features (band energies, torque statistics) among
+        all; None when there is no cross block (then all of them are)."""
         if not self.cross_pairs:
             return None
         n_bands = self.n_bands * len(self.channels)
         n_cross = self.n_bands * len(self.cross_pairs)
-        return np.r_[np.arange(n_bands), np.arange(n_bands + n_cross, self.n_features)]
+        cols = np.r_[np.arange(n_bands), np.arange(n_bands + n_cross, self.n_features)]
+        cols.setflags(write=False)
+        return cols
 
     @property
     def n_features(self) -> int:
@@ -170,6 +178,16 @@ class FeatureConfig:
         f = np.asarray(features)
         n = self.n_bands * len(self.channels)
         return f[:, :n].reshape(f.shape[0], self.n_bands, len(self.channels))
+
+    def correlations(self, features: np.ndarray) -> np.ndarray | None:
+        """The cross block of (W, F) features as (W, n_bands, P), pairs in ``cross_pairs``
+        order; None without it."""
+        if not self.cross_pairs:
+            return None
+        f = np.asarray(features)
+        n = self.n_bands * len(self.channels)
+        p = len(self.cross_pairs)
+        return f[:, n : n + self.n_bands * p].reshape(f.shape[0], self.n_bands, p)
 
     def torque_stats(self, features: np.ndarray) -> np.ndarray | None:
         """(W, 3, 4) [mean, m2, m3, m4] of torque roll, pitch, yaw; None without torque."""
@@ -272,7 +290,7 @@ class FeatureConfig:
         bank = [_sos(lo, hi, self.fs) for lo, hi in self.bands]
         steps = [scipy.signal.sosfilt(sos, np.ones(self.window))[:, None] for sos in bank]
         pairs = self.cross_pairs
-        a, b = [p[0] for p in pairs], [p[1] for p in pairs]
+        a, b = self._cross_columns
         out = np.empty((windows.shape[0], self.n_bands, windows.shape[2]))
         cross = np.empty((windows.shape[0], self.n_bands, len(pairs)))
         for k, win in enumerate(windows):
@@ -298,7 +316,7 @@ class FeatureConfig:
         x = rows.reshape(-1, self.window)  # a copy when rows is a strided view
         z = x @ proj  # (C * w, B + B * rank + 1): c_b . x, sqrt(lambda - floor) u . x, mean
         pairs = self.cross_pairs
-        a, b = [p[0] for p in pairs], [p[1] for p in pairs]
+        a, b = self._cross_columns
         if pairs:  # before the projections are squared in place
             zc, xc = z[:, nb:-1].reshape(n_c, n_w, -1), x.reshape(n_c, n_w, -1)
             prod = (zc[a] * zc[b]).reshape(len(pairs) * n_w, -1) @ blocks  # (P * w, B)

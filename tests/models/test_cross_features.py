@@ -67,6 +67,12 @@ def test_cross_leaves_the_paper_features_alone() -> None:
         np.testing.assert_array_equal(b[:, :210], a[:, :210])
         np.testing.assert_array_equal(b[:, -12:], a[:, -12:])
         assert np.all(np.abs(b[:, 210:-12]) <= 1.0)
+    cfg = FeatureConfig(cross=True)
+    f = cfg.matrix_features(matrix)
+    corr = cfg.correlations(f)
+    assert corr.shape == (f.shape[0], 21, 8) and FeatureConfig().correlations(f) is None
+    np.testing.assert_array_equal(corr[:, 16, 2], _corr(cfg, f, "gyro_x", "gyro_z", 16))
+    np.testing.assert_array_equal(corr[:, 3, 7], _corr(cfg, f, "acc_z", "acc_y", 3))
 
 
 def test_fast_cross_matches_reference_on_real_windows() -> None:
