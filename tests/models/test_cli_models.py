@@ -92,6 +92,10 @@ def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
     code, _, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", tmp_path / "m.pwm", "--signals", "acc,baro")
     assert code == 2
     one_error(err, "baro")
+    code, _, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", tmp_path / "m.pwm", "--signals", "torque,thrust", "--cross")
+    assert code == 2
+    one_error(err, "cross block", "none of its pairs")
+    assert not (tmp_path / "m.pwm").exists()
     no_torque = tmp_path / "nt"
     no_torque.mkdir()
     f = dataclasses.replace(synth("none", seed=5, duration=4.0), torque=None)
