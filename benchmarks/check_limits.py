@@ -1,0 +1,102 @@
+"""Where the missed accuracy targets come from: the cascade against variants that are not the paper's.
+
+Same setup as ``check_models.py`` (train on the seed-0 paper campaign flown on every rotor, test
+on seed 1, 120 s flights, fast extractor, paper features). Each line changes one thing:
+
+1. Damage type on flights with no damage or cuts of 10 mm or more (target 95 %):
+   - the cascade's stage (linear SVM on K-means-balanced windows);
+   - a nonlinear classifier (scikit-learn's HistGradientBoosting) on the same balanced windows:
+     how much a better classifier could get out of the same features;
+   - the linear stage trained with 4 and 12 extra healthy flights of other seeds: the campaign
+     has one healthy flight, so its healthy class is narrow (the default model adds 12).
+2. Cut sum (target MAE 3 mm over windows typed right): the per-window error against the error of
+   each flight's mean estimate (how much is window noise), and the estimates of three cascades
+   (seeds 0, 1, 2) averaged, each on the windows the seed-0 cascade typed right.
+Takes about 6 minutes on 2 cores.
+Usage: .venv/bin/python benchmarks/check_limits.py [--duration 120]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from propwatch.labels import FAMILIES, DamageLabel
+from propwatch.models.balance import kmeans_balance
+from propwatch.models.cascade import Cascade
+from propwatch.models.dataset import Dataset, build_dataset
+from propwatch.models.features import FeatureConfig
+from propwatch.sim import FlightSpec, campaign, simulate_batch
+
+
+def big_cut(ds: Dataset) -> np.ndarray:
+    """(W,) True for windows of healthy flights and of flights with a cut of 10 mm or more."""
+    return np.array([not lab.damaged or max(lab.cut_mm) >= 10 for lab in ds.labels])[ds.flight]
+
+
+def type_line(name: str, predicted: np.ndarray, test: Dataset) -> None:
+    big = big_cut(test)
+    ok = predicted == test.family
+    conf = np.zeros((3, 3), dtype=np.int64)
+    np.add.at(conf, (test.family[big], predicted[big]), 1)
+    print(f"  {name:44s} all {100 * ok.mean():5.2f} %, cuts >= 10 mm {100 * ok[big].mean():5.2f} %; "
+          f"confusion (rows none/sym_asym/longitudinal) {conf.tolist()}")
+
+
+def predicted_family(c: Cascade, test: Dataset) -> np.ndarray:
+    return np.argmax(c.predict_features(test.features, test.t_end).type_probs, axis=1)
+
+
+def type_stage(train_flights: list, train: Dataset, test: Dataset, extra: list, cfg: FeatureConfig) -> Cascade:
+    from sklearn.ensemble import HistGradientBoostingClassifier
+
+    print("damage type:")
+    vehicle = train_flights[0].vehicle
+    cascade = Cascade(cfg).fit_dataset(train, vehicle)
+    type_line("cascade (linear SVM, K-means balanced)", predicted_family(cascade, test), test)
+    x, y = kmeans_balance(train.features, train.family, cascade.max_per_class, cascade.seed)
+    hgb = HistGradientBoostingClassifier(max_iter=300, random_state=0).fit(x, y)
+    type_line("HistGradientBoosting, same balanced windows", hgb.predict(test.features), test)
+    for k in (4, 12):
+        ds = build_dataset(train_flights + extra[:k], cfg, "symmetry")
+        c = Cascade(cfg, epochs=1).fit_dataset(ds, vehicle)  # the type stage is all that is used
+        type_line(f"cascade + {k} extra healthy flights", predicted_family(c, test), test)
+    return cascade
+
+
+def size_stage(first: Cascade, train: Dataset, test: Dataset, vehicle) -> None:
+    print("cut sum (windows of damaged flights typed right by the seed-0 cascade):")
+    cascades = [first] + [Cascade(first.feature_config, seed=s).fit_dataset(train, vehicle) for s in (1, 2)]
+    right = (predicted_family(first, test) == test.family) & np.isfinite(test.cut_sum) & (test.family > 0)
+    ests = []
+    for c in cascades:
+        e = np.full(len(test), np.nan)
+        for name in c.estimators_:
+            sel = right & (test.family == FAMILIES.index(name))
+            e[sel] = c.estimate(name, test.features[sel])[:, 0]
+        ests.append(e[right])
+    truth, flight = test.cut_sum[right], test.flight[right]
+    for label, e in [(f"seed {i}", e) for i, e in enumerate(ests)] + [("mean of the 3", np.mean(ests, axis=0))]:
+        bias = [abs(e[flight == f].mean() - truth[flight == f][0]) for f in np.unique(flight)]
+        print(f"  {label:14s} MAE per window {np.abs(e - truth).mean():.2f} mm; |error of a flight's mean| "
+              f"mean {np.mean(bias):.2f}, median {np.median(bias):.2f} mm")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=120.0)
+    args = ap.parse_args()
+    cfg = FeatureConfig()
+    train_flights = campaign("paper", rotors="all", duration=args.duration, seed=0)
+    test_flights = campaign("paper", rotors="all", duration=args.duration, seed=1)
+    specs = [FlightSpec(DamageLabel.none(), 900_000 + i, {"campaign": "extra-healthy"}) for i in range(12)]
+    extra = simulate_batch("f450", specs, args.duration)
+    train = build_dataset(train_flights, cfg, "symmetry")
+    test = build_dataset(test_flights, cfg, "none")
+    cascade = type_stage(train_flights, train, test, extra, cfg)
+    size_stage(cascade, train, test, train_flights[0].vehicle)
+
+
+if __name__ == "__main__":
+    main()
