@@ -13,7 +13,7 @@
    flight, evaluate on the last 40 %.
 Each simulated check is also run with the cross block (``FeatureConfig(cross=True)``, in-band
 acc/gyro correlations for the rotor stage), and that model names a rotor for the real F450 ULog.
-Usage: .venv/bin/python benchmarks/check_models.py [--duration 120] [--skip-reference] [--json out.json]
+Usage: .venv/bin/python benchmarks/check_models.py [--duration 120] [--test-seed 1] [--skip-reference] [--json out.json]
 """
 
 from __future__ import annotations
@@ -69,11 +69,12 @@ def headline(res: dict) -> str:
             f"MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm")
 
 
-def simulated(duration: float, out: dict, skip_reference: bool) -> list:
+def simulated(duration: float, out: dict, skip_reference: bool, test_seed: int = 1) -> list:
     t = time.perf_counter()
     train = campaign("paper", rotors="all", duration=duration, seed=0)
-    test = campaign("paper", rotors="all", duration=duration, seed=1)
-    print(f"simulated 2 x {len(train)} flights in {time.perf_counter() - t:.0f} s")
+    test = campaign("paper", rotors="all", duration=duration, seed=test_seed)
+    new_airframe = campaign("paper", rotors="all", duration=duration, seed=test_seed, airframe=1)
+    print(f"simulated 3 x {len(train)} flights (test seed {test_seed}) in {time.perf_counter() - t:.0f} s")
     for ext in ("fast",) if skip_reference else ("fast", "reference"):
         t = time.perf_counter()
         c = Cascade(FeatureConfig(ext)).fit(train)
@@ -89,7 +90,7 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
                 f" diff {e['mean_diff']:.1f}±{e['std_diff']:.1f}" if e["mean_diff"] is not None else "")
             print(f"   {r['label']:22s} " + " ".join(f"{k} {100 * v:5.1f}%" for k, v in r["fractions"].items()) + est)
         if ext == "fast":
-            other = summary(evaluate(c, campaign("paper", rotors="all", duration=duration, seed=1, airframe=1)))
+            other = summary(evaluate(c, new_airframe))
             out["simulated_fast_other_airframe"] = other
             print(f"[{ext}] test campaign on another airframe (1): {headline(other)}")
             print(f"[{ext}] rotor confusion, same airframe: {res['rotor_confusion']}; other: {other['rotor_confusion']}")
@@ -105,7 +106,7 @@ def simulated(duration: float, out: dict, skip_reference: bool) -> list:
     res = {"fit_s": fit_s, **summary(evaluate(c, test))}
     out["simulated_fast_cross"] = res
     print(f"[fast, cross block] fit {fit_s:.0f} s; {headline(res)}")
-    other = summary(evaluate(c, campaign("paper", rotors="all", duration=duration, seed=1, airframe=1)))
+    other = summary(evaluate(c, new_airframe))
     out["simulated_fast_cross_other_airframe"] = other
     print(f"[fast, cross block] test campaign on another airframe (1): {headline(other)}")
     print(f"[fast, cross block] rotor confusion, same airframe: {res['rotor_confusion']}")
@@ -190,6 +191,7 @@ def real_csv(out: dict) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=120.0)
+    ap.add_argument("--test-seed", type=int, default=1, help="seed of the test campaigns (training uses seed 0)")
     ap.add_argument("--skip-reference", action="store_true")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--only", choices=("sim", "symmetry", "csv"))
@@ -200,7 +202,7 @@ def main() -> None:
     if args.only in (None, "symmetry"):
         symmetry_vs_rotation(min(args.duration, 60.0), out)
     if args.only in (None, "sim"):
-        simulated(args.duration, out, args.skip_reference)
+        simulated(args.duration, out, args.skip_reference, args.test_seed)
     if args.json:
         args.json.write_text(json.dumps(out, indent=1, default=str))
 
