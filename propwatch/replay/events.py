@@ -154,6 +154,11 @@ class Summary:
         return top is not None and _num(self.cut_sum_mm) is not None and self.cut_sum_mm > top
 
     @property
+    def beyond_training(self) -> str:
+        """``above the 80 mm it was trained on`` when the estimate is extrapolated, else ``""``."""
+        return f"above the {self.cut_sum_trained_max_mm:.0f} mm it was trained on" if self.extrapolated else ""
+
+    @property
     def damage_type(self) -> str | None:
         """``symmetric`` or ``asymmetric`` for the sym_asym family (asymmetric when the tips'
         estimated difference exceeds ``ASYMMETRIC_RATIO`` of their sum), else the family name."""
@@ -171,7 +176,7 @@ class Summary:
             return f"{word} ({pct:.0f}% of {self.n_windows} windows looked damaged)"
         parts = [f"rotor {self.rotor}: {self.damage_type} damage"]
         if _num(self.cut_sum_mm) is not None:
-            beyond = f"; above the {self.cut_sum_trained_max_mm:.0f} mm it was trained on" if self.extrapolated else ""
+            beyond = f"; {self.beyond_training}" if self.extrapolated else ""
             parts.append(f"cut sum {self.cut_sum_mm:.1f} mm (std {self.cut_sum_std or 0.0:.1f}{beyond})")
         if _num(self.cut_diff_mm) is not None:
             parts.append(f"difference {self.cut_diff_mm:.1f} mm (std {self.cut_diff_std or 0.0:.1f})")

@@ -190,7 +190,7 @@ class ConsoleSink:
             ("rotor", "-" if summary.rotor is None else str(summary.rotor)),
             ("family", summary.family or "-"),
             ("cut sum", f"{_fmt(summary.cut_sum_mm)} mm (std {_fmt(summary.cut_sum_std)})"
-             + (f", above the {summary.cut_sum_trained_max_mm:.0f} mm trained on" if summary.extrapolated else "")),
+             + (f", {summary.beyond_training}" if summary.extrapolated else "")),
             ("cut difference", f"{_fmt(summary.cut_diff_mm)} mm (std {_fmt(summary.cut_diff_std)})"),
             ("first detected", "-" if summary.first_detected_s is None else f"{summary.first_detected_s:.2f} s"),
             ("detection delay", self._delay(summary)),

@@ -83,6 +83,19 @@ def test_console_prints_events_and_a_verdict_table(tiny_model):
     assert "rotor 2: asymmetric damage, cut sum 14.2 mm (std 0.4), difference 13.0 mm" in text
 
 
+@pytest.mark.parametrize("cut,flagged", [(60.0, False), (120.0, True)])
+def test_console_table_says_when_the_cut_is_beyond_the_training_range(tiny_model, cut, flagged):
+    from propwatch.replay.events import Summary
+
+    buf = io.StringIO()
+    sink = ConsoleSink(Console(file=buf, width=160, force_terminal=False), live=False)
+    sink.open(irregular_flight(2.0), tiny_model)
+    sink.close(Summary("damaged", 2, "sym_asym", cut, 1.0, 10.0, 0.5, 1.2, 12, 0.8, cut_sum_trained_max_mm=80.0))
+    text = buf.getvalue()
+    assert f"{cut:.1f} mm (std 1.0)" in text
+    assert ("above the 80 mm it was trained on" in text) is flagged
+
+
 def read_mcap(path):
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
