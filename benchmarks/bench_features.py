@@ -7,7 +7,8 @@ and median over the 222 features). ``fast`` is timed on the flight's signal matr
 path: ``matrix_features``, the flight's windows repeated ``--tile`` times so the timing is not
 a few milliseconds) and on loose windows (``extract``), each pinned to one core and on all
 cores; then the fast extractor with the cross block (``FeatureConfig(cross=True)``), and its
-correlations against the reference's. Usage: .venv/bin/python benchmarks/bench_features.py [--repeat N] [--tile N]
+correlations against the reference's. Every rate is the best of ``--repeat`` timed runs after
+one untimed run. Usage: .venv/bin/python benchmarks/bench_features.py [--repeat N] [--tile N]
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def main() -> None:
     windows = sliding_windows(matrix, ref_cfg.window, ref_cfg.stride)
     print(f"{ULOG.name}: {windows.shape[0]} windows of {windows.shape[1]} samples x {windows.shape[2]} channels; "
           f"load average {os.getloadavg()[0]:.1f}")
-    ref_rate, ref = rate(lambda: ref_cfg.extract(windows), 1)
+    ref_rate, ref = rate(lambda: ref_cfg.extract(windows), args.repeat)  # best of as many runs as fast gets
     tiled = np.concatenate([matrix[: (windows.shape[0] - 1) * ref_cfg.stride + ref_cfg.window]] * args.tile)
     print(f"reference (baseline):        {ref_rate:10.0f} windows/s")
     cores = os.sched_getaffinity(0)
