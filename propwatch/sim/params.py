@@ -41,10 +41,16 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   Modelled as one damped mode (natural frequency, damping ratio) with a gain per output axis,
   calibrated so that ``asymmetric:0:15@1`` reproduces the real ULog's 1/rev peak (acc-x Welch
   peak, fs 222 Hz, 256 samples: real 45 (m/s^2)^2/Hz at 86.7 Hz, simulated 120 s flight 34 at
-  85.0 Hz; mean PSD over 80-95 Hz: gyro x/y real 0.05-0.08, simulated 0.03-0.05 (rad/s)^2/Hz,
-  gyro z two orders lower in both; torque roll/pitch real 0.001-0.0014, simulated 0.001-0.002).
+  85.0 Hz; mean PSD over 80-95 Hz of the 222 Hz signal matrix, the real log less its first and
+  last 5 s, a simulated 30 s flight: gyro x/y real 0.023/0.035, simulated 0.029 (rad/s)^2/Hz,
+  gyro z two orders lower in both; torque roll/pitch real 0.0011/0.0016, simulated 0.0013).
   ``frame_acc_z_coupling``: part of an in-plane hub force that reaches the IMU
   vertically through arm torsion (the real log's acc-z peak is as high as acc-x).
+  ``frame_gyro_z_phase_deg``: the yaw rate's 1/rev response leads the rigid body's by 90
+  degrees. The phases between the axes come from the real log's 1/rev correlations (see
+  :mod:`propwatch.sim.sensors`). With the arm-torsion term no longer acting as a moment,
+  gyro x/y come from the rigid-body moment of the in-plane force alone, hence the gain of 18
+  (the PSDs above).
 - broadband airframe vibration (prop wash, motor ripple): white noise low-passed at 60 Hz plus
   the frame's response to it (a band around a 70 Hz mode), sized to the real log's spectrum
   away from the rotor peaks (acc x/y about 0.02 at 10-30 Hz rising to 0.05-0.06 at 30-60 Hz,
@@ -106,6 +112,7 @@ class SimParams:
     frame_acc_z_coupling: float
     frame_gyro_gain_xy: float
     frame_gyro_gain_z: float
+    frame_gyro_z_phase_deg: float  # phase lead of the yaw rate's 1/rev response over the rigid body's
     broadband_acc_m_s2: float  # std at hover of the broadband airframe vibration, x and y
     broadband_acc_z_m_s2: float
     broadband_cutoff_hz: float
@@ -210,8 +217,9 @@ F450 = SimParams(
     frame_acc_gain_xy=3.6,
     frame_acc_gain_z=3.6,
     frame_acc_z_coupling=1.0,
-    frame_gyro_gain_xy=4.0,
+    frame_gyro_gain_xy=18.0,
     frame_gyro_gain_z=0.5,
+    frame_gyro_z_phase_deg=90.0,
     broadband_acc_m_s2=1.5,
     broadband_acc_z_m_s2=5.0,
     broadband_cutoff_hz=60.0,

@@ -9,18 +9,30 @@ several times more than a rigid body would. The frame is one damped mode
 :mod:`propwatch.sim.params` for the calibration against the real log):
 
     acc  = G_acc  * H(f) * (F + kappa (F . t) z) / m
-    gyro = G_gyro * H(f) * I^-1 (p x (F + kappa (F . t) z) + M) / (j w)
+    gyro = G_gyro * H(f) * I^-1 (p x F + M) / (j w),   G_gyro,z = |G_gyro,z| e^{j phi_z}
 
 with ``F``, ``M`` the hub force and moment phasors, ``p`` the hub position, ``t`` the in-plane
 unit vector across the arm and ``kappa`` the arm-torsion coupling into the vertical. ``t`` turns
-with the rotor's spin (``t = -spin * z x arm``): a frame of mirror-symmetric arms has no other
+with the rotor's spin (``t = spin * z x arm``): a frame of mirror-symmetric arms has no other
 handedness, so the vehicle stays mirror-symmetric (a rotor and its mirror image across the
 x-z plane, which spins the other way, shake the IMU as mirror images); with ``t = z x arm``
 for every arm, a cw and a ccw rotor put the 1/rev roll/pitch energy on different axes
 (rotor-1 damage roll-heavy, rotor-2 damage pitch-heavy), which only a rotation reproduces.
-The sign keeps rotor 1, the calibration flight's, as calibrated. Phasors
-rotate with the rotor angle ``psi`` (``e^{j psi}``, with ``(1, -j spin, 0)`` the in-plane
-direction), so a rotor's vibration frequency is its speed, and a speed change moves its peak.
+Phasors rotate with the rotor angle ``psi`` (``e^{j psi}``, with ``(1, -j spin, 0)`` the
+in-plane direction), so a rotor's vibration frequency is its speed, and a speed change moves
+its peak.
+
+The phases between the axes are calibrated on two real F450 flights with rotor 1 damaged (the
+ULog of propeller 13 and the CSV of propeller 12 rotated back; ``benchmarks/check_phase.py``).
+Their in-band 1/rev correlations agree in sign on all eight pairs of the cross block, and are
+those of a rigid body shaken by the in-plane force at the hub except for two things, which the
+model takes from them: the yaw rate leads the rigid body's by ``phi_z`` = 90 degrees (a frame
+torsion mode near the rotor frequency: at resonance the rate is in phase with the torque), and
+the vertical shake is a local flex at the mount with ``t``'s sign as above (acc z against acc x
++0.86 in the real log), which moves the IMU but puts no moment on the body. The first model had
+``kappa``'s vertical force act at the hub (it then dominated gyro x/y) and ``t`` of the other
+sign, and got five of the eight signs wrong: a model trained on it named rotor 3 for both real
+flights.
 
 **Broadband vibration**: a flat low-passed floor plus a band around a frame mode, scaled with
 the mean rotor thrust.
@@ -106,20 +118,20 @@ def vibration_model(vehicle: Vehicle, p: SimParams, rotors: RotorSet) -> Vibrati
     xy = vehicle.rotor_xy
     pos = np.column_stack([xy, np.full(n, -p.hub_height_m)])  # hub above the centre of mass
     arm = xy / np.linalg.norm(xy, axis=1, keepdims=True)
-    across = -spin[:, None] * np.column_stack([-arm[:, 1], arm[:, 0], np.zeros(n)])
+    across = spin[:, None] * np.column_stack([-arm[:, 1], arm[:, 0], np.zeros(n)])
     inplane = np.stack([np.ones(n), -1j * spin, np.zeros(n)], axis=1)  # (n, 3)
     hub_moment_dir = np.stack([1j * spin, np.ones(n), np.zeros(n)], axis=1)
     z = np.array([0.0, 0.0, 1.0])
     inv_i = 1.0 / np.array([p.ixx, p.iyy, p.izz])
     g_acc = np.array([p.frame_acc_gain_xy, p.frame_acc_gain_xy, p.frame_acc_gain_z])
-    g_gyro = np.array([p.frame_gyro_gain_xy, p.frame_gyro_gain_xy, p.frame_gyro_gain_z])
+    g_gyro = np.array([p.frame_gyro_gain_xy, p.frame_gyro_gain_xy, p.frame_gyro_gain_z * np.exp(1j * np.radians(p.frame_gyro_z_phase_deg))])
     r_c = AERO_RADIUS_FRACTION * p.prop_radius_m
 
     def outputs(force: np.ndarray, moment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # force, moment: (B, n, 3) complex phasors per unit w^2
-        coupled = force + p.frame_acc_z_coupling * np.einsum("bnk,nk->bn", force, across)[..., None] * z
-        acc = g_acc * coupled / p.mass_kg
-        gyro = g_gyro * inv_i * (np.cross(pos[None], coupled) + moment) / 1j
+        mount = p.frame_acc_z_coupling * np.einsum("bnk,nk->bn", force, across)[..., None] * z  # no moment
+        acc = g_acc * (force + mount) / p.mass_kg
+        gyro = g_gyro * inv_i * (np.cross(pos[None], force) + moment) / 1j
         return acc, gyro
 
     zeros = np.zeros((*rotors.kt.shape, 3), complex)

@@ -34,3 +34,23 @@ def test_simulated_asymmetric_cut_matches_the_real_log_spectrum():
     assert 75.0 <= f_real <= 95.0
     assert 75.0 <= f_sim <= 95.0
     assert p_real / 5 <= p_sim <= p_real * 5, (p_sim, p_real)
+
+
+def test_simulated_rotor_1_damage_shakes_the_imu_with_the_real_frames_phases():
+    """The sign of each in-band 1/rev correlation of the cross block (81-91 Hz) is the real
+    log's: the simulator's frame phases are what a simulator-trained cross model relies on."""
+    from propwatch.converters import read_log
+    from propwatch.models.features import FeatureConfig
+
+    cfg = FeatureConfig(cross=True)
+
+    def one_rev(flight):
+        return cfg.correlations(cfg.flight_features(flight)[1])[:, 16:18].mean(axis=(0, 1))
+
+    real = read_log(data_file("ulog/f450_prop13_asym_0_15mm.ulg"))
+    real = one_rev(real.slice(real.acc.t[0] + 5.0, real.acc.t[-1] - 5.0))
+    on1 = one_rev(simulate("f450", "asymmetric:0:15@1", duration=30.0, seed=0))
+    on3 = one_rev(simulate("f450", "asymmetric:0:15@3", duration=30.0, seed=0))
+    assert np.all(np.abs(real) > 0.5) and np.all(np.abs(on1) > 0.4), (real, on1)
+    assert np.array_equal(np.sign(on1), np.sign(real)), (on1, real)
+    assert np.sum(np.sign(on3) == np.sign(real)) <= 3, on3  # the opposite rotor looks different
