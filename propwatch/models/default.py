@@ -26,15 +26,15 @@ log = logging.getLogger(__name__)
 
 CACHE_ENV = "PROPWATCH_CACHE"
 #: The default model's training recipe: the paper's 18 propellers on rotor 1, 60 s flights,
-#: symmetry augmentation to the other rotors, the fast extractor on all signals with the cross
-#: block, plus ``extra_healthy`` healthy flights of other seeds. The paper's campaign has one healthy
+#: symmetry augmentation to the other rotors, the fast extractor on all signals, plus
+#: ``extra_healthy`` healthy flights of other seeds. The paper's campaign has one healthy
 #: flight; measured on 12 simulated healthy 2-minute flights of unseen seeds with the replay's
 #: 10-window decision, 4 extra healthy flights left 1 of them declared damaged at some point,
 #: 12 extra none (24 extra: 1), the damaged acceptance flights all found either way.
-#: ``cross``: the rotor stage also gets the in-band acc/gyro correlations. With the simulator's
-#: frame phases calibrated on the real F450 (simulator version 5), this recipe puts 426 of the
-#: real prop-13 log's 442 damaged-looking windows on rotor 1, its damaged rotor (mean rotor-1
-#: probability 0.68); without the block 233 of 442 (0.33).
+#: No cross block: on simulator version 5 it raised the real prop-13 log's mean rotor-1
+#: probability from 0.33 to 0.68 (the verdict is rotor 1, asymmetric, 15.5 mm either way), but
+#: ``benchmarks/bench_replay.py --only acceptance`` fell from 7/8 to 6/8 (longitudinal 20-20 on
+#: rotor 4 named rotor 3: this recipe's rotor stage learns the other rotors from copies).
 RECIPE = {
     "campaign": "paper",
     "rotors": "1",
@@ -43,7 +43,6 @@ RECIPE = {
     "seed": 0,
     "augment": "symmetry",
     "extra_healthy": 12,
-    "cross": True,
 }
 
 #: progress(stage, fraction): stage "simulate" or "train", fraction 0..1.
@@ -85,7 +84,7 @@ def train_default(progress: StageProgress | None = None) -> Cascade:
         FlightSpec(DamageLabel.none(), 900_000 + i, {"campaign": "extra-healthy"}) for i in range(RECIPE["extra_healthy"])
     ]
     flights += simulate_batch(RECIPE["vehicle"], healthy, RECIPE["duration"])
-    cascade = Cascade(FeatureConfig(cross=RECIPE["cross"]), augment=RECIPE["augment"], seed=RECIPE["seed"])
+    cascade = Cascade(FeatureConfig(), augment=RECIPE["augment"], seed=RECIPE["seed"])
     return cascade.fit(flights, progress=(lambda d, n, _: progress("train", d / n)) if progress else None)
 
 
