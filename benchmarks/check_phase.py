@@ -5,8 +5,9 @@ the same damage on each rotor (same seed and airframe), prints the mean and spre
 windows of each ``CROSS_PAIRS`` correlation in the bands around the 1/rev peak (81-91 Hz),
 then, for each simulated rotor, how many of the pairs have the real log's sign. Opposite rotors
 should flip the pairs with gyro z or acc z (the physics the block relies on); the real log
-agreeing best with rotor 1 would say the simulator's frame carries the 1/rev vibration to the
-IMU with the real frame's phases, which a simulator-trained cross model needs.
+agreeing with rotor 1 alone says the simulator's frame carries the 1/rev vibration to the IMU
+with the real frame's phases, which a simulator-trained cross model needs (simulator version 5:
+rotor 1 8 of 8, the others 2-3).
 
 A second real flight of the same F450 checks that the real pattern belongs to the frame, not to
 one propeller: the CSV of propeller 12 (asymmetric 0/10 mm) is the authors' copy of a rotor-1
