@@ -28,6 +28,7 @@ from propwatch.converters import read_log
 from propwatch.models.augment import transform_signals
 from propwatch.models.features import FeatureConfig
 from propwatch.sim import simulate
+from propwatch.vehicle import rot_z
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 ULOG = DATA / "ulog" / "f450_prop13_asym_0_15mm.ulg"
@@ -75,8 +76,7 @@ def unrotated_csv(names: list[str]) -> dict[str, np.ndarray]:
     matrix, _ = cfg.signal_matrix(csv.slice(csv.acc.t[0] + 5.0, csv.acc.t[-1] - 5.0))
     out = {}
     for deg in (-90, 90):
-        a = np.radians(deg)
-        r = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+        r = rot_z(np.radians(deg))
         out[f"real prop 12, {deg:+d} deg"] = one_rev(cfg, cfg.matrix_features(transform_signals(matrix, cfg.signals, r, 1.0)))
     return out
 

@@ -135,9 +135,9 @@ class Vehicle:
         out = []
         for k in range(self.n_rotors):
             d = angle[k] - angle[0]
-            rot = _rot_z(d)
+            rot = rot_z(d)
             half = (angle[k] + angle[0]) / 2
-            refl = _rot_z(half) @ np.diag([1.0, -1.0, 1.0]) @ _rot_z(-half)
+            refl = rot_z(half) @ np.diag([1.0, -1.0, 1.0]) @ rot_z(-half)
             for matrix, same_spin in ((rot, True), (refl, False)):
                 perm = self._perm(matrix, same_spin)
                 if perm is not None and perm[0] == k:
@@ -190,7 +190,8 @@ def _parse_spin(s: Any) -> int:
     raise ValueError(f"spin must be 'cw' or 'ccw', got {s!r}")
 
 
-def _rot_z(a: float) -> np.ndarray:
+def rot_z(a: float) -> np.ndarray:
+    """(3, 3) rotation by ``a`` radians about body z (FRD: positive turns x towards y)."""
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 

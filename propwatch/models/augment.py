@@ -16,13 +16,11 @@ keeping the trim gives -0.0135 (``benchmarks/check_models.py --only symmetry``).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from propwatch.errors import InvalidValueError
 from propwatch.labels import DamageLabel
-from propwatch.vehicle import Vehicle
+from propwatch.vehicle import Vehicle, rot_z
 
 AUGMENTS = ("symmetry", "rotation", "none")
 _POLAR = ("acc",)
@@ -40,9 +38,7 @@ def rotor_transform(vehicle: Vehicle, src: int, dst: int, method: str) -> tuple[
         return m, float(np.sign(np.linalg.det(m)))
     if method == "rotation":
         a = np.arctan2(vehicle.rotor_xy[:, 1], vehicle.rotor_xy[:, 0])
-        d = float(a[dst - 1] - a[src - 1])
-        c, s = math.cos(d), math.sin(d)
-        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), 1.0
+        return rot_z(float(a[dst - 1] - a[src - 1])), 1.0
     raise InvalidValueError(f"unknown augmentation {method!r}: use one of {', '.join(AUGMENTS)}")
 
 
