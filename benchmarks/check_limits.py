@@ -45,7 +45,7 @@ def type_line(name: str, predicted: np.ndarray, test: Dataset) -> None:
 
 
 def predicted_family(c: Cascade, test: Dataset) -> np.ndarray:
-    return np.argmax(c.predict_features(test.features, test.t_end).type_probs, axis=1)
+    return c.predict_features(test.features, test.t_end).family
 
 
 def type_stage(train_flights: list, train: Dataset, test: Dataset, extra: list, cfg: FeatureConfig) -> Cascade:

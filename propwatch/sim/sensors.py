@@ -31,7 +31,7 @@ torsion mode near the rotor frequency: at resonance the rate is in phase with th
 the vertical shake is a local flex at the mount with ``t``'s sign as above (acc z against acc x
 +0.86 in the real log), which moves the IMU but puts no moment on the body. The first model had
 ``kappa``'s vertical force act at the hub (it then dominated gyro x/y) and ``t`` of the other
-sign, and got five of the eight signs wrong: a model trained on it named rotor 3 for both real
+sign, and got six of the eight signs wrong: a model trained on it named rotor 3 for both real
 flights.
 
 **Broadband vibration**: a flat low-passed floor plus a band around a frame mode, scaled with
