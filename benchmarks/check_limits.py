@@ -22,12 +22,13 @@ import argparse
 
 import numpy as np
 
-from propwatch.labels import FAMILIES, DamageLabel
+from propwatch.labels import FAMILIES
 from propwatch.models.balance import kmeans_balance
 from propwatch.models.cascade import Cascade
 from propwatch.models.dataset import Dataset, build_dataset
+from propwatch.models.default import extra_healthy_specs
 from propwatch.models.features import FeatureConfig
-from propwatch.sim import FlightSpec, campaign, simulate_batch
+from propwatch.sim import campaign, simulate_batch
 
 
 def big_cut(ds: Dataset) -> np.ndarray:
@@ -90,8 +91,7 @@ def main() -> None:
     cfg = FeatureConfig()
     train_flights = campaign("paper", rotors="all", duration=args.duration, seed=0)
     test_flights = campaign("paper", rotors="all", duration=args.duration, seed=1)
-    specs = [FlightSpec(DamageLabel.none(), 900_000 + i, {"campaign": "extra-healthy"}) for i in range(12)]
-    extra = simulate_batch("f450", specs, args.duration)
+    extra = simulate_batch("f450", extra_healthy_specs(12), args.duration)
     train = build_dataset(train_flights, cfg, "symmetry")
     test = build_dataset(test_flights, cfg, "none")
     cascade = type_stage(train_flights, train, test, extra, cfg)

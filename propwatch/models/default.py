@@ -67,10 +67,17 @@ def default_model_path() -> Path:
     return cache_dir() / f"default-f450-{hashlib.sha256(key.encode()).hexdigest()[:12]}.pwm"
 
 
+def extra_healthy_specs(count: int) -> list:
+    """FlightSpecs of ``count`` healthy flights on seeds 900000 + i, which no campaign uses."""
+    from propwatch.labels import DamageLabel
+    from propwatch.sim import FlightSpec
+
+    return [FlightSpec(DamageLabel.none(), 900_000 + i, {"campaign": "extra-healthy"}) for i in range(count)]
+
+
 def train_default(progress: StageProgress | None = None) -> Cascade:
     """Simulate the recipe's campaign and train a cascade on it (about a minute on 2 cores)."""
-    from propwatch.labels import DamageLabel
-    from propwatch.sim import FlightSpec, campaign, simulate_batch
+    from propwatch.sim import campaign, simulate_batch
 
     flights = campaign(
         RECIPE["campaign"],
@@ -80,10 +87,7 @@ def train_default(progress: StageProgress | None = None) -> Cascade:
         seed=RECIPE["seed"],
         progress=(lambda f: progress("simulate", f)) if progress else None,
     )
-    healthy = [
-        FlightSpec(DamageLabel.none(), 900_000 + i, {"campaign": "extra-healthy"}) for i in range(RECIPE["extra_healthy"])
-    ]
-    flights += simulate_batch(RECIPE["vehicle"], healthy, RECIPE["duration"])
+    flights += simulate_batch(RECIPE["vehicle"], extra_healthy_specs(RECIPE["extra_healthy"]), RECIPE["duration"])
     cascade = Cascade(FeatureConfig(), augment=RECIPE["augment"], seed=RECIPE["seed"])
     return cascade.fit(flights, progress=(lambda d, n, _: progress("train", d / n)) if progress else None)
 
