@@ -1,12 +1,13 @@
 """Where the missed accuracy targets come from: the cascade against variants that are not the paper's.
 
 Same setup as ``check_models.py`` (train on the seed-0 paper campaign flown on every rotor, test
-on seed 1, 120 s flights, fast extractor, paper features). Each line changes one thing:
+on seed 1, 120 s flights, fast extractor, the paper's features). Each line changes one thing:
 
 1. Damage type on flights with no damage or cuts of 10 mm or more (target 95 %):
-   - the cascade's stage (linear SVM on K-means-balanced windows);
-   - a nonlinear classifier (scikit-learn's HistGradientBoosting) on the same balanced windows:
-     how much a better classifier could get out of the same features;
+   - the cascade's stage (linear SVM on K-means-balanced windows, with the |torque mean|);
+   - the same on the paper's 222 features only (``abs_torque_mean=False``);
+   - a nonlinear classifier (scikit-learn's HistGradientBoosting) on the same balanced windows
+     of the paper's features: how much a better classifier could get out of them;
    - the linear stage trained with 4 and 12 extra healthy flights of other seeds: the campaign
      has one healthy flight, so its healthy class is narrow (the default model adds 12).
 2. Cut sum (target MAE 3 mm over windows typed right): the per-window error against the error of
@@ -56,9 +57,11 @@ def type_stage(train_flights: list, train: Dataset, test: Dataset, extra: list, 
     vehicle = train_flights[0].vehicle
     cascade = Cascade(cfg).fit_dataset(train, vehicle)
     type_line("cascade (linear SVM, K-means balanced)", predicted_family(cascade, test), test)
+    paper = Cascade(cfg, epochs=1, abs_torque_mean=False).fit_dataset(train, vehicle)
+    type_line("the same on the paper's features only", predicted_family(paper, test), test)
     x, y = kmeans_balance(train.features, train.family, cascade.max_per_class, cascade.seed)
     hgb = HistGradientBoostingClassifier(max_iter=300, random_state=0).fit(x, y)
-    type_line("HistGradientBoosting, same balanced windows", hgb.predict(test.features), test)
+    type_line("HistGradientBoosting, paper's features", hgb.predict(test.features), test)
     for k in (4, 12):
         ds = build_dataset(train_flights + extra[:k], cfg, "symmetry")
         c = Cascade(cfg, epochs=1).fit_dataset(ds, vehicle)  # the type stage is all that is used

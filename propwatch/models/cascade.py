@@ -6,6 +6,15 @@ cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for ``longit
 and a linear SVM locates the rotor; with the feature config's cross block
 (``FeatureConfig(cross=True)``) the rotor stage alone also gets the in-band correlations.
 Classes are balanced by K-means centroids, as in the paper.
+With ``abs_torque_mean`` (the default; not in the paper) the type and size stages also get the
+magnitude of each torque command's window mean: a cut rotor makes less thrust (symmetric,
+asymmetric) or more (longitudinal), and the controller holds the vehicle level with a steady
+roll/pitch/yaw command whose sign says which rotor and whose size says how much. The sign is
+the rotor stage's business (it keeps the signed means); a linear type stage cannot use it,
+because healthy windows lie between the four rotors' clusters, but it can use the size. On the
+simulated paper campaign (simulator version 5, trained on seed 0, 120 s flights) this raised
+damage type on cuts >= 10 mm from 93.58 to 95.28 % (test seed 1) and 90.90 to 92.94 % (seed 2),
+and lowered the cut-sum MAE from 3.41 to 3.25 mm and 3.43 to 3.26 mm.
 A family without training data is recorded as missing and always gets probability 0.
 The classifiers' classes are balanced as the paper does: every class larger than the smallest
 becomes that many K-means centroids (the smallest keeps its windows; ``max_per_class`` bounds
@@ -88,6 +97,7 @@ class Cascade:
         max_per_cut: int = 4000,
         val_fraction: float = 0.3,
         hidden: tuple[int, ...] = (32, 8, 4),
+        abs_torque_mean: bool = True,
     ) -> None:
         self.feature_config = feature_config or FeatureConfig()
         self.augment = augment
@@ -97,6 +107,7 @@ class Cascade:
         self.max_per_cut = max_per_cut
         self.val_fraction = val_fraction
         self.hidden = tuple(hidden)
+        self.abs_torque_mean = bool(abs_torque_mean)
         if augment not in AUGMENTS:
             raise InvalidValueError(f"unknown augmentation {augment!r}: use one of {', '.join(AUGMENTS)}")
 
@@ -126,7 +137,24 @@ class Cascade:
             "max_per_cut": self.max_per_cut,
             "val_fraction": self.val_fraction,
             "hidden": list(self.hidden),
+            "abs_torque_mean": self.abs_torque_mean,
         }
+
+    @classmethod
+    def from_params(cls, feature_config: FeatureConfig, params: dict[str, Any]) -> Cascade:
+        """An unfitted cascade with ``params()``'s settings; model files written before
+        ``abs_torque_mean`` existed (format 2 and 3) have the paper's stage inputs."""
+        return cls(
+            feature_config,
+            augment=params["augment"],
+            seed=int(params["seed"]),
+            epochs=int(params["epochs"]),
+            max_per_class=int(params["max_per_class"]),
+            max_per_cut=int(params["max_per_cut"]),
+            val_fraction=float(params["val_fraction"]),
+            hidden=tuple(params["hidden"]),
+            abs_torque_mean=bool(params.get("abs_torque_mean", False)),
+        )
 
     # ---- training ---------------------------------------------------------------------------
     def fit(self, flights: Sequence[Flight], progress: Progress | None = None) -> Cascade:
@@ -146,7 +174,7 @@ class Cascade:
                 f"training data has only {only!r} windows ({len(ds.flight_names)} flights); the damage-type "
                 f"classifier needs at least two of {', '.join(FAMILIES)}"
             )
-        x, fam = kmeans_balance(self._paper(ds.features), ds.family, self.max_per_class, self.seed)
+        x, fam = kmeans_balance(self._stage_inputs(ds.features), ds.family, self.max_per_class, self.seed)
         type_model = fit_linear_svm(x, fam, self.seed)
         summary: dict[str, Any] = {
             "windows": len(ds),
@@ -190,7 +218,7 @@ class Cascade:
         if not ok.any():
             log.warning("no %s windows with cut sizes in mm: no size estimate for that family", name)
             return None
-        x, y = self._paper(ds.features[ok]), y[ok]
+        x, y = self._stage_inputs(ds.features[ok]), y[ok]
         # At most max_per_cut windows of each distinct cut, drawn at random. Not K-means
         # centroids: averaged windows are less noisy than the windows the estimator sees in
         # flight, and training on them raised the simulated cut-sum MAE from 2.7 to 3.6 mm.
@@ -210,17 +238,27 @@ class Cascade:
         est = self.summary_.get("estimators", {}) if self.fitted else {}
         return {name: float(info["sum_max_mm"]) for name, info in est.items() if "sum_max_mm" in info}
 
-    def _paper(self, features: np.ndarray) -> np.ndarray:
-        """The columns the type and size stages use: all but the cross block, which only the
+    @property
+    def n_stage_inputs(self) -> int:
+        """How many inputs the type and size stages take (see ``_stage_inputs``)."""
+        cfg = self.feature_config
+        n = cfg.n_features if cfg.paper_columns is None else len(cfg.paper_columns)
+        return n + (3 if self.abs_torque_mean and cfg.has_torque else 0)
+
+    def _stage_inputs(self, features: np.ndarray) -> np.ndarray:
+        """What the type and size stages get: every feature but the cross block, which only the
         rotor stage gets (with it, the type stage and the estimators did worse on the
-        simulated campaign: type 89.5 vs 90.7 %, cut-sum MAE 4.25 vs 3.71 mm)."""
+        simulated campaign: type 89.5 vs 90.7 %, cut-sum MAE 4.25 vs 3.71 mm), then with
+        ``abs_torque_mean`` and torque signals the three |window mean| of the torque commands."""
         cols = self.feature_config.paper_columns
-        return features if cols is None else features[:, cols]
+        x = features if cols is None else features[:, cols]
+        stats = self.feature_config.torque_stats(features) if self.abs_torque_mean else None
+        return x if stats is None else np.column_stack([x, np.abs(stats[:, :, 0])])
 
     # ---- prediction ---------------------------------------------------------------------------
     def estimate(self, family: str, features: np.ndarray) -> np.ndarray:
         """Size estimates (W, outputs) in mm, at least 0, of a family's estimator on (W, F) features."""
-        return np.maximum(self.estimators_[family].predict(self._paper(features)), 0.0)
+        return np.maximum(self.estimators_[family].predict(self._stage_inputs(features)), 0.0)
 
     def _check_fitted(self) -> None:
         if not self.fitted:
@@ -257,7 +295,7 @@ class Cascade:
         n = f.shape[0]
         probs = np.zeros((n, len(FAMILIES)))
         if n:
-            p = self.type_model_.predict_proba(self._paper(f))
+            p = self.type_model_.predict_proba(self._stage_inputs(f))
             for j, c in enumerate(self.type_model_.classes):
                 probs[:, int(c)] = p[:, j]
         best = np.argmax(probs, axis=1)

@@ -188,17 +188,7 @@ def leave_one_group_out(
             f"group {group} matches {' and '.join(kinds)} flights; name one type, e.g. {kinds[-1]}:{group}"
         )
     family = out_f[0].label.family  # type: ignore[union-attr]
-    params = template.params()
-    cascade = Cascade(
-        template.feature_config,
-        augment=params["augment"],
-        seed=params["seed"],
-        epochs=params["epochs"],
-        max_per_class=params["max_per_class"],
-        max_per_cut=params["max_per_cut"],
-        val_fraction=params["val_fraction"],
-        hidden=tuple(params["hidden"]),
-    ).fit(train, progress)
+    cascade = Cascade.from_params(template.feature_config, template.params()).fit(train, progress)
     if family not in cascade.estimators_:
         raise InvalidValueError(f"without {group} the training flights have no {family} damage to learn sizes from")
     sums, diffs, fam_counts = [], [], np.zeros(len(FAMILIES))

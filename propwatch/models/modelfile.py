@@ -27,9 +27,10 @@ from propwatch.models.mlp import MLP
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 3
-#: Versions this propwatch reads: 2 has no ``cross`` in its feature config (the paper's features).
-READS_VERSIONS = (2, 3)
+FORMAT_VERSION = 4
+#: Versions this propwatch reads: 2 has no ``cross`` in its feature config (the paper's
+#: features); 2 and 3 have no ``abs_torque_mean`` in their parameters (the paper's stage inputs).
+READS_VERSIONS = (2, 3, 4)
 
 
 def save_model(cascade: Cascade, path: str | Path) -> Path:
@@ -76,17 +77,7 @@ def load_model(path: str | Path) -> Cascade:
     with _open(path) as z:
         meta = _meta(z, path)
         try:
-            params = meta["params"]
-            cascade = Cascade(
-                FeatureConfig.from_dict(meta["feature_config"]),
-                augment=params["augment"],
-                seed=int(params["seed"]),
-                epochs=int(params["epochs"]),
-                max_per_class=int(params["max_per_class"]),
-                max_per_cut=int(params["max_per_cut"]),
-                val_fraction=float(params["val_fraction"]),
-                hidden=tuple(params["hidden"]),
-            )
+            cascade = Cascade.from_params(FeatureConfig.from_dict(meta["feature_config"]), meta["params"])
             cascade.vehicle = Vehicle.from_dict(meta["vehicle"])
             cascade.families = tuple(meta["families"])
             cascade.summary_ = meta["summary"]
@@ -105,6 +96,12 @@ def load_model(path: str | Path) -> Cascade:
     n_classes = len(cascade.type_model_.classes)
     if n_classes != len(cascade.families):
         raise ModelError(f"model file {path} is inconsistent: {n_classes} type classes for families {cascade.families}")
+    widths = {cascade.type_model_.n_features} | {m.n_inputs for m in cascade.estimators_.values()}
+    if widths != {cascade.n_stage_inputs}:
+        raise ModelError(
+            f"model file {path} is inconsistent: its type and size stages take {sorted(widths)} inputs, its "
+            f"feature config and parameters give {cascade.n_stage_inputs}"
+        )
     return cascade
 
 

@@ -66,16 +66,22 @@ def test_train_then_evaluate_with_json_and_logo(capsys, monkeypatch, data_dir, t
     assert "damage type per flight" in out and "leave-one-out 20-20" in out
 
 
-def test_train_cross_stores_the_block(capsys, monkeypatch, data_dir, tmp_path) -> None:
+def test_train_cross_and_paper_inputs_are_stored(capsys, monkeypatch, data_dir, tmp_path) -> None:
     from propwatch.models.modelfile import load_model
 
     model = tmp_path / "cross.pwm"
     code, out, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "2", "--cross")
     assert code == 0, err
-    assert "fast features with cross correlations" in out
+    assert "fast features with cross correlations and |torque mean|" in " ".join(out.split())
     loaded = load_model(model)
     assert loaded.feature_config.cross and loaded.feature_config.n_features == 390
-    assert loaded.rotor_models_["sym_asym"].n_features == 390 and loaded.type_model_.n_features == 222
+    # the type stage: the paper's 222 features and the three |torque mean|, no cross block
+    assert loaded.rotor_models_["sym_asym"].n_features == 390 and loaded.type_model_.n_features == 225
+    code, out, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "2", "--paper-inputs")
+    assert code == 0, err
+    assert "(fast features, acc,gyro,torque,thrust" in " ".join(out.split())
+    loaded = load_model(model)
+    assert not loaded.abs_torque_mean and loaded.type_model_.n_features == loaded.feature_config.n_features == 222
 
 
 def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:

@@ -47,7 +47,7 @@ def test_file_holds_no_pickle(model_path) -> None:
         with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
             assert all(npz[k].dtype != object for k in npz.files)  # loads without pickle
     meta = read_model_meta(model_path)
-    assert meta["format_version"] == FORMAT_VERSION == 3 and meta["feature_config"]["extractor"] == "fast"
+    assert meta["format_version"] == FORMAT_VERSION == 4 and meta["feature_config"]["extractor"] == "fast"
 
 
 def test_other_version_is_refused(model_path, tmp_path) -> None:
@@ -68,8 +68,30 @@ def test_version_2_files_still_load(fitted, model_path, sim, tmp_path) -> None:
     flight = sim("symmetric:20:20@3", 77)
     np.testing.assert_array_equal(old.predict(flight).rotor_probs, fitted.predict(flight).rotor_probs)
     meta["format_version"] = 1
-    with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3"):
+    with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3, 4"):
         load_model(_rewrite(model_path, tmp_path / "v1.pwm", "model.json", json.dumps(meta).encode()))
+
+
+def test_version_3_files_have_the_paper_stage_inputs(synth_campaign, model_path, tmp_path) -> None:
+    """Files of 0.3.0 (format 3) have no ``abs_torque_mean``: their type and size stages take the
+    paper's features only. A file whose stages do not match its parameters is refused."""
+    from propwatch.models.cascade import Cascade
+
+    paper = Cascade(epochs=5, max_per_cut=50, abs_torque_mean=False).fit(synth_campaign)
+    assert paper.type_model_.n_features == 222
+    src = save_model(paper, tmp_path / "paper.pwm")
+    meta = read_model_meta(src)
+    meta["format_version"] = 3
+    del meta["params"]["abs_torque_mean"]
+    old = load_model(_rewrite(src, tmp_path / "v3.pwm", "model.json", json.dumps(meta).encode()))
+    assert not old.abs_torque_mean
+    flight = synth_campaign[4]
+    np.testing.assert_array_equal(old.predict(flight).type_probs, paper.predict(flight).type_probs)
+    meta = read_model_meta(model_path)  # stages with the |torque mean| inputs
+    meta["format_version"] = 3
+    del meta["params"]["abs_torque_mean"]
+    with pytest.raises(ModelError, match=r"inconsistent: its type and size stages take \[225\] inputs.* give 222"):
+        load_model(_rewrite(model_path, tmp_path / "v3-abs.pwm", "model.json", json.dumps(meta).encode()))
 
 
 def test_truncated_and_foreign_files(model_path, tmp_path) -> None:
