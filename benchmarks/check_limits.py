@@ -4,16 +4,17 @@ Same setup as ``check_models.py`` (train on the seed-0 paper campaign flown on e
 on seed 1, 120 s flights, fast extractor, the paper's features). Each line changes one thing:
 
 1. Damage type on flights with no damage or cuts of 10 mm or more (target 95 %):
-   - the cascade's stage (linear SVM on K-means-balanced windows, with the |torque mean|);
-   - the same on the paper's 222 features only (``abs_torque_mean=False``);
+   - the cascade's stage (linear SVM on K-means-balanced windows, with |roll/pitch trim|);
+   - the same on the paper's 222 features only (``abs_trim=False``);
    - a nonlinear classifier (scikit-learn's HistGradientBoosting) on the same balanced windows
      of the paper's features: how much a better classifier could get out of them;
    - the linear stage trained with 4 and 12 extra healthy flights of other seeds: the campaign
      has one healthy flight, so its healthy class is narrow (the default model adds 12).
 2. Cut sum (target MAE 3 mm over windows typed right): the per-window error against the error of
-   each flight's mean estimate (how much is window noise), and the estimates of three cascades
-   (seeds 0, 1, 2) averaged, each on the windows the seed-0 cascade typed right.
-Takes about 6 minutes on 2 cores.
+   each flight's mean estimate (how much is window noise), the estimates of three cascades
+   (seeds 0, 1, 2) averaged, and the seed-0 cascade on the paper's features only, each on the
+   windows the seed-0 cascade typed right.
+Takes about 7 minutes on 2 cores.
 Usage: .venv/bin/python benchmarks/check_limits.py [--duration 120]
 """
 
@@ -50,14 +51,16 @@ def predicted_family(c: Cascade, test: Dataset) -> np.ndarray:
     return c.predict_features(test.features, test.t_end).family
 
 
-def type_stage(train_flights: list, train: Dataset, test: Dataset, extra: list, cfg: FeatureConfig) -> Cascade:
+def type_stage(
+    train_flights: list, train: Dataset, test: Dataset, extra: list, cfg: FeatureConfig
+) -> tuple[Cascade, Cascade]:
     from sklearn.ensemble import HistGradientBoostingClassifier
 
     print("damage type:")
     vehicle = train_flights[0].vehicle
     cascade = Cascade(cfg).fit_dataset(train, vehicle)
     type_line("cascade (linear SVM, K-means balanced)", predicted_family(cascade, test), test)
-    paper = Cascade(cfg, epochs=1, abs_torque_mean=False).fit_dataset(train, vehicle)
+    paper = Cascade(cfg, abs_trim=False).fit_dataset(train, vehicle)
     type_line("the same on the paper's features only", predicted_family(paper, test), test)
     x, y = kmeans_balance(train.features, train.family, cascade.max_per_class, cascade.seed)
     hgb = HistGradientBoostingClassifier(max_iter=300, random_state=0).fit(x, y)
@@ -66,22 +69,25 @@ def type_stage(train_flights: list, train: Dataset, test: Dataset, extra: list, 
         ds = build_dataset(train_flights + extra[:k], cfg, "symmetry")
         c = Cascade(cfg, epochs=1).fit_dataset(ds, vehicle)  # the type stage is all that is used
         type_line(f"cascade + {k} extra healthy flights", predicted_family(c, test), test)
-    return cascade
+    return cascade, paper
 
 
-def size_stage(first: Cascade, train: Dataset, test: Dataset, vehicle) -> None:
+def size_stage(first: Cascade, paper: Cascade, train: Dataset, test: Dataset, vehicle) -> None:
     print("cut sum (windows of damaged flights typed right by the seed-0 cascade):")
     cascades = [first] + [Cascade(first.feature_config, seed=s).fit_dataset(train, vehicle) for s in (1, 2)]
     right = (predicted_family(first, test) == test.family) & np.isfinite(test.cut_sum) & (test.family > 0)
-    ests = []
-    for c in cascades:
+
+    def estimates(c: Cascade) -> np.ndarray:
         e = np.full(len(test), np.nan)
         for name in c.estimators_:
             sel = right & (test.family == FAMILIES.index(name))
             e[sel] = c.estimate(name, test.features[sel])[:, 0]
-        ests.append(e[right])
+        return e[right]
+
+    ests = [estimates(c) for c in cascades]
     truth, flight = test.cut_sum[right], test.flight[right]
-    for label, e in [(f"seed {i}", e) for i, e in enumerate(ests)] + [("mean of the 3", np.mean(ests, axis=0))]:
+    rows = [(f"seed {i}", e) for i, e in enumerate(ests)] + [("mean of the 3", np.mean(ests, axis=0))]
+    for label, e in rows + [("paper's features", estimates(paper))]:
         bias = [abs(e[flight == f].mean() - truth[flight == f][0]) for f in np.unique(flight)]
         print(f"  {label:14s} MAE per window {np.abs(e - truth).mean():.2f} mm; |error of a flight's mean| "
               f"mean {np.mean(bias):.2f}, median {np.median(bias):.2f} mm")
@@ -97,8 +103,8 @@ def main() -> None:
     extra = simulate_batch("f450", extra_healthy_specs(12), args.duration)
     train = build_dataset(train_flights, cfg, "symmetry")
     test = build_dataset(test_flights, cfg, "none")
-    cascade = type_stage(train_flights, train, test, extra, cfg)
-    size_stage(cascade, train, test, train_flights[0].vehicle)
+    cascade, paper = type_stage(train_flights, train, test, extra, cfg)
+    size_stage(cascade, paper, train, test, train_flights[0].vehicle)
 
 
 if __name__ == "__main__":

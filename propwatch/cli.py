@@ -413,12 +413,12 @@ def train(
             "train on flights of your own vehicle, as their signs depend on its frame.",
         ),
     ] = False,
-    abs_torque_mean: Annotated[
+    abs_trim: Annotated[
         bool,
         typer.Option(
-            "--abs-torque-mean/--paper-inputs",
-            help="Give the type and size stages the size of each torque command's mean (not in the paper; "
-            "no effect without torque); --paper-inputs trains them on the paper's features only.",
+            "--abs-trim/--paper-inputs",
+            help="Give the type and size stages the size of the roll and pitch torque commands' means "
+            "(not in the paper; no effect without torque); --paper-inputs trains them on the paper's features only.",
         ),
     ] = True,
 ) -> None:
@@ -432,13 +432,13 @@ def train(
 
     config = FeatureConfig(extractor, signals=tuple(s.strip() for s in signals.split(",") if s.strip()), cross=cross)
     # validates before reading data
-    cascade = Cascade(config, augment=augment, seed=seed, epochs=epochs, abs_torque_mean=abs_torque_mean)
+    cascade = Cascade(config, augment=augment, seed=seed, epochs=epochs, abs_trim=abs_trim)
     flights = _read_flights(data, "training")
     with Progress(console=err_console, transient=True) as bar:
         cascade.fit(flights, progress=_stage_bar(bar, "features"))
     path = save_model(cascade, output)
     s = cascade.summary_
-    extras = [name for name, on in (("cross correlations", config.cross), ("|torque mean|", abs_torque_mean and config.has_torque)) if on]
+    extras = [name for name, on in (("cross correlations", config.cross), ("|roll/pitch trim|", abs_trim and config.has_torque)) if on]
     features = f"{config.extractor} features{' with ' + ' and '.join(extras) if extras else ''}"
     console.print(f"trained on {s['flights']} flights, {s['windows']} windows ({features}, {','.join(config.signals)}, augment {augment})")
     table = Table("stage", "samples", "detail")

@@ -6,15 +6,19 @@ cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for ``longit
 and a linear SVM locates the rotor; with the feature config's cross block
 (``FeatureConfig(cross=True)``) the rotor stage alone also gets the in-band correlations.
 Classes are balanced by K-means centroids, as in the paper.
-With ``abs_torque_mean`` (the default; not in the paper) the type and size stages also get the
-magnitude of each torque command's window mean: a cut rotor makes less thrust (symmetric,
-asymmetric) or more (longitudinal), and the controller holds the vehicle level with a steady
-roll/pitch/yaw command whose sign says which rotor and whose size says how much. The sign is
-the rotor stage's business (it keeps the signed means); a linear type stage cannot use it,
-because healthy windows lie between the four rotors' clusters, but it can use the size. On the
-simulated paper campaign (simulator version 5, trained on seed 0, 120 s flights) this raised
-damage type on cuts >= 10 mm from 93.58 to 95.28 % (test seed 1) and 90.90 to 92.94 % (seed 2),
-and lowered the cut-sum MAE from 3.41 to 3.25 mm and 3.43 to 3.26 mm.
+With ``abs_trim`` (the default; not in the paper) the type and size stages also get the size
+of the roll and pitch torque commands' window means, the controller's trim: a cut rotor makes
+less thrust (symmetric, asymmetric) or more (longitudinal), and the controller holds the
+vehicle level with a steady roll/pitch command whose signs say which rotor and whose size says
+how much. The signs are the rotor stage's business (it keeps the signed means); a linear type
+stage cannot use them, because healthy windows lie between the four rotors' clusters, but it
+can use the size. On the simulated paper campaign (simulator version 5, trained on seed 0,
+120 s flights) this raised damage type on cuts >= 10 mm from 93.58 to 95.30 % (test seed 1)
+and 90.90 to 92.99 % (seed 2), and lowered the cut-sum MAE from 3.41 to 3.25 mm and 3.43 to
+3.23 mm. Not the yaw command: in a real flight it is mostly the pilot's (the real F450 ULog's
+yaw mean is 0.08, four times any simulated damage's); with |yaw mean| too the simulated numbers
+were the same (95.28 / 92.94 %, 3.25 / 3.26 mm) and a seed-0 cascade's mean cut sum for that
+log 18.4 mm instead of 17.0 mm (truth 15 mm).
 A family without training data is recorded as missing and always gets probability 0.
 The classifiers' classes are balanced as the paper does: every class larger than the smallest
 becomes that many K-means centroids (the smallest keeps its windows; ``max_per_class`` bounds
@@ -97,7 +101,7 @@ class Cascade:
         max_per_cut: int = 4000,
         val_fraction: float = 0.3,
         hidden: tuple[int, ...] = (32, 8, 4),
-        abs_torque_mean: bool = True,
+        abs_trim: bool = True,
     ) -> None:
         self.feature_config = feature_config or FeatureConfig()
         self.augment = augment
@@ -107,7 +111,7 @@ class Cascade:
         self.max_per_cut = max_per_cut
         self.val_fraction = val_fraction
         self.hidden = tuple(hidden)
-        self.abs_torque_mean = bool(abs_torque_mean)
+        self.abs_trim = bool(abs_trim)
         if augment not in AUGMENTS:
             raise InvalidValueError(f"unknown augmentation {augment!r}: use one of {', '.join(AUGMENTS)}")
 
@@ -137,13 +141,13 @@ class Cascade:
             "max_per_cut": self.max_per_cut,
             "val_fraction": self.val_fraction,
             "hidden": list(self.hidden),
-            "abs_torque_mean": self.abs_torque_mean,
+            "abs_trim": self.abs_trim,
         }
 
     @classmethod
     def from_params(cls, feature_config: FeatureConfig, params: dict[str, Any]) -> Cascade:
         """An unfitted cascade with ``params()``'s settings; model files written before
-        ``abs_torque_mean`` existed (format 2 and 3) have the paper's stage inputs."""
+        ``abs_trim`` existed (format 2 and 3) have the paper's stage inputs."""
         return cls(
             feature_config,
             augment=params["augment"],
@@ -153,7 +157,7 @@ class Cascade:
             max_per_cut=int(params["max_per_cut"]),
             val_fraction=float(params["val_fraction"]),
             hidden=tuple(params["hidden"]),
-            abs_torque_mean=bool(params.get("abs_torque_mean", False)),
+            abs_trim=bool(params.get("abs_trim", False)),
         )
 
     # ---- training ---------------------------------------------------------------------------
@@ -243,17 +247,17 @@ class Cascade:
         """How many inputs the type and size stages take (see ``_stage_inputs``)."""
         cfg = self.feature_config
         n = cfg.n_features if cfg.paper_columns is None else len(cfg.paper_columns)
-        return n + (3 if self.abs_torque_mean and cfg.has_torque else 0)
+        return n + (2 if self.abs_trim and cfg.has_torque else 0)
 
     def _stage_inputs(self, features: np.ndarray) -> np.ndarray:
         """What the type and size stages get: every feature but the cross block, which only the
         rotor stage gets (with it, the type stage and the estimators did worse on the
         simulated campaign: type 89.5 vs 90.7 %, cut-sum MAE 4.25 vs 3.71 mm), then with
-        ``abs_torque_mean`` and torque signals the three |window mean| of the torque commands."""
+        ``abs_trim`` and torque signals |window mean| of the roll and of the pitch torque command."""
         cols = self.feature_config.paper_columns
         x = features if cols is None else features[:, cols]
-        stats = self.feature_config.torque_stats(features) if self.abs_torque_mean else None
-        return x if stats is None else np.column_stack([x, np.abs(stats[:, :, 0])])
+        stats = self.feature_config.torque_stats(features) if self.abs_trim else None
+        return x if stats is None else np.column_stack([x, np.abs(stats[:, :2, 0])])
 
     # ---- prediction ---------------------------------------------------------------------------
     def estimate(self, family: str, features: np.ndarray) -> np.ndarray:

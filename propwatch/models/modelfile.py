@@ -29,7 +29,7 @@ from propwatch.vehicle import Vehicle
 FORMAT = "propwatch-model"
 FORMAT_VERSION = 4
 #: Versions this propwatch reads: 2 has no ``cross`` in its feature config (the paper's
-#: features); 2 and 3 have no ``abs_torque_mean`` in their parameters (the paper's stage inputs).
+#: features); 2 and 3 have no ``abs_trim`` in their parameters (the paper's stage inputs).
 READS_VERSIONS = (2, 3, 4)
 
 

@@ -134,24 +134,25 @@ def test_cross_block_feeds_the_rotor_stage_only(fitted, fitted_cross, sim) -> No
     assert np.mean(right["cross"]) > np.mean(right["plain"]) + 0.05, right
 
 
-def test_abs_torque_mean_inputs(fitted, synth_campaign) -> None:
-    """The type and size stages get the three |torque mean| after the paper's 222 features (a
-    healthy vehicle's trim is near zero whatever its rotor, a cut rotor's is not); the rotor
-    stage keeps the signed means only. Without torque signals the option adds nothing."""
-    assert fitted.abs_torque_mean and fitted.n_stage_inputs == 225
-    assert fitted.type_model_.n_features == 225
-    assert {m.n_inputs for m in fitted.estimators_.values()} == {225}
+def test_abs_trim_inputs(fitted, synth_campaign) -> None:
+    """The type and size stages get |roll mean| and |pitch mean| of the torque commands after the
+    paper's 222 features (a healthy vehicle's trim is near zero whatever its rotor, a cut
+    rotor's is not); the rotor stage keeps the signed means only. Without torque signals the
+    option adds nothing."""
+    assert fitted.abs_trim and fitted.n_stage_inputs == 224
+    assert fitted.type_model_.n_features == 224
+    assert {m.n_inputs for m in fitted.estimators_.values()} == {224}
     assert {m.n_features for m in fitted.rotor_models_.values() if not isinstance(m, int)} == {222}
-    assert Cascade(abs_torque_mean=False).n_stage_inputs == 222
+    assert Cascade(abs_trim=False).n_stage_inputs == 222
     imu = Cascade(FeatureConfig(signals=("acc", "gyro")), epochs=5, max_per_cut=50).fit(synth_campaign)
     assert imu.n_stage_inputs == imu.type_model_.n_features == 6 * 21
     flight = synth_campaign[5]
     t, f = fitted.feature_config.flight_features(flight)
-    means = fitted.feature_config.torque_stats(f)[:, :, 0]
+    means = fitted.feature_config.torque_stats(f)[:, :2, 0]
     flipped = f.copy()
     flipped[:, -12::4] *= -1  # each torque channel's mean
     a = fitted._stage_inputs(f)
     b = fitted._stage_inputs(flipped)
-    np.testing.assert_array_equal(a[:, -3:], np.abs(means))
-    np.testing.assert_array_equal(a[:, -3:], b[:, -3:])
-    assert np.any(np.abs(means) > 0) and not np.array_equal(a[:, :-3], b[:, :-3])
+    np.testing.assert_array_equal(a[:, -2:], np.abs(means))
+    np.testing.assert_array_equal(a[:, -2:], b[:, -2:])
+    assert np.any(np.abs(means) > 0) and not np.array_equal(a[:, :-2], b[:, :-2])

@@ -73,24 +73,24 @@ def test_version_2_files_still_load(fitted, model_path, sim, tmp_path) -> None:
 
 
 def test_version_3_files_have_the_paper_stage_inputs(synth_campaign, model_path, tmp_path) -> None:
-    """Files of 0.3.0 (format 3) have no ``abs_torque_mean``: their type and size stages take the
+    """Files of 0.3.0 (format 3) have no ``abs_trim``: their type and size stages take the
     paper's features only. A file whose stages do not match its parameters is refused."""
     from propwatch.models.cascade import Cascade
 
-    paper = Cascade(epochs=5, max_per_cut=50, abs_torque_mean=False).fit(synth_campaign)
+    paper = Cascade(epochs=5, max_per_cut=50, abs_trim=False).fit(synth_campaign)
     assert paper.type_model_.n_features == 222
     src = save_model(paper, tmp_path / "paper.pwm")
     meta = read_model_meta(src)
     meta["format_version"] = 3
-    del meta["params"]["abs_torque_mean"]
+    del meta["params"]["abs_trim"]
     old = load_model(_rewrite(src, tmp_path / "v3.pwm", "model.json", json.dumps(meta).encode()))
-    assert not old.abs_torque_mean
+    assert not old.abs_trim
     flight = synth_campaign[4]
     np.testing.assert_array_equal(old.predict(flight).type_probs, paper.predict(flight).type_probs)
-    meta = read_model_meta(model_path)  # stages with the |torque mean| inputs
+    meta = read_model_meta(model_path)  # stages with the |roll/pitch trim| inputs
     meta["format_version"] = 3
-    del meta["params"]["abs_torque_mean"]
-    with pytest.raises(ModelError, match=r"inconsistent: its type and size stages take \[225\] inputs.* give 222"):
+    del meta["params"]["abs_trim"]
+    with pytest.raises(ModelError, match=r"inconsistent: its type and size stages take \[224\] inputs.* give 222"):
         load_model(_rewrite(model_path, tmp_path / "v3-abs.pwm", "model.json", json.dumps(meta).encode()))
 
 
