@@ -89,7 +89,7 @@ def size_stage(first: Cascade, paper: Cascade, train: Dataset, test: Dataset, ve
     rows = [(f"seed {i}", e) for i, e in enumerate(ests)] + [("mean of the 3", np.mean(ests, axis=0))]
     for label, e in rows + [("paper's features", estimates(paper))]:
         bias = [abs(e[flight == f].mean() - truth[flight == f][0]) for f in np.unique(flight)]
-        print(f"  {label:14s} MAE per window {np.abs(e - truth).mean():.2f} mm; |error of a flight's mean| "
+        print(f"  {label:16s} MAE per window {np.abs(e - truth).mean():.2f} mm; |error of a flight's mean| "
               f"mean {np.mean(bias):.2f}, median {np.median(bias):.2f} mm")
 
 

@@ -30,9 +30,14 @@ CACHE_ENV = "PROPWATCH_CACHE"
 #: ``extra_healthy`` healthy flights of other seeds. The paper's campaign has one healthy
 #: flight; measured on 12 simulated healthy 2-minute flights of unseen seeds with the replay's
 #: 10-window decision, 4 extra healthy flights left 1 of them declared damaged at some point,
-#: 12 extra none (24 extra: 1), the damaged acceptance flights all found either way.
-#: No cross block: on simulator version 5 it raised the real prop-13 log's mean rotor-1
-#: probability from 0.33 to 0.68 (the verdict is rotor 1, asymmetric, 15.5 mm either way), but
+#: 12 extra none (24 extra: 1), the damaged acceptance flights all found either way. With the
+#: cascade's |roll/pitch trim| inputs (propwatch 0.4), 12 healthy 2-minute flights of seeds
+#: 700000 + i: none declared damaged, 0.6 % of windows looked damaged (paper inputs: 1.2 %);
+#: acceptance 7/8 as before, and the real prop-13 log's verdict rotor 1, asymmetric, cut sum
+#: 15.3 mm, difference 15.2 mm (truth 0/15 mm).
+#: No cross block (measured with the paper's stage inputs): on simulator version 5 it raised the
+#: real prop-13 log's mean rotor-1 probability from 0.33 to 0.68 (the verdict is rotor 1,
+#: asymmetric, 15.5 mm either way), but
 #: ``benchmarks/bench_replay.py --only acceptance`` fell from 7/8 to 6/8 (longitudinal 20-20 on
 #: rotor 4 named rotor 3: this recipe's rotor stage learns the other rotors from copies).
 RECIPE = {
