@@ -5,16 +5,17 @@ on seed 1, 120 s flights, fast extractor, the paper's features). Each line chang
 
 1. Damage type on flights with no damage or cuts of 10 mm or more (target 95 %):
    - the cascade's stage (linear SVM on K-means-balanced windows, with |roll/pitch trim|);
-   - the same on the paper's 222 features only (``abs_trim=False``);
+   - the paper's cascade (222 features only, one MLP a family: ``abs_trim=False``,
+     ``log_energies=False``, ``mlp_members=1``);
    - a nonlinear classifier (scikit-learn's HistGradientBoosting) on the same balanced windows
      of the paper's features: how much a better classifier could get out of them;
    - the linear stage trained with 4 and 12 extra healthy flights of other seeds: the campaign
      has one healthy flight, so its healthy class is narrow (the default model adds 12).
 2. Cut sum (target MAE 3 mm over windows typed right): the per-window error against the error of
-   each flight's mean estimate (how much is window noise), the estimates of three cascades
-   (seeds 0, 1, 2) averaged, and the seed-0 cascade on the paper's features only, each on the
-   windows the seed-0 cascade typed right.
-Takes about 7 minutes on 2 cores.
+   each flight's mean estimate (how much is window noise), for the cascade (log band energies,
+   three MLPs averaged), the same with one MLP of seed 0, 1 and 2 (the training-seed spread),
+   and the paper's cascade, each on the windows the seed-0 cascade typed right.
+Takes about 11 minutes on 2 cores.
 Usage: .venv/bin/python benchmarks/check_limits.py [--duration 120]
 """
 
@@ -60,8 +61,8 @@ def type_stage(
     vehicle = train_flights[0].vehicle
     cascade = Cascade(cfg).fit_dataset(train, vehicle)
     type_line("cascade (linear SVM, K-means balanced)", predicted_family(cascade, test), test)
-    paper = Cascade(cfg, abs_trim=False).fit_dataset(train, vehicle)
-    type_line("the same on the paper's features only", predicted_family(paper, test), test)
+    paper = Cascade(cfg, abs_trim=False, log_energies=False, mlp_members=1).fit_dataset(train, vehicle)
+    type_line("the paper's features only", predicted_family(paper, test), test)
     x, y = kmeans_balance(train.features, train.family, cascade.max_per_class, cascade.seed)
     hgb = HistGradientBoostingClassifier(max_iter=300, random_state=0).fit(x, y)
     type_line("HistGradientBoosting, paper's features", hgb.predict(test.features), test)
@@ -74,7 +75,7 @@ def type_stage(
 
 def size_stage(first: Cascade, paper: Cascade, train: Dataset, test: Dataset, vehicle) -> None:
     print("cut sum (windows of damaged flights typed right by the seed-0 cascade):")
-    cascades = [first] + [Cascade(first.feature_config, seed=s).fit_dataset(train, vehicle) for s in (1, 2)]
+    singles = [Cascade(first.feature_config, seed=s, mlp_members=1).fit_dataset(train, vehicle) for s in (0, 1, 2)]
     right = (predicted_family(first, test) == test.family) & np.isfinite(test.cut_sum) & (test.family > 0)
 
     def estimates(c: Cascade) -> np.ndarray:
@@ -84,12 +85,13 @@ def size_stage(first: Cascade, paper: Cascade, train: Dataset, test: Dataset, ve
             e[sel] = c.estimate(name, test.features[sel])[:, 0]
         return e[right]
 
-    ests = [estimates(c) for c in cascades]
     truth, flight = test.cut_sum[right], test.flight[right]
-    rows = [(f"seed {i}", e) for i, e in enumerate(ests)] + [("mean of the 3", np.mean(ests, axis=0))]
-    for label, e in rows + [("paper's features", estimates(paper))]:
+    rows = [(f"cascade ({first.mlp_members} MLPs)", estimates(first))]
+    rows += [(f"one MLP, seed {c.seed}", estimates(c)) for c in singles]
+    rows += [("paper's cascade", estimates(paper))]
+    for label, e in rows:
         bias = [abs(e[flight == f].mean() - truth[flight == f][0]) for f in np.unique(flight)]
-        print(f"  {label:16s} MAE per window {np.abs(e - truth).mean():.2f} mm; |error of a flight's mean| "
+        print(f"  {label:18s} MAE per window {np.abs(e - truth).mean():.2f} mm; |error of a flight's mean| "
               f"mean {np.mean(bias):.2f}, median {np.median(bias):.2f} mm")
 
 

@@ -413,14 +413,17 @@ def train(
             "train on flights of your own vehicle, as their signs depend on its frame.",
         ),
     ] = False,
-    abs_trim: Annotated[
+    paper_inputs: Annotated[
         bool,
         typer.Option(
-            "--abs-trim/--paper-inputs",
-            help="Give the type and size stages the size of the roll and pitch torque commands' means "
-            "(not in the paper; no effect without torque); --paper-inputs trains them on the paper's features only.",
+            "--paper-inputs",
+            help="Train the type and size stages on the paper's features only: without the size of the roll and "
+            "pitch trims (both stages) and without log band energies (size stage).",
         ),
-    ] = True,
+    ] = False,
+    mlp_members: Annotated[
+        int, typer.Option("--mlp-members", help="MLPs averaged per size estimate, each trained on another seed (the paper: 1).")
+    ] = 3,
 ) -> None:
     """Train the detection cascade on labelled flights and write a model file."""
     from rich.progress import Progress
@@ -432,13 +435,16 @@ def train(
 
     config = FeatureConfig(extractor, signals=tuple(s.strip() for s in signals.split(",") if s.strip()), cross=cross)
     # validates before reading data
-    cascade = Cascade(config, augment=augment, seed=seed, epochs=epochs, abs_trim=abs_trim)
+    cascade = Cascade(
+        config, augment=augment, seed=seed, epochs=epochs, abs_trim=not paper_inputs, log_energies=not paper_inputs,
+        mlp_members=mlp_members,
+    )
     flights = _read_flights(data, "training")
     with Progress(console=err_console, transient=True) as bar:
         cascade.fit(flights, progress=_stage_bar(bar, "features"))
     path = save_model(cascade, output)
     s = cascade.summary_
-    extras = [name for name, on in (("cross correlations", config.cross), ("|roll/pitch trim|", abs_trim and config.has_torque)) if on]
+    extras = [name for name, on in (("cross correlations", config.cross), ("|roll/pitch trim|", cascade.abs_trim and config.has_torque)) if on]
     features = f"{config.extractor} features{' with ' + ' and '.join(extras) if extras else ''}"
     console.print(f"trained on {s['flights']} flights, {s['windows']} windows ({features}, {','.join(config.signals)}, augment {augment})")
     table = Table("stage", "samples", "detail")
@@ -447,7 +453,9 @@ def train(
         table.add_row(f"rotor ({fam})", str(r["samples"]), "rotors " + ",".join(map(str, r["rotors"])))
     for fam, e in s["estimators"].items():
         table.add_row(
-            f"size ({fam})", str(e["n_train"]), f"val MSE {e['val_mse_mm2']:.2f} mm², best epoch {e['best_epoch']}/{e['epochs']}"
+            f"size ({fam})",
+            str(e["n_train"]),
+            f"{e['members']} MLPs, val MSE {', '.join(f'{v:.2f}' for v in e['val_mse_members_mm2'])} mm²",
         )
     console.print(table)
     if s["missing_families"]:

@@ -1,7 +1,7 @@
 """The detection cascade: damage type, then per family the cut size and the damaged rotor.
 
 Stage 1, a linear SVM with probabilities, classifies each window as ``none``, ``sym_asym`` or
-``longitudinal`` (FAMILIES). For each damage family the data supports, an MLP estimates the
+``longitudinal`` (FAMILIES). For each damage family the data supports, MLPs estimate the
 cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for ``longitudinal``)
 and a linear SVM locates the rotor; with the feature config's cross block
 (``FeatureConfig(cross=True)``) the rotor stage alone also gets the in-band correlations.
@@ -19,6 +19,13 @@ and 90.90 to 92.99 % (seed 2), and lowered the cut-sum MAE from 3.41 to 3.25 mm 
 yaw mean is 0.08, four times any simulated damage's); with |yaw mean| too the simulated numbers
 were the same (95.28 / 92.94 %, 3.25 / 3.26 mm) and a seed-0 cascade's mean cut sum for that
 log 18.4 mm instead of 17.0 mm (truth 15 mm).
+The size stage (not in the paper either) takes the band energies as log(energy + 0.001), and
+averages ``mlp_members`` (default 3) of the paper's MLPs, each trained alike on seed + k: the
+MAE is mostly window noise plus MLP training-seed spread (single MLPs of seeds 0 / 1 / 2 gave
+3.25 / 3.26 / 3.34 mm on test seed 1). With the trim inputs, test seeds 1 / 2: log energies
+alone 3.08 / 3.11 mm (mean over three training seeds 3.15 against 3.27 mm), three members alone
+3.05 mm (seed 1), both 2.90 / 2.87 mm; at three times the MLP training time.
+``Cascade(abs_trim=False, log_energies=False, mlp_members=1)`` is the paper's cascade.
 A family without training data is recorded as missing and always gets probability 0.
 The classifiers' classes are balanced as the paper does: every class larger than the smallest
 becomes that many K-means centroids (the smallest keeps its windows; ``max_per_class`` bounds
@@ -54,10 +61,13 @@ from propwatch.models.balance import kmeans_balance
 from propwatch.models.dataset import Dataset, Progress, build_dataset, check_vehicles
 from propwatch.models.features import FeatureConfig
 from propwatch.models.linear import LinearProb, fit_linear_svm
-from propwatch.models.mlp import MLP, train_mlp
+from propwatch.models.mlp import MLPAverage, train_mlp
 from propwatch.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
+
+#: Added to the normalised band energies (at most 1) before the size stage's log.
+_LOG_EPS = 1e-3
 
 #: Estimator outputs per damage family.
 ESTIMATES: dict[str, tuple[str, ...]] = {"sym_asym": ("sum", "diff"), "longitudinal": ("sum",)}
@@ -102,6 +112,8 @@ class Cascade:
         val_fraction: float = 0.3,
         hidden: tuple[int, ...] = (32, 8, 4),
         abs_trim: bool = True,
+        log_energies: bool = True,
+        mlp_members: int = 3,
     ) -> None:
         self.feature_config = feature_config or FeatureConfig()
         self.augment = augment
@@ -112,6 +124,10 @@ class Cascade:
         self.val_fraction = val_fraction
         self.hidden = tuple(hidden)
         self.abs_trim = bool(abs_trim)
+        self.log_energies = bool(log_energies)
+        self.mlp_members = int(mlp_members)
+        if self.mlp_members < 1:
+            raise InvalidValueError(f"mlp_members must be at least 1, got {mlp_members}")
         if augment not in AUGMENTS:
             raise InvalidValueError(f"unknown augmentation {augment!r}: use one of {', '.join(AUGMENTS)}")
 
@@ -119,7 +135,7 @@ class Cascade:
     vehicle: Vehicle
     families: tuple[str, ...]  # families the type classifier was trained on
     type_model_: LinearProb
-    estimators_: dict[str, MLP]
+    estimators_: dict[str, MLPAverage]
     rotor_models_: dict[str, LinearProb | int]  # an int: the one rotor seen for that family
     summary_: dict[str, Any]
 
@@ -142,12 +158,14 @@ class Cascade:
             "val_fraction": self.val_fraction,
             "hidden": list(self.hidden),
             "abs_trim": self.abs_trim,
+            "log_energies": self.log_energies,
+            "mlp_members": self.mlp_members,
         }
 
     @classmethod
     def from_params(cls, feature_config: FeatureConfig, params: dict[str, Any]) -> Cascade:
-        """An unfitted cascade with ``params()``'s settings; model files written before
-        ``abs_trim`` existed (format 2 and 3) have the paper's stage inputs."""
+        """An unfitted cascade with ``params()``'s settings; model files written before these
+        options existed (format 2 and 3) have the paper's stage inputs and one MLP a family."""
         return cls(
             feature_config,
             augment=params["augment"],
@@ -158,6 +176,8 @@ class Cascade:
             val_fraction=float(params["val_fraction"]),
             hidden=tuple(params["hidden"]),
             abs_trim=bool(params.get("abs_trim", False)),
+            log_energies=bool(params.get("log_energies", False)),
+            mlp_members=int(params.get("mlp_members", 1)),
         )
 
     # ---- training ---------------------------------------------------------------------------
@@ -189,7 +209,7 @@ class Cascade:
             "estimators": {},
             "rotor": {},
         }
-        estimators: dict[str, MLP] = {}
+        estimators: dict[str, MLPAverage] = {}
         rotor_models: dict[str, LinearProb | int] = {}
         for name in present:
             if name == "none":
@@ -215,26 +235,33 @@ class Cascade:
         xb, rb = kmeans_balance(x, rotor, self.max_per_class, self.seed)
         return fit_linear_svm(xb, rb, self.seed), {"rotors": rotors.tolist(), "samples": int(xb.shape[0])}
 
-    def _fit_estimator(self, name: str, ds: Dataset) -> tuple[MLP, dict[str, Any]] | None:
+    def _fit_estimator(self, name: str, ds: Dataset) -> tuple[MLPAverage, dict[str, Any]] | None:
         cols = [ds.cut_sum, ds.cut_diff][: len(ESTIMATES[name])]
         y = np.column_stack(cols)
         ok = np.all(np.isfinite(y), axis=1)
         if not ok.any():
             log.warning("no %s windows with cut sizes in mm: no size estimate for that family", name)
             return None
-        x, y = self._stage_inputs(ds.features[ok]), y[ok]
+        x, y = self._estimator_inputs(ds.features[ok]), y[ok]
         # At most max_per_cut windows of each distinct cut, drawn at random. Not K-means
         # centroids: averaged windows are less noisy than the windows the estimator sees in
         # flight, and training on them raised the simulated cut-sum MAE from 2.7 to 3.6 mm.
         key = np.unique(y, axis=0, return_inverse=True)[1].ravel()
         rng = np.random.default_rng(self.seed)
         idx = np.concatenate([rng.permutation(np.flatnonzero(key == k))[: self.max_per_cut] for k in np.unique(key)])
-        mlp, info = train_mlp(
-            x[idx], y[idx], self.hidden, self.epochs, val_fraction=self.val_fraction, batch_size=128, seed=self.seed
-        )
+        members, infos = [], []
+        for k in range(self.mlp_members):
+            mlp, member_info = train_mlp(
+                x[idx], y[idx], self.hidden, self.epochs, val_fraction=self.val_fraction, batch_size=128, seed=self.seed + k
+            )
+            members.append(mlp)
+            infos.append(member_info)
+        info = dict(infos[0])  # the first member's, plus every member's validation MSE
+        info["members"] = len(members)
+        info["val_mse_members_mm2"] = [i["val_mse_mm2"] for i in infos]
         info["outputs"] = list(ESTIMATES[name])
         info["sum_max_mm"] = float(y[:, 0].max())  # estimates above it are extrapolations
-        return mlp, info
+        return MLPAverage(tuple(members)), info
 
     @property
     def trained_max_sum_mm(self) -> dict[str, float]:
@@ -259,10 +286,19 @@ class Cascade:
         stats = self.feature_config.torque_stats(features) if self.abs_trim else None
         return x if stats is None else np.column_stack([x, np.abs(stats[:, :2, 0])])
 
+    def _estimator_inputs(self, features: np.ndarray) -> np.ndarray:
+        """The size stage's inputs: ``_stage_inputs``, with ``log_energies`` the band energies as
+        log(energy + 0.001)."""
+        x = self._stage_inputs(features)
+        if not self.log_energies:
+            return x
+        n = self.feature_config.n_bands * len(self.feature_config.channels)
+        return np.concatenate([np.log(x[:, :n] + _LOG_EPS), x[:, n:]], axis=1)
+
     # ---- prediction ---------------------------------------------------------------------------
     def estimate(self, family: str, features: np.ndarray) -> np.ndarray:
         """Size estimates (W, outputs) in mm, at least 0, of a family's estimator on (W, F) features."""
-        return np.maximum(self.estimators_[family].predict(self._stage_inputs(features)), 0.0)
+        return np.maximum(self.estimators_[family].predict(self._estimator_inputs(features)), 0.0)
 
     def _check_fitted(self) -> None:
         if not self.fitted:

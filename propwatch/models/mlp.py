@@ -65,6 +65,50 @@ class MLP:
         return mlp
 
 
+@dataclass(frozen=True)
+class MLPAverage:
+    """The mean estimate of MLPs trained alike on other seeds (one member: the paper's MLP)."""
+
+    members: tuple[MLP, ...]
+
+    @property
+    def n_inputs(self) -> int:
+        return self.members[0].n_inputs
+
+    @property
+    def n_outputs(self) -> int:
+        return self.members[0].n_outputs
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """(W, outputs) mean of the members' estimates for (W, inputs) features."""
+        out = self.members[0].predict(x)
+        for m in self.members[1:]:
+            out += m.predict(x)
+        return out / len(self.members)
+
+    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+        for k, m in enumerate(self.members):
+            out.update(m.to_arrays(f"{prefix}{k}/"))
+        return out
+
+    @classmethod
+    def from_arrays(cls, arrays: Any, prefix: str) -> MLPAverage:
+        """Members under ``prefix0/``, ``prefix1/`` ...; files of format 2 and 3 hold one MLP
+        directly under ``prefix``."""
+        if f"{prefix}w0" in arrays:
+            return cls((MLP.from_arrays(arrays, prefix),))
+        n = 0
+        while f"{prefix}{n}/w0" in arrays:
+            n += 1
+        if n == 0:
+            raise ModelError(f"model file lacks the MLP arrays under {prefix!r}")
+        members = tuple(MLP.from_arrays(arrays, f"{prefix}{k}/") for k in range(n))
+        if len({(m.n_inputs, m.n_outputs) for m in members}) != 1:
+            raise ModelError(f"model file has MLPs of different shapes under {prefix!r}")
+        return cls(members)
+
+
 def train_mlp(
     x: np.ndarray,
     y: np.ndarray,

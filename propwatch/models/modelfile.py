@@ -23,13 +23,14 @@ from propwatch.errors import InputNotFoundError, ModelError
 from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
 from propwatch.models.linear import LinearProb
-from propwatch.models.mlp import MLP
+from propwatch.models.mlp import MLPAverage
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
 FORMAT_VERSION = 4
 #: Versions this propwatch reads: 2 has no ``cross`` in its feature config (the paper's
-#: features); 2 and 3 have no ``abs_trim`` in their parameters (the paper's stage inputs).
+#: features); 2 and 3 have no ``abs_trim``, ``log_energies`` and ``mlp_members`` in their
+#: parameters (the paper's stage inputs) and one MLP a family directly under ``mlp/<family>/``.
 READS_VERSIONS = (2, 3, 4)
 
 
@@ -83,7 +84,7 @@ def load_model(path: str | Path) -> Cascade:
             cascade.summary_ = meta["summary"]
             with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
                 arrays = {k: npz[k] for k in npz.files}
-            cascade.estimators_ = {name: MLP.from_arrays(arrays, f"mlp/{name}/") for name in meta["estimators"]}
+            cascade.estimators_ = {name: MLPAverage.from_arrays(arrays, f"mlp/{name}/") for name in meta["estimators"]}
             cascade.type_model_ = LinearProb.from_arrays(arrays, "type/")
             cascade.rotor_models_ = {
                 k: (int(v) if isinstance(v, int) else LinearProb.from_arrays(arrays, v))

@@ -156,3 +156,22 @@ def test_abs_trim_inputs(fitted, synth_campaign) -> None:
     np.testing.assert_array_equal(a[:, -2:], np.abs(means))
     np.testing.assert_array_equal(a[:, -2:], b[:, -2:])
     assert np.any(np.abs(means) > 0) and not np.array_equal(a[:, :-2], b[:, :-2])
+
+
+def test_size_stage_averages_seeded_mlps_on_log_energies(fitted, synth_campaign) -> None:
+    """Each size estimate is the mean of ``mlp_members`` MLPs trained alike on seeds seed + k;
+    their inputs are the stage inputs with log(band energy + 0.001)."""
+    assert fitted.mlp_members == 3 and fitted.log_energies
+    t, f = fitted.feature_config.flight_features(synth_campaign[6])
+    x = fitted._estimator_inputs(f)
+    stage = fitted._stage_inputs(f)
+    n = fitted.feature_config.n_bands * len(fitted.feature_config.channels)
+    np.testing.assert_allclose(x[:, :n], np.log(stage[:, :n] + 1e-3), rtol=1e-12)
+    np.testing.assert_array_equal(x[:, n:], stage[:, n:])
+    est = fitted.estimators_["sym_asym"]
+    each = [m.predict(x) for m in est.members]
+    assert len(each) == 3 and not np.allclose(each[0], each[1])  # other seeds, other weights
+    np.testing.assert_allclose(est.predict(x), np.mean(each, axis=0), rtol=1e-12)
+    assert fitted.summary_["estimators"]["sym_asym"]["members"] == 3
+    with pytest.raises(InvalidValueError, match="mlp_members must be at least 1"):
+        Cascade(mlp_members=0)

@@ -77,11 +77,13 @@ def test_train_cross_and_paper_inputs_are_stored(capsys, monkeypatch, data_dir, 
     assert loaded.feature_config.cross and loaded.feature_config.n_features == 390
     # the type stage: the paper's 222 features and |roll/pitch trim|, no cross block
     assert loaded.rotor_models_["sym_asym"].n_features == 390 and loaded.type_model_.n_features == 224
-    code, out, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "2", "--paper-inputs")
+    args = ("train", data_dir, "-o", model, "--epochs", "2", "--paper-inputs", "--mlp-members", "1")
+    code, out, err = run_cli(capsys, monkeypatch, *args)
     assert code == 0, err
     assert "(fast features, acc,gyro,torque,thrust" in " ".join(out.split())
     loaded = load_model(model)
     assert not loaded.abs_trim and loaded.type_model_.n_features == loaded.feature_config.n_features == 222
+    assert not loaded.log_energies and {len(m.members) for m in loaded.estimators_.values()} == {1}
 
 
 def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
@@ -101,6 +103,10 @@ def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
     code, _, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", tmp_path / "m.pwm", "--signals", "torque,thrust", "--cross")
     assert code == 2
     one_error(err, "cross block", "none of its pairs")
+    assert not (tmp_path / "m.pwm").exists()
+    code, _, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", tmp_path / "m.pwm", "--mlp-members", "0")
+    assert code == 2
+    one_error(err, "mlp_members must be at least 1")
     assert not (tmp_path / "m.pwm").exists()
     no_torque = tmp_path / "nt"
     no_torque.mkdir()

@@ -73,23 +73,35 @@ def test_version_2_files_still_load(fitted, model_path, sim, tmp_path) -> None:
 
 
 def test_version_3_files_have_the_paper_stage_inputs(synth_campaign, model_path, tmp_path) -> None:
-    """Files of 0.3.0 (format 3) have no ``abs_trim``: their type and size stages take the
-    paper's features only. A file whose stages do not match its parameters is refused."""
+    """Files of 0.3.0 (format 3) have no ``abs_trim``, ``log_energies`` or ``mlp_members`` and
+    one MLP a family directly under ``mlp/<family>/``: they load as the paper's cascade and
+    predict as before. A file whose stages do not match its parameters is refused."""
     from propwatch.models.cascade import Cascade
 
-    paper = Cascade(epochs=5, max_per_cut=50, abs_trim=False).fit(synth_campaign)
+    paper = Cascade(epochs=5, max_per_cut=50, abs_trim=False, log_energies=False, mlp_members=1).fit(synth_campaign)
     assert paper.type_model_.n_features == 222
     src = save_model(paper, tmp_path / "paper.pwm")
     meta = read_model_meta(src)
     meta["format_version"] = 3
-    del meta["params"]["abs_trim"]
-    old = load_model(_rewrite(src, tmp_path / "v3.pwm", "model.json", json.dumps(meta).encode()))
-    assert not old.abs_trim
+    for key in ("abs_trim", "log_energies", "mlp_members"):
+        del meta["params"][key]
+    v3 = _rewrite(src, tmp_path / "v3-meta.pwm", "model.json", json.dumps(meta).encode())
+    with zipfile.ZipFile(v3) as z, np.load(io.BytesIO(z.read("arrays.npz"))) as npz:
+        arrays = {k.replace("/0/", "/"): npz[k] for k in npz.files}  # format 3's MLP layout
+    assert "mlp/sym_asym/w0" in arrays
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    old = load_model(_rewrite(v3, tmp_path / "v3.pwm", "arrays.npz", buf.getvalue()))
+    assert not old.abs_trim and not old.log_energies and old.mlp_members == 1
+    assert {len(m.members) for m in old.estimators_.values()} == {1}
     flight = synth_campaign[4]
-    np.testing.assert_array_equal(old.predict(flight).type_probs, paper.predict(flight).type_probs)
+    a, b = old.predict(flight), paper.predict(flight)
+    np.testing.assert_array_equal(a.type_probs, b.type_probs)
+    np.testing.assert_array_equal(a.cut_sum_mm, b.cut_sum_mm)
     meta = read_model_meta(model_path)  # stages with the |roll/pitch trim| inputs
     meta["format_version"] = 3
-    del meta["params"]["abs_trim"]
+    for key in ("abs_trim", "log_energies", "mlp_members"):
+        del meta["params"][key]
     with pytest.raises(ModelError, match=r"inconsistent: its type and size stages take \[224\] inputs.* give 222"):
         load_model(_rewrite(model_path, tmp_path / "v3-abs.pwm", "model.json", json.dumps(meta).encode()))
 
