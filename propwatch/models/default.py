@@ -34,7 +34,8 @@ CACHE_ENV = "PROPWATCH_CACHE"
 #: cascade's |roll/pitch trim| inputs (propwatch 0.4), 12 healthy 2-minute flights of seeds
 #: 700000 + i: none declared damaged, 0.6 % of windows looked damaged (paper inputs: 1.2 %);
 #: acceptance 7/8 as before, and the real prop-13 log's verdict rotor 1, asymmetric, cut sum
-#: 15.3 mm, difference 15.2 mm (truth 0/15 mm).
+#: 15.3 mm, difference 15.2 mm (truth 0/15 mm); with log energies and three MLPs in the size
+#: stage, 15.2 mm (std 1.0) and 15.0 mm (std 0.9), acceptance 7/8.
 #: No cross block (measured with the paper's stage inputs): on simulator version 5 it raised the
 #: real prop-13 log's mean rotor-1 probability from 0.33 to 0.68 (the verdict is rotor 1,
 #: asymmetric, 15.5 mm either way), but
