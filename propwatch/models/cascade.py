@@ -24,7 +24,8 @@ averages ``mlp_members`` (default 3) of the paper's MLPs, each trained alike on 
 MAE is mostly window noise plus MLP training-seed spread (single MLPs of seeds 0 / 1 / 2 gave
 3.25 / 3.26 / 3.34 mm on test seed 1). With the trim inputs, test seeds 1 / 2: log energies
 alone 3.08 / 3.11 mm (mean over three training seeds 3.15 against 3.27 mm), three members alone
-3.05 mm (seed 1), both 2.90 / 2.87 mm; at three times the MLP training time.
+3.05 mm (seed 1), both 2.90 / 2.87 mm. The members train together as one batched network
+(:func:`~propwatch.models.mlp.train_mlps`), in less time than one MLP alone took before.
 ``Cascade(abs_trim=False, log_energies=False, mlp_members=1)`` is the paper's cascade.
 A family without training data is recorded as missing and always gets probability 0.
 The classifiers' classes are balanced as the paper does: every class larger than the smallest
@@ -61,7 +62,7 @@ from propwatch.models.balance import kmeans_balance
 from propwatch.models.dataset import Dataset, Progress, build_dataset, check_vehicles
 from propwatch.models.features import FeatureConfig
 from propwatch.models.linear import LinearProb, fit_linear_svm
-from propwatch.models.mlp import MLPAverage, train_mlp
+from propwatch.models.mlp import MLPAverage, train_mlps
 from propwatch.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
@@ -249,13 +250,11 @@ class Cascade:
         key = np.unique(y, axis=0, return_inverse=True)[1].ravel()
         rng = np.random.default_rng(self.seed)
         idx = np.concatenate([rng.permutation(np.flatnonzero(key == k))[: self.max_per_cut] for k in np.unique(key)])
-        members, infos = [], []
-        for k in range(self.mlp_members):
-            mlp, member_info = train_mlp(
-                x[idx], y[idx], self.hidden, self.epochs, val_fraction=self.val_fraction, batch_size=128, seed=self.seed + k
-            )
-            members.append(mlp)
-            infos.append(member_info)
+        seeds = tuple(self.seed + k for k in range(self.mlp_members))
+        trained = train_mlps(
+            x[idx], y[idx], seeds, self.hidden, self.epochs, val_fraction=self.val_fraction, batch_size=128
+        )
+        members, infos = zip(*trained)
         info = dict(infos[0])  # the first member's, plus every member's validation MSE
         info["members"] = len(members)
         info["val_mse_members_mm2"] = [i["val_mse_mm2"] for i in infos]
