@@ -417,8 +417,9 @@ def train(
         bool,
         typer.Option(
             "--paper-inputs",
-            help="Train the type and size stages on the paper's features only: without the size of the roll and "
-            "pitch trims (both stages) and without log band energies (size stage).",
+            help="Train every stage on the paper's features only: without the size of the roll and pitch trims "
+            "(type and size stages), without log band energies (all stages) and the logs of the torque moments "
+            "and trims (type stage).",
         ),
     ] = False,
     mlp_members: Annotated[
@@ -437,14 +438,22 @@ def train(
     # validates before reading data
     cascade = Cascade(
         config, augment=augment, seed=seed, epochs=epochs, abs_trim=not paper_inputs, log_energies=not paper_inputs,
-        mlp_members=mlp_members,
+        log_classifiers=not paper_inputs, mlp_members=mlp_members,
     )
     flights = _read_flights(data, "training")
     with Progress(console=err_console, transient=True) as bar:
         cascade.fit(flights, progress=_stage_bar(bar, "features"))
     path = save_model(cascade, output)
     s = cascade.summary_
-    extras = [name for name, on in (("cross correlations", config.cross), ("|roll/pitch trim|", cascade.abs_trim and config.has_torque)) if on]
+    extras = [
+        name
+        for name, on in (
+            ("cross correlations", config.cross),
+            ("|roll/pitch trim|", cascade.abs_trim and config.has_torque),
+            ("logs", cascade.log_classifiers or cascade.log_energies),
+        )
+        if on
+    ]
     features = f"{config.extractor} features{' with ' + ' and '.join(extras) if extras else ''}"
     console.print(f"trained on {s['flights']} flights, {s['windows']} windows ({features}, {','.join(config.signals)}, augment {augment})")
     table = Table("stage", "samples", "detail")

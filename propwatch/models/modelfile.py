@@ -27,11 +27,12 @@ from propwatch.models.mlp import MLPAverage
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 #: Versions this propwatch reads: 2 has no ``cross`` in its feature config (the paper's
 #: features); 2 and 3 have no ``abs_trim``, ``log_energies`` and ``mlp_members`` in their
-#: parameters (the paper's stage inputs) and one MLP a family directly under ``mlp/<family>/``.
-READS_VERSIONS = (2, 3, 4)
+#: parameters (the paper's stage inputs) and one MLP a family directly under ``mlp/<family>/``;
+#: 2 to 4 have no ``log_classifiers`` (plain inputs to the type and rotor SVMs).
+READS_VERSIONS = (2, 3, 4, 5)
 
 
 def save_model(cascade: Cascade, path: str | Path) -> Path:
@@ -97,12 +98,20 @@ def load_model(path: str | Path) -> Cascade:
     n_classes = len(cascade.type_model_.classes)
     if n_classes != len(cascade.families):
         raise ModelError(f"model file {path} is inconsistent: {n_classes} type classes for families {cascade.families}")
-    widths = {cascade.type_model_.n_features} | {m.n_inputs for m in cascade.estimators_.values()}
-    if widths != {cascade.n_stage_inputs}:
-        raise ModelError(
-            f"model file {path} is inconsistent: its type and size stages take {sorted(widths)} inputs, its "
-            f"feature config and parameters give {cascade.n_stage_inputs}"
-        )
+    widths = {
+        "type": ({cascade.type_model_.n_features}, cascade.n_type_inputs),
+        "size": ({m.n_inputs for m in cascade.estimators_.values()} or {cascade.n_stage_inputs}, cascade.n_stage_inputs),
+        "rotor": (
+            {m.n_features for m in cascade.rotor_models_.values() if not isinstance(m, int)} or {cascade.feature_config.n_features},
+            cascade.feature_config.n_features,
+        ),
+    }
+    for stage, (found, expected) in widths.items():
+        if found != {expected}:
+            raise ModelError(
+                f"model file {path} is inconsistent: its {stage} stage takes {sorted(found)} inputs, its "
+                f"feature config and parameters give {expected}"
+            )
     return cascade
 
 

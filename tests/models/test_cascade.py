@@ -140,12 +140,11 @@ def test_abs_trim_inputs(fitted, synth_campaign) -> None:
     rotor's is not); the rotor stage keeps the signed means only. Without torque signals the
     option adds nothing."""
     assert fitted.abs_trim and fitted.n_stage_inputs == 224
-    assert fitted.type_model_.n_features == 224
     assert {m.n_inputs for m in fitted.estimators_.values()} == {224}
     assert {m.n_features for m in fitted.rotor_models_.values() if not isinstance(m, int)} == {222}
     assert Cascade(abs_trim=False).n_stage_inputs == 222
     imu = Cascade(FeatureConfig(signals=("acc", "gyro")), epochs=5, max_per_cut=50).fit(synth_campaign)
-    assert imu.n_stage_inputs == imu.type_model_.n_features == 6 * 21
+    assert imu.n_stage_inputs == 6 * 21 and imu.n_type_inputs == imu.type_model_.n_features == 2 * 6 * 21
     flight = synth_campaign[5]
     t, f = fitted.feature_config.flight_features(flight)
     means = fitted.feature_config.torque_stats(f)[:, :2, 0]
@@ -175,3 +174,29 @@ def test_size_stage_averages_seeded_mlps_on_log_energies(fitted, synth_campaign)
     assert fitted.summary_["estimators"]["sym_asym"]["members"] == 3
     with pytest.raises(InvalidValueError, match="mlp_members must be at least 1"):
         Cascade(mlp_members=0)
+
+
+def test_log_classifiers_inputs(fitted, synth_campaign) -> None:
+    """With ``log_classifiers`` the type stage gets, before the stage inputs, log(band energy +
+    0.001), log(m + 1e-12) of each torque command's variance and fourth moment and log(|trim| +
+    0.001); the rotor stage gets every feature with the band energies as logs."""
+    assert fitted.log_classifiers and fitted._svm_c == 0.03
+    cfg = fitted.feature_config
+    nb = cfg.n_bands * len(cfg.channels)
+    assert fitted.n_type_inputs == fitted.type_model_.n_features == nb + 6 + 2 + 224
+    t, f = cfg.flight_features(synth_campaign[5])
+    x, stage = fitted._type_inputs(f), fitted._stage_inputs(f)
+    np.testing.assert_array_equal(x[:, -224:], stage)
+    np.testing.assert_allclose(np.exp(x[:, :nb]) - 1e-3, f[:, :nb], rtol=1e-9, atol=1e-12)
+    names = cfg.names
+    for k, col in enumerate(i for i, n in enumerate(names) if n.endswith((":m2", ":m4"))):
+        np.testing.assert_allclose(np.exp(x[:, nb + k]), f[:, col] + 1e-12, rtol=1e-9)
+    np.testing.assert_allclose(np.exp(x[:, nb + 6 : nb + 8]) - 1e-3, stage[:, -2:], rtol=1e-9, atol=1e-12)
+    r = fitted._rotor_inputs(f)
+    assert r.shape == f.shape and {m.n_features for m in fitted.rotor_models_.values() if not isinstance(m, int)} == {222}
+    np.testing.assert_allclose(r[:, :nb], np.log(f[:, :nb] + 1e-3), rtol=1e-12)
+    np.testing.assert_array_equal(r[:, nb:], f[:, nb:])
+    plain = Cascade(log_classifiers=False)
+    assert plain._svm_c == 0.1 and plain.n_type_inputs == 224
+    np.testing.assert_array_equal(plain._type_inputs(f), stage)
+    assert plain._rotor_inputs(f) is f

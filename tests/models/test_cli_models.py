@@ -72,11 +72,11 @@ def test_train_cross_and_paper_inputs_are_stored(capsys, monkeypatch, data_dir, 
     model = tmp_path / "cross.pwm"
     code, out, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "2", "--cross")
     assert code == 0, err
-    assert "fast features with cross correlations and |roll/pitch trim|" in " ".join(out.split())
+    assert "fast features with cross correlations and |roll/pitch trim| and logs" in " ".join(out.split())
     loaded = load_model(model)
     assert loaded.feature_config.cross and loaded.feature_config.n_features == 390
-    # the type stage: the paper's 222 features and |roll/pitch trim|, no cross block
-    assert loaded.rotor_models_["sym_asym"].n_features == 390 and loaded.type_model_.n_features == 224
+    # the type stage: the paper's 222 features and |roll/pitch trim| after their logs, no cross block
+    assert loaded.rotor_models_["sym_asym"].n_features == 390 and loaded.type_model_.n_features == 224 + 210 + 6 + 2
     args = ("train", data_dir, "-o", model, "--epochs", "2", "--paper-inputs", "--mlp-members", "1")
     code, out, err = run_cli(capsys, monkeypatch, *args)
     assert code == 0, err
@@ -84,6 +84,7 @@ def test_train_cross_and_paper_inputs_are_stored(capsys, monkeypatch, data_dir, 
     loaded = load_model(model)
     assert not loaded.abs_trim and loaded.type_model_.n_features == loaded.feature_config.n_features == 222
     assert not loaded.log_energies and {len(m.members) for m in loaded.estimators_.values()} == {1}
+    assert not loaded.log_classifiers
 
 
 def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:

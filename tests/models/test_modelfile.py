@@ -47,7 +47,7 @@ def test_file_holds_no_pickle(model_path) -> None:
         with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
             assert all(npz[k].dtype != object for k in npz.files)  # loads without pickle
     meta = read_model_meta(model_path)
-    assert meta["format_version"] == FORMAT_VERSION == 4 and meta["feature_config"]["extractor"] == "fast"
+    assert meta["format_version"] == FORMAT_VERSION == 5 and meta["feature_config"]["extractor"] == "fast"
 
 
 def test_other_version_is_refused(model_path, tmp_path) -> None:
@@ -68,7 +68,7 @@ def test_version_2_files_still_load(fitted, model_path, sim, tmp_path) -> None:
     flight = sim("symmetric:20:20@3", 77)
     np.testing.assert_array_equal(old.predict(flight).rotor_probs, fitted.predict(flight).rotor_probs)
     meta["format_version"] = 1
-    with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3, 4"):
+    with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3, 4, 5"):
         load_model(_rewrite(model_path, tmp_path / "v1.pwm", "model.json", json.dumps(meta).encode()))
 
 
@@ -78,12 +78,14 @@ def test_version_3_files_have_the_paper_stage_inputs(synth_campaign, model_path,
     predict as before. A file whose stages do not match its parameters is refused."""
     from propwatch.models.cascade import Cascade
 
-    paper = Cascade(epochs=5, max_per_cut=50, abs_trim=False, log_energies=False, mlp_members=1).fit(synth_campaign)
+    paper = Cascade(
+        epochs=5, max_per_cut=50, abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False
+    ).fit(synth_campaign)
     assert paper.type_model_.n_features == 222
     src = save_model(paper, tmp_path / "paper.pwm")
     meta = read_model_meta(src)
     meta["format_version"] = 3
-    for key in ("abs_trim", "log_energies", "mlp_members"):
+    for key in ("abs_trim", "log_energies", "mlp_members", "log_classifiers"):
         del meta["params"][key]
     v3 = _rewrite(src, tmp_path / "v3-meta.pwm", "model.json", json.dumps(meta).encode())
     with zipfile.ZipFile(v3) as z, np.load(io.BytesIO(z.read("arrays.npz"))) as npz:
@@ -100,10 +102,36 @@ def test_version_3_files_have_the_paper_stage_inputs(synth_campaign, model_path,
     np.testing.assert_array_equal(a.cut_sum_mm, b.cut_sum_mm)
     meta = read_model_meta(model_path)  # stages with the |roll/pitch trim| inputs
     meta["format_version"] = 3
-    for key in ("abs_trim", "log_energies", "mlp_members"):
+    for key in ("abs_trim", "log_energies", "mlp_members", "log_classifiers"):
         del meta["params"][key]
-    with pytest.raises(ModelError, match=r"inconsistent: its type and size stages take \[224\] inputs.* give 222"):
+    with pytest.raises(ModelError, match=r"inconsistent: its type stage takes \[442\] inputs.* give 222"):
         load_model(_rewrite(model_path, tmp_path / "v3-abs.pwm", "model.json", json.dumps(meta).encode()))
+
+
+def test_version_4_files_have_plain_classifier_inputs(synth_campaign, model_path, tmp_path) -> None:
+    """Files of 0.4.0 (format 4) have no ``log_classifiers``: their type and rotor SVMs take the
+    plain inputs, and they predict as before; a file whose rotor stage does not match is refused."""
+    from propwatch.models.cascade import Cascade
+
+    plain = Cascade(epochs=5, max_per_cut=50, log_classifiers=False).fit(synth_campaign)
+    src = save_model(plain, tmp_path / "plain.pwm")
+    meta = read_model_meta(src)
+    meta["format_version"] = 4
+    del meta["params"]["log_classifiers"]
+    old = load_model(_rewrite(src, tmp_path / "v4.pwm", "model.json", json.dumps(meta).encode()))
+    assert not old.log_classifiers and old.type_model_.n_features == 224
+    a, b = old.predict(synth_campaign[6]), plain.predict(synth_campaign[6])
+    np.testing.assert_array_equal(a.type_probs, b.type_probs)
+    np.testing.assert_array_equal(a.rotor_probs, b.rotor_probs)
+    with zipfile.ZipFile(src) as z, np.load(io.BytesIO(z.read("arrays.npz"))) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays["rotor/sym_asym/mean"] = arrays["rotor/sym_asym/mean"][:-1]
+    arrays["rotor/sym_asym/scale"] = arrays["rotor/sym_asym/scale"][:-1]
+    arrays["rotor/sym_asym/coef"] = arrays["rotor/sym_asym/coef"][..., :-1]
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    with pytest.raises(ModelError, match=r"inconsistent: its rotor stage takes \[221, 222\] inputs.* give 222"):
+        load_model(_rewrite(src, tmp_path / "v4-rotor.pwm", "arrays.npz", buf.getvalue()))
 
 
 def test_truncated_and_foreign_files(model_path, tmp_path) -> None:
