@@ -4,9 +4,11 @@ Same setup as ``check_models.py`` (train on the seed-0 paper campaign flown on e
 on seed 1, 120 s flights, fast extractor, the paper's features). Each line changes one thing:
 
 1. Damage type on flights with no damage or cuts of 10 mm or more (target 95 %):
-   - the cascade's stage (linear SVM on K-means-balanced windows, with |roll/pitch trim|);
+   - the cascade's stage (linear SVM on K-means-balanced windows, with |roll/pitch trim| and
+     the logs of the band energies, torque moments and trims);
+   - the same without the logs (``log_classifiers=False``, propwatch 0.4's type stage);
    - the paper's cascade (222 features only, one MLP a family: ``abs_trim=False``,
-     ``log_energies=False``, ``mlp_members=1``);
+     ``log_energies=False``, ``mlp_members=1``, ``log_classifiers=False``);
    - a nonlinear classifier (scikit-learn's HistGradientBoosting) on the same balanced windows
      of the paper's features: how much a better classifier could get out of them;
    - the linear stage trained with 4 and 12 extra healthy flights of other seeds: the campaign
@@ -61,7 +63,9 @@ def type_stage(
     vehicle = train_flights[0].vehicle
     cascade = Cascade(cfg).fit_dataset(train, vehicle)
     type_line("cascade (linear SVM, K-means balanced)", predicted_family(cascade, test), test)
-    paper = Cascade(cfg, abs_trim=False, log_energies=False, mlp_members=1).fit_dataset(train, vehicle)
+    plain = Cascade(cfg, log_classifiers=False, epochs=1).fit_dataset(train, vehicle)  # its type stage only
+    type_line("without the log inputs", predicted_family(plain, test), test)
+    paper = Cascade(cfg, abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False).fit_dataset(train, vehicle)
     type_line("the paper's features only", predicted_family(paper, test), test)
     x, y = kmeans_balance(train.features, train.family, cascade.max_per_class, cascade.seed)
     hgb = HistGradientBoostingClassifier(max_iter=300, random_state=0).fit(x, y)

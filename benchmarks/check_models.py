@@ -120,7 +120,8 @@ def simulated(duration: float, out: dict, skip_reference: bool, test_seed: int =
 def real_ulog_rotor(cascade: Cascade, out: dict) -> None:
     """The rotor a simulator-trained cross model names for the real F450 log (damage on rotor 1):
     right only if the simulated frame carries the 1/rev vibration with the real one's phases
-    (simulator version 5 is calibrated on this log and on a second F450 flight: M1 0.78)."""
+    (simulator version 5 is calibrated on this log and on a second F450 flight: M1 0.70 with
+    propwatch 0.5's log inputs, 0.78 without)."""
     p = cascade.predict(read_log(DATA / "ulog" / "f450_prop13_asym_0_15mm.ulg"))
     mean = p.rotor_probs.mean(axis=0)
     out["real_ulog_cross_rotor_probs"] = mean.tolist()

@@ -35,7 +35,10 @@ CACHE_ENV = "PROPWATCH_CACHE"
 #: 700000 + i: none declared damaged, 0.6 % of windows looked damaged (paper inputs: 1.2 %);
 #: acceptance 7/8 as before, and the real prop-13 log's verdict rotor 1, asymmetric, cut sum
 #: 15.3 mm, difference 15.2 mm (truth 0/15 mm); with log energies and three MLPs in the size
-#: stage, 15.2 mm (std 1.0) and 15.0 mm (std 0.9), acceptance 7/8.
+#: stage, 15.2 mm (std 1.0) and 15.0 mm (std 0.9), acceptance 7/8. With the log inputs to the
+#: type and rotor SVMs (0.5): 15.1 mm (std 1.0) and 14.9 mm (std 0.9), first declared at 4.2 s
+#: (rotor 1; it was rotor 4 at take-off), acceptance 7/8, the 12 healthy flights none declared,
+#: 0.5 % of windows looked damaged.
 #: No cross block (measured with the paper's stage inputs): on simulator version 5 it raised the
 #: real prop-13 log's mean rotor-1 probability from 0.33 to 0.68 (the verdict is rotor 1,
 #: asymmetric, 15.5 mm either way), but
