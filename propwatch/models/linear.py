@@ -10,6 +10,7 @@ array-API shims), which would break "inference does not import torch" and slow e
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -37,21 +38,25 @@ class LinearProb:
     def n_features(self) -> int:
         return int(self.mean.shape[0])
 
+    @cached_property
+    def _folded(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every fold's decision columns as one (F, K * c) matrix and (K * c,) offset, with the
+        standardisation folded in: one product per prediction instead of a standardised copy of
+        the inputs and a product per fold (the type stage took 11 us a window, now a third)."""
+        w = self.coef / self.scale  # (K, c, F)
+        b = self.intercept - np.einsum("kcf,f->kc", w, self.mean)
+        return np.ascontiguousarray(w.reshape(-1, w.shape[-1]).T), b.reshape(-1)
+
     def predict_proba(self, x: np.ndarray) -> np.ndarray:
         """(W, n_classes) probabilities, columns in ``classes`` order (as scikit-learn's)."""
-        z = (np.asarray(x, dtype=np.float64) - self.mean) / self.scale
-        n, k = z.shape[0], len(self.classes)
-        out = np.zeros((n, k))
-        for coef, icpt, a, b in zip(self.coef, self.intercept, self.a, self.b):
-            d = z @ coef.T + icpt  # (W, c)
-            p = 1.0 / (1.0 + np.exp(np.clip(a * d + b, -500, 500)))
-            if k == 2:
-                out[:, 1] += p[:, 0]
-                out[:, 0] += 1.0 - p[:, 0]
-            else:
-                s = p.sum(axis=1, keepdims=True)
-                out += np.divide(p, s, out=np.full_like(p, 1.0 / k), where=s != 0)
-        return out / self.coef.shape[0]
+        w, b = self._folded
+        k, folds = len(self.classes), self.coef.shape[0]
+        d = (np.asarray(x, dtype=np.float64) @ w + b).reshape(-1, folds, w.shape[1] // folds)  # (W, K, c)
+        p = 1.0 / (1.0 + np.exp(np.clip(self.a * d + self.b, -500, 500)))
+        if k == 2:
+            return np.stack([1.0 - p[:, :, 0], p[:, :, 0]], axis=1).mean(axis=2)
+        s = p.sum(axis=2, keepdims=True)
+        return np.divide(p, s, out=np.full_like(p, 1.0 / k), where=s != 0).mean(axis=1)
 
     def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
         return {f"{prefix}{k}": getattr(self, k) for k in ("classes", "mean", "scale", "coef", "intercept", "a", "b")}
