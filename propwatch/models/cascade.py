@@ -26,7 +26,10 @@ MAE is mostly window noise plus MLP training-seed spread (single MLPs of seeds 0
 alone 3.08 / 3.11 mm (mean over three training seeds 3.15 against 3.27 mm), three members alone
 3.05 mm (seed 1), both 2.90 / 2.87 mm. The members train together as one batched network
 (:func:`~propwatch.models.mlp.train_mlps`), in less time than one MLP alone took before.
-``Cascade(abs_trim=False, log_energies=False, mlp_members=1)`` is the paper's cascade.
+With ``log_classifiers`` (the default; not in the paper) the type SVM also gets logarithms of
+its inputs and the rotor SVM log band energies (see ``_type_inputs``, ``_rotor_inputs``).
+``Cascade(abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False)`` is the
+paper's cascade.
 A family without training data is recorded as missing and always gets probability 0.
 The classifiers' classes are balanced as the paper does: every class larger than the smallest
 becomes that many K-means centroids (the smallest keeps its windows; ``max_per_class`` bounds
