@@ -279,9 +279,7 @@ class Cascade:
     @property
     def n_stage_inputs(self) -> int:
         """How many inputs the type and size stages take (see ``_stage_inputs``)."""
-        cfg = self.feature_config
-        n = cfg.n_features if cfg.paper_columns is None else len(cfg.paper_columns)
-        return n + (2 if self.abs_trim and cfg.has_torque else 0)
+        return self._stage_inputs(self._no_windows).shape[1]
 
     def _stage_inputs(self, features: np.ndarray) -> np.ndarray:
         """What the type and size stages get: every feature but the cross block, which only the
@@ -296,11 +294,12 @@ class Cascade:
     @property
     def n_type_inputs(self) -> int:
         """How many inputs the type stage takes (see ``_type_inputs``)."""
-        if not self.log_classifiers:
-            return self.n_stage_inputs
-        cfg = self.feature_config
-        trims = 2 if self.abs_trim and cfg.has_torque else 0
-        return self.n_stage_inputs + cfg.n_bands * len(cfg.channels) + (6 if cfg.has_torque else 0) + trims
+        return self._type_inputs(self._no_windows).shape[1]
+
+    @property
+    def _no_windows(self) -> np.ndarray:
+        """(0, n_features) features: the input builders on it give their widths."""
+        return np.empty((0, self.feature_config.n_features))
 
     @property
     def _svm_c(self) -> float:
@@ -308,19 +307,21 @@ class Cascade:
         96.36 / 94.37 % on test seeds 1 / 2, against 96.24 / 94.29 % at 0.1), the paper's 0.1 else."""
         return 0.03 if self.log_classifiers else 0.1
 
-    def _type_inputs(self, features: np.ndarray) -> np.ndarray:
+    def _type_inputs(self, features: np.ndarray, logged: np.ndarray | None = None) -> np.ndarray:
         """The type stage's inputs: ``_stage_inputs``, with ``log_classifiers`` after their logs:
         log(band energy + 0.001), log(m + 1e-12) of each torque command's variance and fourth
         moment, and log(|trim| + 0.001). A linear stage gets a cheap nonlinearity: on the
         simulated paper campaign (seed 0, 120 s flights; test seeds 1 / 2) the type on cuts >=
         10 mm went from 95.30 / 92.99 % to 95.40 / 93.77 % with log energies instead of the raw
         ones, 95.82 / 94.02 % with both, 96.22 / 94.18 % with the moments' logs too, 96.36 /
-        94.37 % with the trims' and C = 0.03."""
+        94.37 % with the trims' and C = 0.03. ``logged``, if given, is ``_with_log_bands(features)``
+        (prediction computes it once for every stage)."""
         x = self._stage_inputs(features)
         if not self.log_classifiers:
             return x
         cfg = self.feature_config
-        logs = [np.log(x[:, : cfg.n_bands * len(cfg.channels)] + _LOG_EPS)]
+        logged = self._with_log_bands(features) if logged is None else logged
+        logs = [logged[:, : self._n_band_columns]]
         stats = cfg.torque_stats(features)
         if stats is not None:
             logs.append(np.log(stats[:, :, [1, 3]].reshape(len(x), 6) + 1e-12))
@@ -334,24 +335,30 @@ class Cascade:
         campaign 84.02 -> 84.58 % of windows (test seed 1; seed 2 82.96 -> 83.57 %), with the
         cross block 94.81 -> 95.13 % (93.62 -> 93.94 %). Its logs of moments and trims, and a
         rotor stage pooled over the families, did no better."""
-        if not self.log_classifiers:
-            return features
-        n = self.feature_config.n_bands * len(self.feature_config.channels)
-        return np.concatenate([np.log(features[:, :n] + _LOG_EPS), features[:, n:]], axis=1)
+        return self._with_log_bands(features) if self.log_classifiers else features
 
     def _estimator_inputs(self, features: np.ndarray) -> np.ndarray:
-        """The size stage's inputs: ``_stage_inputs``, with ``log_energies`` the band energies as
-        log(energy + 0.001)."""
-        x = self._stage_inputs(features)
-        if not self.log_energies:
-            return x
-        n = self.feature_config.n_bands * len(self.feature_config.channels)
-        return np.concatenate([np.log(x[:, :n] + _LOG_EPS), x[:, n:]], axis=1)
+        """The size stage's inputs: ``_stage_inputs``, with ``log_energies`` of the features with
+        the band energies as log(energy + 0.001) (the trims and moments are the same either way)."""
+        return self._stage_inputs(self._with_log_bands(features) if self.log_energies else features)
+
+    def _with_log_bands(self, features: np.ndarray) -> np.ndarray:
+        """(W, F) features with their band energies (the first columns) as log(energy + 0.001)."""
+        n = self._n_band_columns
+        return np.concatenate([np.log(features[:, :n] + _LOG_EPS), features[:, n:]], axis=1)
+
+    @property
+    def _n_band_columns(self) -> int:
+        """How many band-energy columns lead the features (and the stage inputs)."""
+        return self.feature_config.n_bands * len(self.feature_config.channels)
 
     # ---- prediction ---------------------------------------------------------------------------
     def estimate(self, family: str, features: np.ndarray) -> np.ndarray:
         """Size estimates (W, outputs) in mm, at least 0, of a family's estimator on (W, F) features."""
-        return np.maximum(self.estimators_[family].predict(self._estimator_inputs(features)), 0.0)
+        return self._estimate(family, self._estimator_inputs(features))
+
+    def _estimate(self, family: str, inputs: np.ndarray) -> np.ndarray:
+        return np.maximum(self.estimators_[family].predict(inputs), 0.0)
 
     def _check_fitted(self) -> None:
         if not self.fitted:
@@ -386,9 +393,10 @@ class Cascade:
         if f.ndim != 2 or f.shape[1] != self.feature_config.n_features:
             raise ModelError(f"features of shape {f.shape} do not fit the model ({self.feature_config.n_features} per window)")
         n = f.shape[0]
+        logged = self._with_log_bands(f) if self.log_classifiers or self.log_energies else f  # once for every stage
         probs = np.zeros((n, len(FAMILIES)))
         if n:
-            p = self.type_model_.predict_proba(self._type_inputs(f))
+            p = self.type_model_.predict_proba(self._type_inputs(f, logged))
             for j, c in enumerate(self.type_model_.classes):
                 probs[:, int(c)] = p[:, j]
         best = np.argmax(probs, axis=1)
@@ -398,7 +406,8 @@ class Cascade:
         cut_sum[healthy] = 0.0
         cut_diff[healthy] = 0.0
         rotor_probs = np.zeros((n, self.vehicle.n_rotors))
-        rotor_x = self._rotor_inputs(f) if n else f
+        rotor_x = logged if self.log_classifiers else f  # _rotor_inputs(f)
+        estimator_x = logged if self.log_energies else f  # _estimator_inputs(f) is _stage_inputs of it
         for name, model in self.rotor_models_.items():
             fi = FAMILIES.index(name)
             if isinstance(model, int):
@@ -409,7 +418,7 @@ class Cascade:
                     rotor_probs[:, int(r) - 1] += probs[:, fi] * pr[:, j]
             sel = best == fi
             if name in self.estimators_ and sel.any():
-                est = self.estimate(name, f[sel])
+                est = self._estimate(name, self._stage_inputs(estimator_x[sel]))
                 cut_sum[sel] = est[:, 0]
                 if est.shape[1] > 1:
                     cut_diff[sel] = np.minimum(est[:, 1], est[:, 0])

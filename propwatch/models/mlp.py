@@ -173,8 +173,8 @@ def train_mlps(
     # and each mini-batch is one index_select over all members' rows. Together with the batched
     # members: the simulated paper campaign's six MLPs (3 per family) train in 74 s, where six
     # separate nn.Sequential fits took 227 s, with the same weights to float32 rounding.
-    m_ = len(seeds)
-    shapes = [shape for i in range(len(sizes) - 1) for shape in ((m_, sizes[i], sizes[i + 1]), (m_, 1, sizes[i + 1]))]
+    n_members = len(seeds)
+    shapes = [shape for i in range(len(sizes) - 1) for shape in ((n_members, sizes[i], sizes[i + 1]), (n_members, 1, sizes[i + 1]))]
     flat = torch.cat(
         [
             torch.stack([(m[i].weight.detach().T if j == 0 else m[i].bias.detach()[None, :]) for m in inits]).reshape(-1)
@@ -199,17 +199,17 @@ def train_mlps(
     opt = torch.optim.Adadelta([flat], lr=lr)
     gens = [torch.Generator().manual_seed(seed) for seed in seeds]
     n_tr = x_tr.shape[1]
-    x_rows, y_rows = x_tr.reshape(m_ * n_tr, -1), y_tr.reshape(m_ * n_tr, -1)
-    row0 = torch.arange(m_)[:, None] * n_tr
-    best_val = np.full(m_, np.inf)
-    best_epoch = np.zeros(m_, dtype=int)
+    x_rows, y_rows = x_tr.reshape(n_members * n_tr, -1), y_tr.reshape(n_members * n_tr, -1)
+    row0 = torch.arange(n_members)[:, None] * n_tr
+    best_val = np.full(n_members, np.inf)
+    best_epoch = np.zeros(n_members, dtype=int)
     best = [p.detach().clone() for p in params]
     for epoch in range(epochs):
         perm = torch.stack([torch.randperm(n_tr, generator=g) for g in gens]) + row0
         for i in range(0, n_tr, batch_size):
             rows = perm[:, i : i + batch_size].reshape(-1)
-            xb = x_rows.index_select(0, rows).view(m_, -1, x_rows.shape[1])
-            yb = y_rows.index_select(0, rows).view(m_, -1, y_rows.shape[1])
+            xb = x_rows.index_select(0, rows).view(n_members, -1, x_rows.shape[1])
+            yb = y_rows.index_select(0, rows).view(n_members, -1, y_rows.shape[1])
             flat.grad.zero_()
             ((forward(xb) - yb) ** 2).mean(dim=(1, 2)).sum().backward()
             opt.step()
