@@ -27,6 +27,13 @@ rotor stage only.
   comes after its first 64 samples), so the start from rest, which no FFT weighting sees,
   decides many low-energy features; the FFT with a rank-16 correction for it reached a
   minimum feature correlation of 0.9989 at about a quarter of this speed on one core.
+  The product is about two thirds of the time on one core, at the core's float32 FMA rate
+  (85 GFLOP/s on the 2-core AVX2 machine). Tried and not kept: each band's quadratic form on
+  the DFT bins near it (minimum correlation below 0 even with 20 extra bins a side: the start
+  from rest couples distant bins); a two-way fast-FIR split of the overlapping windows into
+  three half-length products (25 % fewer flops, no faster once the half windows are copied
+  and recombined); rank 11 or 13 (eigenvalues come in pairs, so both cut one: minimum
+  correlation 0.9954 and 0.9991 against 0.99943 at 12).
 - Windows go into float32 less an offset (the chunk's mean, or each window's first sample), so
   gravity on acc z costs no precision; the torque moments come from float64 power sums:
   running sums along the flight for every window of a signal matrix (``matrix_features``),
@@ -244,8 +251,10 @@ class FeatureConfig:
         def chunk(lo: int, hi: int) -> None:
             part = np.moveaxis(w[lo:hi], 2, 0)  # (C, w, window)
             offset = part[:, :, :1]  # each row's first sample
-            bands, cross = self._fast_bands((part - offset).astype(np.float32), offset[:, :, 0])
-            out[lo:hi] = _joined(bands, cross, None if i < 0 else _moments(w[lo:hi, :, i : i + 3]))
+            x = np.ascontiguousarray(part - offset, dtype=np.float32).reshape(-1, self.window)
+            self._fast_into(out[lo:hi], x, offset[:, :, 0])
+            if i >= 0:
+                out[lo:hi, -12:] = _stat_columns(_moments(w[lo:hi, :, i : i + 3]))
 
         _in_chunks(w.shape[0], chunk)
         return out
@@ -266,11 +275,12 @@ class FeatureConfig:
         def chunk(lo: int, hi: int) -> None:
             part = m[lo * self.stride : (hi - 1) * self.stride + self.window]
             centre = part[:: self.stride].mean(axis=0)  # near the mean is enough for an offset
-            signals = np.ascontiguousarray((part - centre).T, dtype=np.float32)  # (C, n)
+            signals = np.empty((m.shape[1], part.shape[0]), dtype=np.float32)  # (C, n)
+            np.subtract(part.T, centre[:, None], out=signals, casting="same_kind")
             rows = np.lib.stride_tricks.sliding_window_view(signals, self.window, axis=1)[:, :: self.stride]
-            bands, cross = self._fast_bands(rows, centre[:, None])
-            stats = None if i < 0 else _running_moments(part[:, i : i + 3], self.window, self.stride)
-            out[lo:hi] = _joined(bands, cross, stats)
+            self._fast_into(out[lo:hi], rows.reshape(-1, self.window), centre[:, None])
+            if i >= 0:
+                out[lo:hi, -12:] = _stat_columns(_running_moments(part[:, i : i + 3], self.window, self.stride))
 
         _in_chunks(n_w, chunk)
         return out
@@ -304,39 +314,45 @@ class FeatureConfig:
                     cross[k, j] = np.sum(d[:, a] * d[:, b], axis=0) / np.sqrt(e[a] * e[b] + _CROSS_EPS)
         return out, (np.clip(cross, -1.0, 1.0).reshape(windows.shape[0], -1) if pairs else None)
 
-    def _fast_bands(self, rows: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """(w, B * C) normalised band energies of windows given as float32 rows (C, w, window)
-        less an ``offset`` (broadcast to (C, w)) that takes out most of their mean (gravity on
-        acc z), so float32 loses nothing to it; the means and sums of squares about them come
-        from the rows in float32, their exact terms are added in float64. With ``cross``, also
-        the (w, B * P) correlations: the same quadratic forms with two channels' projections."""
-        proj, blocks, floor, step = _fast_tables(self.bands, self.fs, self.window, self.rank)
-        n_c, n_w, _ = rows.shape
-        nb = self.n_bands
-        x = rows.reshape(-1, self.window)  # a copy when rows is a strided view
-        z = x @ proj  # (C * w, B + B * rank + 1): c_b . x, sqrt(lambda - floor) u . x, mean
-        pairs = self.cross_pairs
-        a, b = self._cross_columns
-        if pairs:  # before the projections are squared in place
-            zc, xc = z[:, nb:-1].reshape(n_c, n_w, -1), x.reshape(n_c, n_w, -1)
-            prod = (zc[a] * zc[b]).reshape(len(pairs) * n_w, -1) @ blocks  # (P * w, B)
-            dots = np.einsum("pwt,pwt->pw", xc[a], xc[b]).astype(np.float64)
-        quad = np.square(z[:, nb:-1], out=z[:, nb:-1]) @ blocks  # (C * w, B)
-        m_rel = z[:, -1:].astype(np.float64)  # the mean less the offset
-        spread = np.einsum("ij,ij->i", x, x).astype(np.float64)[:, None] - self.window * m_rel**2
-        centred = quad.astype(np.float64) + np.maximum(spread, 0.0) * floor  # energies about the mean
-        cross = None
-        if pairs:
-            mc = m_rel.reshape(n_c, n_w)
-            cov = prod.astype(np.float64).reshape(len(pairs), n_w, nb)
-            cov += (dots - self.window * mc[a] * mc[b])[:, :, None] * floor
-            ec = np.maximum(centred, 0.0).reshape(n_c, n_w, nb)
-            corr = np.clip(cov / np.sqrt(ec[a] * ec[b] + _CROSS_EPS), -1.0, 1.0)
-            cross = corr.transpose(1, 2, 0).reshape(n_w, -1)  # band-major, like the energies
-        m = m_rel + np.broadcast_to(offset, (n_c, n_w)).reshape(-1, 1)
-        e = centred + ((2.0 * m) * (z[:, :nb] - m_rel * step) + (m * m) * step)  # the mean's terms, exact
+    def _fast_into(self, out: np.ndarray, x: np.ndarray, offset: np.ndarray) -> None:
+        """Write the normalised band energies (and with ``cross`` the correlations) of windows
+        into ``out`` (w, n_features), leaving the torque statistics' columns alone.
+
+        ``x`` (C * w, window) float32, channel-major, holds the windows less an ``offset``
+        (broadcast to (C, w)) that takes out most of their mean (gravity on acc z), so float32
+        loses nothing to it. The projections and their squares are float32; the means, the
+        sums of squares about them and the mean's exact terms are added in float64. The cross
+        block is the same quadratic forms with two channels' projections.
+        """
+        proj, floor, step = _fast_tables(self.bands, self.fs, self.window, self.rank)
+        nb, rank = self.n_bands, self.rank
+        n_w = out.shape[0]
+        n_c = x.shape[0] // n_w
+        z = x @ proj  # (C * w, rank * B + B + 1): sqrt(lambda - floor) u . x (k-major), c_b . x, mean
+        u = z[:, : rank * nb].reshape(-1, rank, nb)
+        m_rel = z[:, -1].astype(np.float64)  # the mean less the offset
+        spread = np.maximum(np.einsum("ij,ij->i", x, x).astype(np.float64) - self.window * m_rel**2, 0.0)
+        quad = np.einsum("ikb,ikb->ib", u, u)  # sum_k (lambda_k - floor) (u_k . x)^2
+        m = (m_rel.reshape(n_c, n_w) + offset).reshape(-1)
+        # floor |x - mean|^2, and the mean's terms, exact: 2 m (c_b . x - m_rel 1'M_b 1) + m^2 1'M_b 1
+        e = np.column_stack([spread, m * (m - 2.0 * m_rel)]) @ np.stack([floor, step])
+        e += quad
+        e += (2.0 * m)[:, None] * z[:, rank * nb : -1]
         np.maximum(e, 0.0, out=e)
-        return _normalised(e.reshape(n_c, n_w, nb).transpose(1, 2, 0)), cross
+        e /= e.max(axis=1, keepdims=True) + _NORM_EPS  # each channel over its largest + 0.001
+        n_bands = nb * n_c
+        out[:, :n_bands] = e.reshape(n_c, n_w, nb).transpose(1, 2, 0).reshape(n_w, n_bands)  # band-major
+        pairs = self.cross_pairs
+        if not pairs:
+            return
+        a, b = self._cross_columns
+        uc, xc, mc = u.reshape(n_c, n_w, rank, nb), x.reshape(n_c, n_w, -1), m_rel.reshape(n_c, n_w)
+        cov = np.einsum("pwkb,pwkb->pwb", uc[a], uc[b]).astype(np.float64)
+        dots = np.einsum("pwt,pwt->pw", xc[a], xc[b]).astype(np.float64)
+        cov += (dots - self.window * mc[a] * mc[b])[:, :, None] * floor
+        ec = np.maximum(quad + spread[:, None] * floor, 0.0).reshape(n_c, n_w, nb)  # energies about the mean
+        corr = np.clip(cov / np.sqrt(ec[a] * ec[b] + _CROSS_EPS), -1.0, 1.0)
+        out[:, n_bands : n_bands + nb * len(pairs)] = corr.transpose(1, 2, 0).reshape(n_w, -1)  # band-major
 
     # ---- storage ----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -410,8 +426,13 @@ def _joined(bands: np.ndarray, cross: np.ndarray | None, torque: np.ndarray | No
     (4, W, 3) moments channel-major."""
     parts = [bands] + ([] if cross is None else [cross])
     if torque is not None:
-        parts.append(torque.transpose(1, 2, 0).reshape(-1, 12))
+        parts.append(_stat_columns(torque))
     return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+
+
+def _stat_columns(moments: np.ndarray) -> np.ndarray:
+    """(W, 12) feature columns, channel-major, of (4, W, 3) torque moments."""
+    return moments.transpose(1, 2, 0).reshape(-1, 12)
 
 
 def _moments(windows: np.ndarray) -> np.ndarray:
@@ -429,31 +450,32 @@ def _moments(windows: np.ndarray) -> np.ndarray:
 def _running_moments(matrix: np.ndarray, window: int, stride: int) -> np.ndarray:
     """:func:`_moments` of every window of an (N, C) matrix from running power sums.
 
-    Each power is summed over blocks of gcd(window, stride) samples once (``einsum``: several
-    times faster than ``sum(axis=1)`` on these shapes), and a window's sum is a difference of
-    the blocks' running sum, several times faster than running sums over samples. The powers
-    are of each channel about (nearly) its mean over the matrix, so the raw-to-central conversion loses
-    no more than about 1e-12 relative (tested against the direct formula).
+    Each power is summed over blocks of gcd(window, stride) samples once, and a window's sum
+    is a difference of the blocks' running sum, several times faster than running sums over
+    samples. The powers are of each channel about (nearly) its mean over the matrix, so the
+    raw-to-central conversion loses no more than about 1e-12 relative (tested against the
+    direct formula). Channels go first so every reduction runs along contiguous memory (twice
+    as fast as samples first).
     """
     centre = matrix[::stride].mean(axis=0)  # near the mean is all the precision needs
     g = math.gcd(window, stride)
+    n_c = matrix.shape[1]
     n_w = (matrix.shape[0] - window) // stride + 1
     used = (n_w - 1) * stride + window  # samples inside some window, a multiple of g
-    a = matrix[:used] - centre
-    starts = np.arange(n_w) * (stride // g)
-    running = np.zeros((used // g + 1, matrix.shape[1]))
-    power = a
-    raw = []  # E[a^p] of each window, p = 1 .. 4
-    for p in range(4):
-        np.cumsum(np.einsum("bgc->bc", power.reshape(-1, g, a.shape[1])), axis=0, out=running[1:])
-        raw.append((running[starts + window // g] - running[starts]) / window)
-        if p < 3:
-            power = power * a
-    a1, a2, a3, a4 = raw
-    m2 = np.maximum(a2 - a1**2, 0.0)
-    m3 = a3 - 3 * a1 * a2 + 2 * a1**3
-    m4 = np.maximum(a4 - 4 * a1 * a3 + 6 * a1**2 * a2 - 3 * a1**4, 0.0)
-    return np.stack([a1 + centre, m2, m3, m4])
+    powers = np.empty((4, n_c, used))  # a, a^2, a^3, a^4 of a = matrix - centre
+    np.subtract(matrix[:used].T, centre[:, None], out=powers[0])
+    for p in range(1, 4):
+        np.multiply(powers[p - 1], powers[0], out=powers[p])
+    running = np.zeros((4, n_c, used // g + 1))
+    np.cumsum(powers.reshape(4, n_c, -1, g).sum(axis=3), axis=2, out=running[:, :, 1:])
+    step, span = stride // g, window // g
+    ends, starts = running[:, :, span::step][:, :, :n_w], running[:, :, : (n_w - 1) * step + 1 : step]
+    a1, a2, a3, a4 = (ends - starts) * (1.0 / window)  # E[a^p] of each window (C, W)
+    sq = a1 * a1
+    m2 = np.maximum(a2 - sq, 0.0)
+    m3 = a3 - a1 * (3.0 * a2 - 2.0 * sq)
+    m4 = np.maximum(a4 - a1 * (4.0 * a3 - a1 * (6.0 * a2 - 3.0 * sq)), 0.0)
+    return np.stack([a1 + centre[:, None], m2, m3, m4]).transpose(0, 2, 1)
 
 
 @lru_cache(maxsize=64)
@@ -464,14 +486,13 @@ def _sos(lo: float, hi: float, fs: float) -> np.ndarray:
 @lru_cache(maxsize=8)
 def _fast_tables(
     bands: tuple[tuple[float, float], ...], fs: float, n: int, rank: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-band tables of the fast extractor, from M_b = T_b' T_b (T_b: the filter from rest).
 
-    Returns the projections (n, B + B*rank + 1) float32: the mean cross-term vectors M_b 1, then
-    for each band its ``rank`` leading eigenvectors u_k of C M_b C (C: removes the mean) scaled
-    by sqrt(lambda_k - floor_b), then 1/n (the window mean); the (B*rank, B) float32 0/1 matrix summing each band's squared
-    projections; the floors (B,), the mean of the remaining eigenvalues; the step energies
-    1' M_b 1 (B,).
+    Returns the projections (n, B*rank + B + 1) float32: for each band its ``rank`` leading
+    eigenvectors u_k of C M_b C (C: removes the mean) scaled by sqrt(lambda_k - floor_b),
+    k-major (column k * B + b), then the mean cross-term vectors M_b 1, then 1/n (the window
+    mean); the floors (B,), the mean of the remaining eigenvalues; the step energies 1' M_b 1 (B,).
     """
     impulse = np.zeros(n)
     impulse[0] = 1.0
@@ -488,10 +509,9 @@ def _fast_tables(
         floors.append(floor)
         cross.append(exact @ ones)
         step.append(ones @ exact @ ones)
-    blocks = np.kron(np.eye(len(bands)), np.ones((rank, 1)))
+    k_major = np.stack(vecs, axis=2).reshape(n, -1)  # (n, rank, B) -> column k * B + b
     return (
-        np.column_stack(cross + vecs + [ones / n]).astype(np.float32),
-        blocks.astype(np.float32),
+        np.column_stack([k_major] + cross + [ones / n]).astype(np.float32),
         np.array(floors),
         np.array(step),
     )
