@@ -6,7 +6,8 @@ their ratio (target: fast >= 100x), and the per-feature correlation between the 
 and median over the 222 features). ``fast`` is timed on the flight's signal matrix (the batch
 path: ``matrix_features``, the flight's windows repeated ``--tile`` times so the timing is not
 a few milliseconds) and on loose windows (``extract``), each pinned to one core and on all
-cores; then the fast extractor with the cross block (``FeatureConfig(cross=True)``), and its
+cores, and on one core its float32 product alone (the
+bound of the method there); then the fast extractor with the cross block (``FeatureConfig(cross=True)``), and its
 correlations against the reference's. Every rate is the best of ``--repeat`` timed runs after
 one untimed run. Usage: .venv/bin/python benchmarks/bench_features.py [--repeat N] [--tile N]
 """
@@ -22,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from propwatch.converters import read_log
-from propwatch.models.features import FeatureConfig, sliding_windows
+from propwatch.models.blas import single_thread
+from propwatch.models.features import FeatureConfig, _fast_tables, sliding_windows
 
 ULOG = Path(__file__).resolve().parents[2] / "shared" / "data" / "ulog" / "f450_prop13_asym_0_15mm.ulg"
 
@@ -35,6 +37,17 @@ def rate(run: Callable[[], np.ndarray], repeat: int) -> tuple[float, np.ndarray]
         out = run()
         best = min(best, time.perf_counter() - t)
     return out.shape[0] / best, out
+
+
+def gemm_rate(cfg: FeatureConfig, repeat: int) -> float:
+    """Windows per second of the fast extractor's one float32 product alone (a chunk of 256
+    windows of all channels against its projections), one BLAS thread: what the rest of the
+    extractor adds to is this."""
+    proj = _fast_tables(cfg.bands, cfg.fs, cfg.window, cfg.rank)[0]
+    x = np.random.default_rng(0).standard_normal((256 * len(cfg.channels), cfg.window)).astype(np.float32)
+    with single_thread():
+        r, _ = rate(lambda: (x @ proj)[:256], repeat)  # 256 windows a product
+    return r
 
 
 def main() -> None:
@@ -58,6 +71,10 @@ def main() -> None:
         w_rate, _ = rate(lambda: fast_cfg.extract(sliding_windows(tiled, fast_cfg.window, fast_cfg.stride)), args.repeat)
         print(f"fast, flight matrix, {label:8s} {m_rate:10.0f} windows/s  ratio {m_rate / ref_rate:6.1f}x (target >= 100x)")
         print(f"fast, loose windows, {label:8s} {w_rate:10.0f} windows/s  ratio {w_rate / ref_rate:6.1f}x")
+        if len(cpus) == 1:
+            g_rate = gemm_rate(fast_cfg, args.repeat)
+            print(f"fast's float32 product alone, {label}: {g_rate:10.0f} windows/s  ratio {g_rate / ref_rate:6.1f}x "
+                  "(the bound of the method on this core)")
     os.sched_setaffinity(0, cores)
     cross_cfg = FeatureConfig("fast", cross=True)
     c_rate, _ = rate(lambda: cross_cfg.matrix_features(tiled), args.repeat)
