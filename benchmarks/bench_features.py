@@ -6,9 +6,9 @@ their ratio (target: fast >= 100x), and the per-feature correlation between the 
 and median over the 222 features). ``fast`` is timed on the flight's signal matrix (the batch
 path: ``matrix_features``, the flight's windows repeated ``--tile`` times so the timing is not
 a few milliseconds) and on loose windows (``extract``), each pinned to one core and on all
-cores, and on one core its float32 product alone (the
-bound of the method there); then the fast extractor with the cross block (``FeatureConfig(cross=True)``), and its
-correlations against the reference's. Every rate is the best of ``--repeat`` timed runs after
+cores, and on one core its float32 product alone (the bound of the method there); then the
+fast extractor with the cross block (``FeatureConfig(cross=True)``), and its correlations
+against the reference's. Every rate is the best of ``--repeat`` timed runs after
 one untimed run. Usage: .venv/bin/python benchmarks/bench_features.py [--repeat N] [--tile N]
 """
 

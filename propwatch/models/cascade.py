@@ -329,18 +329,23 @@ class Cascade:
                 logs.append(np.log(x[:, -2:] + _LOG_EPS))
         return np.concatenate([*logs, x], axis=1)
 
-    def _rotor_inputs(self, features: np.ndarray) -> np.ndarray:
+    def _rotor_inputs(self, features: np.ndarray, logged: np.ndarray | None = None) -> np.ndarray:
         """The rotor stage's inputs: every feature (with the cross block), with
         ``log_classifiers`` the band energies as log(energy + 0.001): rotor on the simulated
         campaign 84.02 -> 84.58 % of windows (test seed 1; seed 2 82.96 -> 83.57 %), with the
         cross block 94.81 -> 95.13 % (93.62 -> 93.94 %). Its logs of moments and trims, and a
-        rotor stage pooled over the families, did no better."""
-        return self._with_log_bands(features) if self.log_classifiers else features
+        rotor stage pooled over the families, did no better. ``logged`` as in ``_type_inputs``."""
+        if not self.log_classifiers:
+            return features
+        return self._with_log_bands(features) if logged is None else logged
 
-    def _estimator_inputs(self, features: np.ndarray) -> np.ndarray:
+    def _estimator_inputs(self, features: np.ndarray, logged: np.ndarray | None = None) -> np.ndarray:
         """The size stage's inputs: ``_stage_inputs``, with ``log_energies`` of the features with
-        the band energies as log(energy + 0.001) (the trims and moments are the same either way)."""
-        return self._stage_inputs(self._with_log_bands(features) if self.log_energies else features)
+        the band energies as log(energy + 0.001) (the trims and moments are the same either way).
+        ``logged`` as in ``_type_inputs``."""
+        if self.log_energies:
+            features = self._with_log_bands(features) if logged is None else logged
+        return self._stage_inputs(features)
 
     def _with_log_bands(self, features: np.ndarray) -> np.ndarray:
         """(W, F) features with their band energies (the first columns) as log(energy + 0.001)."""
@@ -393,7 +398,7 @@ class Cascade:
         if f.ndim != 2 or f.shape[1] != self.feature_config.n_features:
             raise ModelError(f"features of shape {f.shape} do not fit the model ({self.feature_config.n_features} per window)")
         n = f.shape[0]
-        logged = self._with_log_bands(f) if self.log_classifiers or self.log_energies else f  # once for every stage
+        logged = self._with_log_bands(f) if self.log_classifiers or self.log_energies else None  # once for every stage
         probs = np.zeros((n, len(FAMILIES)))
         if n:
             p = self.type_model_.predict_proba(self._type_inputs(f, logged))
@@ -406,8 +411,7 @@ class Cascade:
         cut_sum[healthy] = 0.0
         cut_diff[healthy] = 0.0
         rotor_probs = np.zeros((n, self.vehicle.n_rotors))
-        rotor_x = logged if self.log_classifiers else f  # _rotor_inputs(f)
-        estimator_x = logged if self.log_energies else f  # _estimator_inputs(f) is _stage_inputs of it
+        rotor_x = self._rotor_inputs(f, logged)
         for name, model in self.rotor_models_.items():
             fi = FAMILIES.index(name)
             if isinstance(model, int):
@@ -418,7 +422,7 @@ class Cascade:
                     rotor_probs[:, int(r) - 1] += probs[:, fi] * pr[:, j]
             sel = best == fi
             if name in self.estimators_ and sel.any():
-                est = self._estimate(name, self._stage_inputs(estimator_x[sel]))
+                est = self._estimate(name, self._estimator_inputs(f[sel], None if logged is None else logged[sel]))
                 cut_sum[sel] = est[:, 0]
                 if est.shape[1] > 1:
                     cut_diff[sel] = np.minimum(est[:, 1], est[:, 0])
