@@ -4,20 +4,22 @@ Same setup as ``check_models.py`` (train on the seed-0 paper campaign flown on e
 on seed 1, 120 s flights, fast extractor, the paper's features). Each line changes one thing:
 
 1. Damage type on flights with no damage or cuts of 10 mm or more (target 95 %):
-   - the cascade's stage (linear SVM on K-means-balanced windows, with |roll/pitch trim| and
-     the logs of the band energies, torque moments and trims);
-   - the same without the logs (``log_classifiers=False``, propwatch 0.4's type stage);
+   - the cascade's stage (linear SVM on K-means-balanced windows, with |roll/pitch trim|, the
+     logs of the band energies, torque moments and trims, and the trim history);
+   - the same without the trim history (``trim_windows=0``, propwatch 0.5's cascade);
+   - the same without the logs either (``log_classifiers=False``, propwatch 0.4's type stage);
    - the paper's cascade (222 features only, one MLP a family: ``abs_trim=False``,
-     ``log_energies=False``, ``mlp_members=1``, ``log_classifiers=False``);
+     ``log_energies=False``, ``mlp_members=1``, ``log_classifiers=False``, ``trim_windows=0``);
    - a nonlinear classifier (scikit-learn's HistGradientBoosting) on the same balanced windows
      of the paper's features: how much a better classifier could get out of them;
    - the linear stage trained with 4 and 12 extra healthy flights of other seeds: the campaign
      has one healthy flight, so its healthy class is narrow (the default model adds 12).
 2. Cut sum (target MAE 3 mm over windows typed right): the per-window error against the error of
    each flight's mean estimate (how much is window noise), for the cascade (log band energies,
-   three MLPs averaged), the same with one MLP of seed 0, 1 and 2 (the training-seed spread),
-   and the paper's cascade, each on the windows the seed-0 cascade typed right.
-Takes about 11 minutes on 2 cores.
+   three MLPs averaged, trim history), the same with one MLP of seed 0, 1 and 2 (the
+   training-seed spread), without the trim history, and the paper's cascade, each on the
+   windows the seed-0 cascade typed right.
+Takes about 13 minutes on 2 cores.
 Usage: .venv/bin/python benchmarks/check_limits.py [--duration 120]
 """
 
@@ -51,21 +53,25 @@ def type_line(name: str, predicted: np.ndarray, test: Dataset) -> None:
 
 
 def predicted_family(c: Cascade, test: Dataset) -> np.ndarray:
-    return c.predict_features(test.features, test.t_end).family
+    return c.predict_dataset(test).family
 
 
 def type_stage(
     train_flights: list, train: Dataset, test: Dataset, extra: list, cfg: FeatureConfig
-) -> tuple[Cascade, Cascade]:
+) -> tuple[Cascade, Cascade, Cascade]:
     from sklearn.ensemble import HistGradientBoostingClassifier
 
     print("damage type:")
     vehicle = train_flights[0].vehicle
     cascade = Cascade(cfg).fit_dataset(train, vehicle)
     type_line("cascade (linear SVM, K-means balanced)", predicted_family(cascade, test), test)
-    plain = Cascade(cfg, log_classifiers=False, epochs=1).fit_dataset(train, vehicle)  # its type stage only
-    type_line("without the log inputs", predicted_family(plain, test), test)
-    paper = Cascade(cfg, abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False).fit_dataset(train, vehicle)
+    no_history = Cascade(cfg, trim_windows=0).fit_dataset(train, vehicle)
+    type_line("without the trim history", predicted_family(no_history, test), test)
+    plain = Cascade(cfg, log_classifiers=False, trim_windows=0, epochs=1).fit_dataset(train, vehicle)  # type stage only
+    type_line("without the log inputs either", predicted_family(plain, test), test)
+    paper = Cascade(
+        cfg, abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False, trim_windows=0
+    ).fit_dataset(train, vehicle)
     type_line("the paper's features only", predicted_family(paper, test), test)
     x, y = kmeans_balance(train.features, train.family, cascade.max_per_class, cascade.seed)
     hgb = HistGradientBoostingClassifier(max_iter=300, random_state=0).fit(x, y)
@@ -74,25 +80,26 @@ def type_stage(
         ds = build_dataset(train_flights + extra[:k], cfg, "symmetry")
         c = Cascade(cfg, epochs=1).fit_dataset(ds, vehicle)  # the type stage is all that is used
         type_line(f"cascade + {k} extra healthy flights", predicted_family(c, test), test)
-    return cascade, paper
+    return cascade, no_history, paper
 
 
-def size_stage(first: Cascade, paper: Cascade, train: Dataset, test: Dataset, vehicle) -> None:
+def size_stage(first: Cascade, no_history: Cascade, paper: Cascade, train: Dataset, test: Dataset, vehicle) -> None:
     print("cut sum (windows of damaged flights typed right by the seed-0 cascade):")
     singles = [Cascade(first.feature_config, seed=s, mlp_members=1).fit_dataset(train, vehicle) for s in (0, 1, 2)]
     right = (predicted_family(first, test) == test.family) & np.isfinite(test.cut_sum) & (test.family > 0)
 
     def estimates(c: Cascade) -> np.ndarray:
         e = np.full(len(test), np.nan)
+        trim = c.dataset_trim(test)
         for name in c.estimators_:
             sel = right & (test.family == FAMILIES.index(name))
-            e[sel] = c.estimate(name, test.features[sel])[:, 0]
+            e[sel] = c.estimate(name, test.features[sel], None if trim is None else trim[sel])[:, 0]
         return e[right]
 
     truth, flight = test.cut_sum[right], test.flight[right]
     rows = [(f"cascade ({first.mlp_members} MLPs)", estimates(first))]
     rows += [(f"one MLP, seed {c.seed}", estimates(c)) for c in singles]
-    rows += [("paper's cascade", estimates(paper))]
+    rows += [("no trim history", estimates(no_history)), ("paper's cascade", estimates(paper))]
     for label, e in rows:
         bias = [abs(e[flight == f].mean() - truth[flight == f][0]) for f in np.unique(flight)]
         print(f"  {label:18s} MAE per window {np.abs(e - truth).mean():.2f} mm; |error of a flight's mean| "
@@ -109,8 +116,8 @@ def main() -> None:
     extra = simulate_batch("f450", extra_healthy_specs(12), args.duration)
     train = build_dataset(train_flights, cfg, "symmetry")
     test = build_dataset(test_flights, cfg, "none")
-    cascade, paper = type_stage(train_flights, train, test, extra, cfg)
-    size_stage(cascade, paper, train, test, train_flights[0].vehicle)
+    cascade, no_history, paper = type_stage(train_flights, train, test, extra, cfg)
+    size_stage(cascade, no_history, paper, train, test, train_flights[0].vehicle)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,8 @@
    campaign of another seed on the same airframe (as the paper flew one F450): damage-type
    accuracy on flights with cuts >= 10 mm, rotor localisation, MAE of the cut sum; the same
    with the reference extractor (fast vs reference accuracy within one percentage point); and
-   the fast model on a campaign of another airframe (other build trims: a new vehicle).
+   the fast model on a campaign of another airframe (other build trims: a new vehicle), as
+   trained and calibrated (``Cascade.calibrate``) on one healthy flight of that airframe.
 2. Leave-one-group-out of the paper's 20-20 propeller (number 4, symmetric): each tip's estimate.
 3. Symmetry against rotation augmentation: distance of a rotor-2 flight's features to the
    symmetry- and rotation-augmented copies of the same damage flown on rotor 1 (same seed and
@@ -19,6 +20,7 @@ Usage: .venv/bin/python benchmarks/check_models.py [--duration 120] [--test-seed
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import time
 from pathlib import Path
@@ -59,6 +61,7 @@ def summary(rep: dict) -> dict:
         "mae_diff_mm": rep["estimate"]["mae_diff_mm"],
         "type_confusion": rep["type"]["confusion"],
         "rotor_confusion": rep["rotor"]["confusion"],
+        "healthy_right": float(np.mean([r["fractions"]["none"] for r in rep["type"]["per_flight"] if r["true"] == "none"])),
     }
 
 
@@ -66,7 +69,26 @@ def headline(res: dict) -> str:
     return (f"type accuracy {100 * res['type_accuracy']:.2f} % (cuts >= 10 mm: "
             f"{100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), rotor {100 * res['rotor_accuracy']:.2f} % of windows "
             f"({100 * res['rotor_flight_accuracy']:.1f} % of flights), "
-            f"MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm")
+            f"MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm, healthy flights "
+            f"{100 * res['healthy_right']:.1f} % none")
+
+
+def calibrated(cascade: Cascade, duration: float, test_seed: int) -> Cascade:
+    """A copy of the cascade calibrated on one healthy flight of airframe 1 that no test campaign flies."""
+    healthy = simulate("f450", "none", duration=duration, seed=777_000 + test_seed, airframe=1)
+    return copy.deepcopy(cascade).calibrate([healthy])
+
+
+def other_airframe(cascade: Cascade, flights: list, duration: float, test_seed: int, key: str, out: dict) -> dict:
+    """Headlines of the test campaign on airframe 1, as trained and calibrated on it."""
+    other = summary(evaluate(cascade, flights))
+    out[key] = other
+    print(f"{key}: {headline(other)}")
+    cal = summary(evaluate(calibrated(cascade, duration, test_seed), flights))
+    out[f"{key}_calibrated"] = cal
+    print(f"{key}, calibrated on one healthy flight of it: {headline(cal)}; healthy flight "
+          f"{100 * cal['healthy_right']:.1f} % none (uncalibrated {100 * other['healthy_right']:.1f} %)")
+    return other
 
 
 def simulated(duration: float, out: dict, skip_reference: bool, test_seed: int = 1) -> list:
@@ -90,9 +112,7 @@ def simulated(duration: float, out: dict, skip_reference: bool, test_seed: int =
                 f" diff {e['mean_diff']:.1f}±{e['std_diff']:.1f}" if e["mean_diff"] is not None else "")
             print(f"   {r['label']:22s} " + " ".join(f"{k} {100 * v:5.1f}%" for k, v in r["fractions"].items()) + est)
         if ext == "fast":
-            other = summary(evaluate(c, new_airframe))
-            out["simulated_fast_other_airframe"] = other
-            print(f"[{ext}] test campaign on another airframe (1): {headline(other)}")
+            other = other_airframe(c, new_airframe, duration, test_seed, "simulated_fast_other_airframe", out)
             print(f"[{ext}] rotor confusion, same airframe: {res['rotor_confusion']}; other: {other['rotor_confusion']}")
             t = time.perf_counter()
             logo = leave_one_group_out(c, train + test, "symmetric:20-20")
@@ -106,9 +126,7 @@ def simulated(duration: float, out: dict, skip_reference: bool, test_seed: int =
     res = {"fit_s": fit_s, **summary(evaluate(c, test))}
     out["simulated_fast_cross"] = res
     print(f"[fast, cross block] fit {fit_s:.0f} s; {headline(res)}")
-    other = summary(evaluate(c, new_airframe))
-    out["simulated_fast_cross_other_airframe"] = other
-    print(f"[fast, cross block] test campaign on another airframe (1): {headline(other)}")
+    other_airframe(c, new_airframe, duration, test_seed, "simulated_fast_cross_other_airframe", out)
     print(f"[fast, cross block] rotor confusion, same airframe: {res['rotor_confusion']}")
     real_ulog_rotor(c, out)
     if not skip_reference:

@@ -418,10 +418,18 @@ def train(
         typer.Option(
             "--paper-inputs",
             help="Train every stage on the paper's features only: without the size of the roll and pitch trims "
-            "(type and size stages), without log band energies (all stages) and the logs of the torque moments "
-            "and trims (type stage).",
+            "(type and size stages), without log band energies (all stages), the logs of the torque moments "
+            "and trims (type stage) and the trim history (type and rotor stages).",
         ),
     ] = False,
+    trim_windows: Annotated[
+        int,
+        typer.Option(
+            "--trim-windows",
+            help="Windows the trim history averages the torque commands over (not in the paper; 0: off). "
+            "Its healthy trim comes from the healthy training flights.",
+        ),
+    ] = 50,
     mlp_members: Annotated[
         int, typer.Option("--mlp-members", help="MLPs averaged per size estimate, each trained on another seed (the paper: 1).")
     ] = 3,
@@ -438,7 +446,7 @@ def train(
     # validates before reading data
     cascade = Cascade(
         config, augment=augment, seed=seed, epochs=epochs, abs_trim=not paper_inputs, log_energies=not paper_inputs,
-        log_classifiers=not paper_inputs, mlp_members=mlp_members,
+        log_classifiers=not paper_inputs, mlp_members=mlp_members, trim_windows=0 if paper_inputs else trim_windows,
     )
     flights = _read_flights(data, "training")
     with Progress(console=err_console, transient=True) as bar:
@@ -450,6 +458,7 @@ def train(
         for name, on in (
             ("cross correlations", config.cross),
             ("|roll/pitch trim|", cascade.abs_trim and config.has_torque),
+            (f"a {cascade.trim_windows}-window trim history", cascade.uses_trim_history),
             ("logs", cascade.log_classifiers or cascade.log_energies),
         )
         if on
@@ -469,6 +478,30 @@ def train(
     console.print(table)
     if s["missing_families"]:
         console.print(f"no training data for: {', '.join(s['missing_families'])} (the model never predicts them)")
+    console.print(f"model written to {path}", markup=False, highlight=False, soft_wrap=True)
+
+
+@app.command()
+def calibrate(
+    model: Annotated[str, typer.Argument(help="Model file from `propwatch train`.")],
+    data: Annotated[list[str], typer.Argument(help="Flights of the vehicle to watch, with healthy propellers (files or folders).")],
+    output: Annotated[str, typer.Option("--output", "-o", help="Calibrated model file to write.")],
+) -> None:
+    """Zero a model's trim history on healthy flights of the vehicle it will watch."""
+    from propwatch.models.dataset import flight_name
+    from propwatch.models.modelfile import load_model, save_model
+
+    cascade = load_model(model)
+    before = cascade.healthy_trim_.copy()
+    flights = _read_flights(data, "calibration")
+    cascade.calibrate(flights, [flight_name(f, i) for i, f in enumerate(flights)])
+    path = save_model(cascade, output)
+    cal = cascade.summary_["calibration"]
+    fmt = lambda v: ", ".join(f"{x:+.4f}" for x in v)  # noqa: E731
+    console.print(
+        f"healthy trim (torque roll, pitch, yaw) from {cal['flights']} flights, {cal['windows']} windows: "
+        f"{fmt(cascade.healthy_trim_)} (was {fmt(before)})"
+    )
     console.print(f"model written to {path}", markup=False, highlight=False, soft_wrap=True)
 
 

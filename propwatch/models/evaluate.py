@@ -194,7 +194,7 @@ def leave_one_group_out(
     sums, diffs, fam_counts = [], [], np.zeros(len(FAMILIES))
     for f in out_f:
         p = cascade.predict(f)
-        e = cascade.estimate(family, p.features)
+        e = cascade.estimate(family, p.features, p.trim)
         sums.append(e[:, 0])
         if e.shape[1] > 1:
             diffs.append(np.minimum(e[:, 1], e[:, 0]))

@@ -27,12 +27,13 @@ from propwatch.models.mlp import MLPAverage
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 5
+FORMAT_VERSION = 6
 #: Versions this propwatch reads: 2 has no ``cross`` in its feature config (the paper's
 #: features); 2 and 3 have no ``abs_trim``, ``log_energies`` and ``mlp_members`` in their
 #: parameters (the paper's stage inputs) and one MLP a family directly under ``mlp/<family>/``;
-#: 2 to 4 have no ``log_classifiers`` (plain inputs to the type and rotor SVMs).
-READS_VERSIONS = (2, 3, 4, 5)
+#: 2 to 4 have no ``log_classifiers`` (plain inputs to the type and rotor SVMs); 2 to 5 have no
+#: ``trim_windows`` and ``healthy_trim`` (no trim history).
+READS_VERSIONS = (2, 3, 4, 5, 6)
 
 
 def save_model(cascade: Cascade, path: str | Path) -> Path:
@@ -48,6 +49,7 @@ def save_model(cascade: Cascade, path: str | Path) -> Path:
         "families": list(cascade.families),
         "missing_families": list(cascade.missing_families),
         "params": cascade.params(),
+        "healthy_trim": cascade.healthy_trim_.tolist(),
         "estimators": sorted(cascade.estimators_),
         "rotor_models": {k: (v if isinstance(v, int) else f"rotor/{k}/") for k, v in cascade.rotor_models_.items()},
         "summary": cascade.summary_,
@@ -82,6 +84,7 @@ def load_model(path: str | Path) -> Cascade:
             cascade = Cascade.from_params(FeatureConfig.from_dict(meta["feature_config"]), meta["params"])
             cascade.vehicle = Vehicle.from_dict(meta["vehicle"])
             cascade.families = tuple(meta["families"])
+            cascade.healthy_trim_ = np.asarray(meta.get("healthy_trim", [0.0, 0.0, 0.0]), dtype=np.float64).reshape(3)
             cascade.summary_ = meta["summary"]
             with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
                 arrays = {k: npz[k] for k in npz.files}
@@ -100,10 +103,10 @@ def load_model(path: str | Path) -> Cascade:
         raise ModelError(f"model file {path} is inconsistent: {n_classes} type classes for families {cascade.families}")
     widths = {
         "type": ({cascade.type_model_.n_features}, cascade.n_type_inputs),
-        "size": ({m.n_inputs for m in cascade.estimators_.values()} or {cascade.n_stage_inputs}, cascade.n_stage_inputs),
+        "size": ({m.n_inputs for m in cascade.estimators_.values()} or {cascade.n_size_inputs}, cascade.n_size_inputs),
         "rotor": (
-            {m.n_features for m in cascade.rotor_models_.values() if not isinstance(m, int)} or {cascade.feature_config.n_features},
-            cascade.feature_config.n_features,
+            {m.n_features for m in cascade.rotor_models_.values() if not isinstance(m, int)} or {cascade.n_rotor_inputs},
+            cascade.n_rotor_inputs,
         ),
     }
     for stage, (found, expected) in widths.items():

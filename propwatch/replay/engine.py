@@ -17,6 +17,7 @@ from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
 from propwatch.flight import Flight
 from propwatch.labels import FAMILIES
 from propwatch.models.features import MIN_RATE_FRACTION
+from propwatch.models.trim import TrimHistory
 from propwatch.replay.buffer import WindowBuffer
 from propwatch.replay.clock import Clock, Pacer, RealClock, parse_speed
 from propwatch.replay.decision import DecisionConfig, DecisionLayer
@@ -109,6 +110,7 @@ class Replayer:
         decision = DecisionLayer(self.flight.vehicle.n_rotors, self.decision_config, self.model.trained_max_sum_mm)
         # the feature extractor builds its filter tables on first use: not a window's latency
         self.model.predict_windows(np.zeros((1, cfg.window, len(cfg.channels))))
+        history = self.model.trim_history()  # the flight's torque commands, window after window
         opened: list[Sink] = []
         try:
             for s in self.sinks:
@@ -121,7 +123,7 @@ class Replayer:
                     pacer = Pacer(self.clock, self.speed, float(t[0]))
                 for t_end, window in buffer.push(t, x):
                     pacer.wait(t_end)
-                    est = self._estimate(t_end, index, window)
+                    est = self._estimate(t_end, index, window, history)
                     index += 1
                     events = decision.update(est)
                     for s in opened:
@@ -146,10 +148,10 @@ class Replayer:
                 raise
         return summary
 
-    def _estimate(self, t_end: float, index: int, window: np.ndarray) -> Estimate:
+    def _estimate(self, t_end: float, index: int, window: np.ndarray, history: TrimHistory | None) -> Estimate:
         """Run the model on one window; the latency is real wall time whatever the clock."""
         t0 = time.perf_counter()
-        p = self.model.predict_windows(window[None])
+        p = self.model.predict_windows(window[None], history=history)
         (est,) = estimates_from_predictions(p, np.array([t_end]), index, 0.0, self.rotor_map)
         return replace(est, latency_ms=(time.perf_counter() - t0) * 1e3)
 

@@ -139,12 +139,10 @@ def test_abs_trim_inputs(fitted, synth_campaign) -> None:
     paper's 222 features (a healthy vehicle's trim is near zero whatever its rotor, a cut
     rotor's is not); the rotor stage keeps the signed means only. Without torque signals the
     option adds nothing."""
-    assert fitted.abs_trim and fitted.n_stage_inputs == 224
-    assert {m.n_inputs for m in fitted.estimators_.values()} == {224}
-    assert {m.n_features for m in fitted.rotor_models_.values() if not isinstance(m, int)} == {222}
-    assert Cascade(abs_trim=False).n_stage_inputs == 222
+    assert fitted.abs_trim and fitted._stage_inputs(fitted._no_windows).shape[1] == 224
+    assert Cascade(abs_trim=False)._stage_inputs(fitted._no_windows).shape[1] == 222
     imu = Cascade(FeatureConfig(signals=("acc", "gyro")), epochs=5, max_per_cut=50).fit(synth_campaign)
-    assert imu.n_stage_inputs == 6 * 21 and imu.n_type_inputs == imu.type_model_.n_features == 2 * 6 * 21
+    assert imu.n_size_inputs == 6 * 21 and imu.n_type_inputs == imu.type_model_.n_features == 2 * 6 * 21
     flight = synth_campaign[5]
     t, f = fitted.feature_config.flight_features(flight)
     means = fitted.feature_config.torque_stats(f)[:, :2, 0]
@@ -162,11 +160,15 @@ def test_size_stage_averages_seeded_mlps_on_log_energies(fitted, synth_campaign)
     their inputs are the stage inputs with log(band energy + 0.001)."""
     assert fitted.mlp_members == 3 and fitted.log_energies
     t, f = fitted.feature_config.flight_features(synth_campaign[6])
-    x = fitted._estimator_inputs(f)
+    trim = fitted._trim(f, None)
+    x = fitted._estimator_inputs(f, trim=trim)
     stage = fitted._stage_inputs(f)
     n = fitted.feature_config.n_bands * len(fitted.feature_config.channels)
+    assert x.shape[1] == fitted.n_size_inputs == stage.shape[1] + 3
+    assert {m.n_inputs for m in fitted.estimators_.values()} == {fitted.n_size_inputs}
     np.testing.assert_allclose(x[:, :n], np.log(stage[:, :n] + 1e-3), rtol=1e-12)
-    np.testing.assert_array_equal(x[:, n:], stage[:, n:])
+    np.testing.assert_array_equal(x[:, n:-3], stage[:, n:])
+    np.testing.assert_array_equal(x[:, -3:], np.abs(trim))
     est = fitted.estimators_["sym_asym"]
     each = [m.predict(x) for m in est.members]
     assert len(each) == 3 and not np.allclose(each[0], each[1])  # other seeds, other weights
@@ -183,20 +185,64 @@ def test_log_classifiers_inputs(fitted, synth_campaign) -> None:
     assert fitted.log_classifiers and fitted._svm_c == 0.03
     cfg = fitted.feature_config
     nb = cfg.n_bands * len(cfg.channels)
-    assert fitted.n_type_inputs == fitted.type_model_.n_features == nb + 6 + 2 + 224
+    assert fitted.n_type_inputs == fitted.type_model_.n_features == nb + 6 + 2 + 224 + 6
     t, f = cfg.flight_features(synth_campaign[5])
-    x, stage = fitted._type_inputs(f), fitted._stage_inputs(f)
-    np.testing.assert_array_equal(x[:, -224:], stage)
+    trim = fitted._trim(f, None)
+    x, stage = fitted._type_inputs(f, trim=trim), fitted._stage_inputs(f)
+    np.testing.assert_array_equal(x[:, -230:-6], stage)
+    np.testing.assert_allclose(np.exp(x[:, -6:-3]) - 1e-3, np.abs(trim), rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(x[:, -3:], np.abs(trim))
     np.testing.assert_allclose(np.exp(x[:, :nb]) - 1e-3, f[:, :nb], rtol=1e-9, atol=1e-12)
     names = cfg.names
     for k, col in enumerate(i for i, n in enumerate(names) if n.endswith((":m2", ":m4"))):
         np.testing.assert_allclose(np.exp(x[:, nb + k]), f[:, col] + 1e-12, rtol=1e-9)
     np.testing.assert_allclose(np.exp(x[:, nb + 6 : nb + 8]) - 1e-3, stage[:, -2:], rtol=1e-9, atol=1e-12)
-    r = fitted._rotor_inputs(f)
-    assert r.shape == f.shape and {m.n_features for m in fitted.rotor_models_.values() if not isinstance(m, int)} == {222}
+    r = fitted._rotor_inputs(f, trim=trim)
+    assert r.shape == (f.shape[0], 225) and fitted.n_rotor_inputs == 225
+    assert {m.n_features for m in fitted.rotor_models_.values() if not isinstance(m, int)} == {225}
     np.testing.assert_allclose(r[:, :nb], np.log(f[:, :nb] + 1e-3), rtol=1e-12)
-    np.testing.assert_array_equal(r[:, nb:], f[:, nb:])
-    plain = Cascade(log_classifiers=False)
+    np.testing.assert_array_equal(r[:, nb:-3], f[:, nb:])
+    np.testing.assert_array_equal(r[:, -3:], trim)  # signed: it points at the rotor
+    plain = Cascade(log_classifiers=False, trim_windows=0)
     assert plain._svm_c == 0.1 and plain.n_type_inputs == 224
     np.testing.assert_array_equal(plain._type_inputs(f), stage)
     assert plain._rotor_inputs(f) is f
+
+
+def test_trim_history_is_the_running_torque_command_less_the_healthy_trim(fitted, training_flights, sim) -> None:
+    """With ``trim_windows`` (default 50) the stages get each window's torque command averaged
+    over the flight's last 50 windows, less the healthy training flights' mean command."""
+    cfg = fitted.feature_config
+    assert fitted.trim_windows == 50 and fitted.uses_trim_history
+    healthy = np.concatenate([f.torque.values for f in training_flights if not f.label.damaged])
+    np.testing.assert_allclose(fitted.healthy_trim_, healthy.mean(axis=0), rtol=0.01, atol=1e-5)
+    assert fitted.summary_["healthy_trim"] == fitted.healthy_trim_.tolist()
+    t, f = cfg.flight_features(sim("symmetric:20:20@2", 310))
+    means = cfg.torque_stats(f)[:, :, 0]
+    want = np.stack([means[max(0, i - 49) : i + 1].mean(axis=0) for i in range(len(f))]) - fitted.healthy_trim_
+    np.testing.assert_allclose(fitted.predict_features(f, t).trim, want, rtol=1e-9, atol=1e-12)
+    # a flight in two calls with one history is the flight in one call; a fresh history is not
+    whole = fitted.predict_features(f, t)
+    history = fitted.trim_history()
+    first, second = fitted.predict_features(f[:70], t[:70], history), fitted.predict_features(f[70:], t[70:], history)
+    np.testing.assert_allclose(np.concatenate([first.type_probs, second.type_probs]), whole.type_probs, atol=1e-12)
+    np.testing.assert_allclose(np.concatenate([first.cut_sum_mm, second.cut_sum_mm]), whole.cut_sum_mm, atol=1e-9)
+    fresh = fitted.predict_features(f[70:], t[70:])
+    assert not np.allclose(fresh.trim[:10], whole.trim[70:80])
+    assert Cascade(trim_windows=0).trim_history() is None
+    assert Cascade(FeatureConfig(signals=("acc", "gyro"))).trim_history() is None  # no torque, no trim
+    with pytest.raises(InvalidValueError, match="trim_windows"):
+        Cascade(trim_windows=-1)
+
+
+def test_trim_history_points_at_a_symmetric_cut(fitted, sim) -> None:
+    """A symmetric cut loses thrust on one rotor: the averaged roll/pitch command moves away from
+    the healthy trim, in opposite directions for opposite rotors, while a healthy flight's stays
+    near it (the physics the type, rotor and size stages use)."""
+    def settled(label: str, seed: int) -> np.ndarray:
+        return fitted.predict(sim(label, seed)).trim[50:, :2]
+
+    r2, r4, ok = settled("symmetric:20:20@2", 311), settled("symmetric:20:20@4", 312), settled("none", 313)
+    size = {k: np.linalg.norm(v, axis=1).mean() for k, v in {"r2": r2, "r4": r4, "none": ok}.items()}
+    assert size["r2"] > 5 * size["none"] and size["r4"] > 5 * size["none"], size
+    assert np.dot(r2.mean(axis=0), r4.mean(axis=0)) < 0

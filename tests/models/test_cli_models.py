@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from propwatch import cli
@@ -72,11 +73,12 @@ def test_train_cross_and_paper_inputs_are_stored(capsys, monkeypatch, data_dir, 
     model = tmp_path / "cross.pwm"
     code, out, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "2", "--cross")
     assert code == 0, err
-    assert "fast features with cross correlations and |roll/pitch trim| and logs" in " ".join(out.split())
+    assert "fast features with cross correlations and |roll/pitch trim| and a 50-window trim history and logs" in " ".join(out.split())
     loaded = load_model(model)
     assert loaded.feature_config.cross and loaded.feature_config.n_features == 390
-    # the type stage: the paper's 222 features and |roll/pitch trim| after their logs, no cross block
-    assert loaded.rotor_models_["sym_asym"].n_features == 390 and loaded.type_model_.n_features == 224 + 210 + 6 + 2
+    # the type stage: the paper's 222 features and |roll/pitch trim| after their logs, no cross
+    # block, then the trim history's size and its log; the rotor stage gets the signed history
+    assert loaded.rotor_models_["sym_asym"].n_features == 390 + 3 and loaded.type_model_.n_features == 224 + 210 + 6 + 2 + 6
     args = ("train", data_dir, "-o", model, "--epochs", "2", "--paper-inputs", "--mlp-members", "1")
     code, out, err = run_cli(capsys, monkeypatch, *args)
     assert code == 0, err
@@ -84,7 +86,7 @@ def test_train_cross_and_paper_inputs_are_stored(capsys, monkeypatch, data_dir, 
     loaded = load_model(model)
     assert not loaded.abs_trim and loaded.type_model_.n_features == loaded.feature_config.n_features == 222
     assert not loaded.log_energies and {len(m.members) for m in loaded.estimators_.values()} == {1}
-    assert not loaded.log_classifiers
+    assert not loaded.log_classifiers and loaded.trim_windows == 0
 
 
 def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
@@ -129,3 +131,51 @@ def test_evaluate_errors(capsys, monkeypatch, data_dir, tmp_path) -> None:
     code, _, err = run_cli(capsys, monkeypatch, "evaluate", tmp_path / "none.pwm", data_dir)
     assert code == 2
     one_error(err, "none.pwm")
+
+
+def test_calibrate_moves_the_healthy_trim_to_the_watched_vehicle(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
+    from propwatch.models.modelfile import load_model
+
+    model = tmp_path / "m.pwm"
+    assert run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "2")[0] == 0
+    # another airframe: the same flight with a steady torque offset (centre of mass off)
+    flight = synth("none", seed=9, duration=8.0)
+    offset = np.array([0.02, -0.01, 0.005])
+    other = dataclasses.replace(flight, torque=dataclasses.replace(flight.torque, values=flight.torque.values + offset))
+    (tmp_path / "vehicle").mkdir()
+    write_flight(other, tmp_path / "vehicle" / "healthy.mcap")
+    out_model = tmp_path / "calibrated.pwm"
+    code, out, err = run_cli(capsys, monkeypatch, "calibrate", model, tmp_path / "vehicle", "-o", out_model)
+    assert code == 0, err
+    before, after = load_model(model), load_model(out_model)
+    np.testing.assert_allclose(after.healthy_trim_, other.torque.values.mean(axis=0), atol=2e-3)
+    assert np.linalg.norm(after.healthy_trim_ - before.healthy_trim_) > 0.015
+    assert after.summary_["calibration"]["flights"] == 1 and "healthy trim" in out
+    assert np.allclose(after.summary_["calibration"]["trained_healthy_trim"], before.healthy_trim_)
+    # the calibrated model sees the offset vehicle's healthy flight at its healthy trim
+    assert np.abs(after.predict(other).trim).mean() < np.abs(before.predict(other).trim).mean() / 3
+
+
+def test_calibrate_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
+    model, out_model = tmp_path / "m.pwm", tmp_path / "out.pwm"
+    assert run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "1")[0] == 0
+    code, _, err = run_cli(capsys, monkeypatch, "calibrate", model, data_dir / "f2.mcap", "-o", out_model)
+    assert code == 2
+    one_error(err, "is labelled symmetric:20:20@1", "healthy propellers")
+    no_torque = tmp_path / "nt.mcap"
+    write_flight(dataclasses.replace(synth("none", seed=5, duration=4.0), torque=None), no_torque)
+    code, _, err = run_cli(capsys, monkeypatch, "calibrate", model, no_torque, "-o", out_model)
+    assert code == 2
+    one_error(err, "torque")
+    code, _, err = run_cli(capsys, monkeypatch, "calibrate", tmp_path / "absent.pwm", data_dir / "f0.mcap", "-o", out_model)
+    assert code == 2
+    one_error(err, "absent.pwm")
+    code, _, err = run_cli(capsys, monkeypatch, "calibrate", model, tmp_path / "nothing", "-o", out_model)
+    assert code == 2
+    one_error(err, "nothing")
+    paper = tmp_path / "paper.pwm"
+    assert run_cli(capsys, monkeypatch, "train", data_dir, "-o", paper, "--epochs", "1", "--paper-inputs")[0] == 0
+    code, _, err = run_cli(capsys, monkeypatch, "calibrate", paper, data_dir / "f0.mcap", "-o", out_model)
+    assert code == 2
+    one_error(err, "no trim history")
+    assert not out_model.exists()

@@ -38,6 +38,8 @@ def test_round_trip_predicts_the_same(fitted, model_path, sim) -> None:
     assert loaded.feature_config == fitted.feature_config
     assert loaded.vehicle == fitted.vehicle
     assert loaded.families == fitted.families
+    assert loaded.trim_windows == fitted.trim_windows == 50
+    np.testing.assert_array_equal(loaded.healthy_trim_, fitted.healthy_trim_)
 
 
 def test_file_holds_no_pickle(model_path) -> None:
@@ -47,7 +49,7 @@ def test_file_holds_no_pickle(model_path) -> None:
         with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
             assert all(npz[k].dtype != object for k in npz.files)  # loads without pickle
     meta = read_model_meta(model_path)
-    assert meta["format_version"] == FORMAT_VERSION == 5 and meta["feature_config"]["extractor"] == "fast"
+    assert meta["format_version"] == FORMAT_VERSION == 6 and meta["feature_config"]["extractor"] == "fast"
 
 
 def test_other_version_is_refused(model_path, tmp_path) -> None:
@@ -68,7 +70,7 @@ def test_version_2_files_still_load(fitted, model_path, sim, tmp_path) -> None:
     flight = sim("symmetric:20:20@3", 77)
     np.testing.assert_array_equal(old.predict(flight).rotor_probs, fitted.predict(flight).rotor_probs)
     meta["format_version"] = 1
-    with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3, 4, 5"):
+    with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3, 4, 5, 6"):
         load_model(_rewrite(model_path, tmp_path / "v1.pwm", "model.json", json.dumps(meta).encode()))
 
 
@@ -79,14 +81,15 @@ def test_version_3_files_have_the_paper_stage_inputs(synth_campaign, model_path,
     from propwatch.models.cascade import Cascade
 
     paper = Cascade(
-        epochs=5, max_per_cut=50, abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False
+        epochs=5, max_per_cut=50, abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False, trim_windows=0
     ).fit(synth_campaign)
     assert paper.type_model_.n_features == 222
     src = save_model(paper, tmp_path / "paper.pwm")
     meta = read_model_meta(src)
     meta["format_version"] = 3
-    for key in ("abs_trim", "log_energies", "mlp_members", "log_classifiers"):
+    for key in ("abs_trim", "log_energies", "mlp_members", "log_classifiers", "trim_windows"):
         del meta["params"][key]
+    del meta["healthy_trim"]
     v3 = _rewrite(src, tmp_path / "v3-meta.pwm", "model.json", json.dumps(meta).encode())
     with zipfile.ZipFile(v3) as z, np.load(io.BytesIO(z.read("arrays.npz"))) as npz:
         arrays = {k.replace("/0/", "/"): npz[k] for k in npz.files}  # format 3's MLP layout
@@ -102,9 +105,9 @@ def test_version_3_files_have_the_paper_stage_inputs(synth_campaign, model_path,
     np.testing.assert_array_equal(a.cut_sum_mm, b.cut_sum_mm)
     meta = read_model_meta(model_path)  # stages with the |roll/pitch trim| inputs
     meta["format_version"] = 3
-    for key in ("abs_trim", "log_energies", "mlp_members", "log_classifiers"):
+    for key in ("abs_trim", "log_energies", "mlp_members", "log_classifiers", "trim_windows"):
         del meta["params"][key]
-    with pytest.raises(ModelError, match=r"inconsistent: its type stage takes \[442\] inputs.* give 222"):
+    with pytest.raises(ModelError, match=r"inconsistent: its type stage takes \[448\] inputs.* give 222"):
         load_model(_rewrite(model_path, tmp_path / "v3-abs.pwm", "model.json", json.dumps(meta).encode()))
 
 
@@ -113,11 +116,11 @@ def test_version_4_files_have_plain_classifier_inputs(synth_campaign, model_path
     plain inputs, and they predict as before; a file whose rotor stage does not match is refused."""
     from propwatch.models.cascade import Cascade
 
-    plain = Cascade(epochs=5, max_per_cut=50, log_classifiers=False).fit(synth_campaign)
+    plain = Cascade(epochs=5, max_per_cut=50, log_classifiers=False, trim_windows=0).fit(synth_campaign)
     src = save_model(plain, tmp_path / "plain.pwm")
     meta = read_model_meta(src)
     meta["format_version"] = 4
-    del meta["params"]["log_classifiers"]
+    del meta["params"]["log_classifiers"], meta["params"]["trim_windows"], meta["healthy_trim"]
     old = load_model(_rewrite(src, tmp_path / "v4.pwm", "model.json", json.dumps(meta).encode()))
     assert not old.log_classifiers and old.type_model_.n_features == 224
     a, b = old.predict(synth_campaign[6]), plain.predict(synth_campaign[6])
@@ -132,6 +135,31 @@ def test_version_4_files_have_plain_classifier_inputs(synth_campaign, model_path
     np.savez(buf, **arrays)
     with pytest.raises(ModelError, match=r"inconsistent: its rotor stage takes \[221, 222\] inputs.* give 222"):
         load_model(_rewrite(src, tmp_path / "v4-rotor.pwm", "arrays.npz", buf.getvalue()))
+
+
+def test_version_5_files_have_no_trim_history(synth_campaign, model_path, tmp_path) -> None:
+    """Files of 0.5.0 (format 5) have no ``trim_windows`` or ``healthy_trim``: they load without a
+    trim history and predict as before; a file whose stages take the history's inputs but whose
+    parameters lack it is refused."""
+    from propwatch.models.cascade import Cascade
+
+    before = Cascade(epochs=5, max_per_cut=50, trim_windows=0).fit(synth_campaign)
+    assert before.trim_history() is None and before.summary_["healthy_trim"] is None
+    src = save_model(before, tmp_path / "v5-src.pwm")
+    meta = read_model_meta(src)
+    meta["format_version"] = 5
+    del meta["params"]["trim_windows"], meta["healthy_trim"]
+    old = load_model(_rewrite(src, tmp_path / "v5.pwm", "model.json", json.dumps(meta).encode()))
+    assert old.trim_windows == 0 and not old.uses_trim_history
+    a, b = old.predict(synth_campaign[6]), before.predict(synth_campaign[6])
+    np.testing.assert_array_equal(a.type_probs, b.type_probs)
+    np.testing.assert_array_equal(a.cut_sum_mm, b.cut_sum_mm)
+    np.testing.assert_array_equal(a.rotor_probs, b.rotor_probs)
+    meta = read_model_meta(model_path)
+    meta["format_version"] = 5
+    del meta["params"]["trim_windows"], meta["healthy_trim"]
+    with pytest.raises(ModelError, match=r"inconsistent: its type stage takes \[448\] inputs.* give 442"):
+        load_model(_rewrite(model_path, tmp_path / "v5-trim.pwm", "model.json", json.dumps(meta).encode()))
 
 
 def test_truncated_and_foreign_files(model_path, tmp_path) -> None:

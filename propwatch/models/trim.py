@@ -1,0 +1,42 @@
+"""The controller's trim over a flight's recent windows: a running mean of the torque commands.
+
+A cut rotor makes less thrust (symmetric, asymmetric) or more (longitudinal), and the
+controller holds the vehicle level with a steady roll/pitch command (and a yaw command, from
+the rotor's changed drag). One window's mean command (1.15 s) is mostly the pilot's and the
+turbulence's; the damage's part is the same in every window, so averaging the window means over
+the last ``windows`` windows keeps it and shrinks the rest. The cascade gives the type, rotor
+and size stages this mean less the vehicle's healthy trim (the mean over its healthy training
+windows): a model is for one vehicle, and anything that moves its healthy trim (a payload off
+the centre of gravity, a bent arm) reads as damage.
+
+The windows of one flight go through one :class:`TrimHistory` in order, in a batch (a whole
+flight) or one window at a time (a replay): both give the same values. Until ``windows`` windows
+have been seen the mean is over those seen so far.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from propwatch.errors import InvalidValueError
+
+
+class TrimHistory:
+    """Causal mean of (W, 3) window-mean torque commands over the last ``windows`` windows."""
+
+    def __init__(self, windows: int) -> None:
+        if windows < 1:
+            raise InvalidValueError(f"a trim history needs at least one window, got {windows}")
+        self.windows = int(windows)
+        self._tail = np.empty((0, 3))  # the last windows - 1 means seen
+
+    def update(self, means: np.ndarray) -> np.ndarray:
+        """The running means (W, 3) at each of the next W windows, given their own means (W, 3)."""
+        m = np.asarray(means, dtype=np.float64).reshape(-1, 3)
+        seen = np.concatenate([self._tail, m])
+        sums = np.zeros((seen.shape[0] + 1, 3))
+        np.cumsum(seen, axis=0, out=sums[1:])
+        end = np.arange(self._tail.shape[0] + 1, seen.shape[0] + 1)
+        start = np.maximum(end - self.windows, 0)
+        self._tail = seen[max(seen.shape[0] - self.windows + 1, 0) :]
+        return (sums[end] - sums[start]) / (end - start)[:, None]
