@@ -86,8 +86,7 @@ def other_airframe(cascade: Cascade, flights: list, duration: float, test_seed: 
     print(f"{key}: {headline(other)}")
     cal = summary(evaluate(calibrated(cascade, duration, test_seed), flights))
     out[f"{key}_calibrated"] = cal
-    print(f"{key}, calibrated on one healthy flight of it: {headline(cal)}; healthy flight "
-          f"{100 * cal['healthy_right']:.1f} % none (uncalibrated {100 * other['healthy_right']:.1f} %)")
+    print(f"{key}, calibrated on one healthy flight of it: {headline(cal)}")
     return other
 
 

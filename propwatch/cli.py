@@ -478,6 +478,11 @@ def train(
     console.print(table)
     if s["missing_families"]:
         console.print(f"no training data for: {', '.join(s['missing_families'])} (the model never predicts them)")
+    if cascade.uses_trim_history:
+        console.print(
+            "the trim history is measured from these flights' healthy trim: before watching another airframe, "
+            "run `propwatch calibrate` on a healthy flight of it", markup=False, highlight=False,
+        )
     console.print(f"model written to {path}", markup=False, highlight=False, soft_wrap=True)
 
 

@@ -320,6 +320,8 @@ class Cascade:
         stats = self.feature_config.torque_stats(ds.features)
         healthy = ds.family == FAMILIES.index("none")
         if stats is None or not healthy.any():
+            if self.uses_trim_history:
+                log.warning("no healthy training flights: the trim history is measured from zero; calibrate on a healthy flight")
             return np.zeros(3)
         return stats[healthy, :, 0].mean(axis=0)
 

@@ -44,6 +44,16 @@ CACHE_ENV = "PROPWATCH_CACHE"
 #: asymmetric, 15.5 mm either way), but
 #: ``benchmarks/bench_replay.py --only acceptance`` fell from 7/8 to 6/8 (longitudinal 20-20 on
 #: rotor 4 named rotor 3: this recipe's rotor stage learns the other rotors from copies).
+#: No trim history (``trim_windows`` 0): the default model watches flights of airframes it was
+#: not trained on (any real F450), where an uncalibrated history reads the airframe's own trim as
+#: damage. Measured with a 50-window history (propwatch 0.6): on the training airframe, 12 healthy
+#: 2-minute flights none declared (0.1 % of windows looked damaged), acceptance 8/8; but 10 of
+#: 12 healthy flights of another simulated airframe declared damaged (46 % of windows), and for
+#: the real prop-13 log a cut sum of 29.1 mm (std 5.0; truth 15 mm), first declared on rotor 3.
+#: Without it (this recipe): 0 of 12 declared on the training airframe (0.5 % of windows), 0 of
+#: 12 on the other (2.5 %), acceptance 7/8 (symmetric 10 mm inconclusive), the real log 15.1 mm
+#: (std 1.0) and 14.9 mm (std 0.9), rotor 1 from 4.2 s. Train a model on your own vehicle's
+#: flights, or calibrate one with a history (``propwatch calibrate``), to get the history's gain.
 RECIPE = {
     "campaign": "paper",
     "rotors": "1",
@@ -52,6 +62,7 @@ RECIPE = {
     "seed": 0,
     "augment": "symmetry",
     "extra_healthy": 12,
+    "trim_windows": 0,
 }
 
 #: progress(stage, fraction): stage "simulate" or "train", fraction 0..1.
@@ -97,7 +108,7 @@ def train_default(progress: StageProgress | None = None) -> Cascade:
         progress=(lambda f: progress("simulate", f)) if progress else None,
     )
     flights += simulate_batch(RECIPE["vehicle"], extra_healthy_specs(RECIPE["extra_healthy"]), RECIPE["duration"])
-    cascade = Cascade(FeatureConfig(), augment=RECIPE["augment"], seed=RECIPE["seed"])
+    cascade = Cascade(FeatureConfig(), augment=RECIPE["augment"], seed=RECIPE["seed"], trim_windows=RECIPE["trim_windows"])
     return cascade.fit(flights, progress=(lambda d, n, _: progress("train", d / n)) if progress else None)
 
 

@@ -137,7 +137,8 @@ def test_calibrate_moves_the_healthy_trim_to_the_watched_vehicle(capsys, monkeyp
     from propwatch.models.modelfile import load_model
 
     model = tmp_path / "m.pwm"
-    assert run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "2")[0] == 0
+    code, out, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "2")
+    assert code == 0 and "run `propwatch calibrate` on a healthy flight" in " ".join(out.split()), err
     # another airframe: the same flight with a steady torque offset (centre of mass off)
     flight = synth("none", seed=9, duration=8.0)
     offset = np.array([0.02, -0.01, 0.005])
