@@ -504,7 +504,8 @@ def calibrate(
     cal = cascade.summary_["calibration"]
     fmt = lambda v: ", ".join(f"{x:+.4f}" for x in v)  # noqa: E731
     console.print(
-        f"healthy trim (torque roll, pitch, yaw) from {cal['flights']} flights, {cal['windows']} windows: "
+        f"healthy trim (torque roll, pitch, yaw) from {cal['flights']} flight{'s' * (cal['flights'] != 1)}, "
+        f"{cal['windows']} windows: "
         f"{fmt(cascade.healthy_trim_)} (was {fmt(before)})"
     )
     console.print(f"model written to {path}", markup=False, highlight=False, soft_wrap=True)

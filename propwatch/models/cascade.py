@@ -285,6 +285,11 @@ class Cascade:
         for name, flight in zip(names, flights):
             if flight.label is not None and flight.label.damaged:
                 raise InvalidValueError(f"flight {name} is labelled {flight.label}; calibrate on flights with healthy propellers")
+            if flight.vehicle.n_rotors != self.vehicle.n_rotors:
+                raise ModelError(
+                    f"flight {name} is of a {flight.vehicle.n_rotors}-rotor vehicle; the model is for "
+                    f"{self.vehicle.name!r} ({self.vehicle.n_rotors} rotors)"
+                )
             features = self.feature_config.flight_features(flight)[1]
             means.append(self.feature_config.torque_stats(features)[:, :, 0])
         trim = np.concatenate(means)

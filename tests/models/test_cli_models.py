@@ -168,6 +168,13 @@ def test_calibrate_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> Non
     code, _, err = run_cli(capsys, monkeypatch, "calibrate", model, no_torque, "-o", out_model)
     assert code == 2
     one_error(err, "torque")
+    from propwatch.vehicle import PRESETS
+
+    hexa = tmp_path / "hexa.mcap"
+    write_flight(dataclasses.replace(synth("none", seed=5, duration=4.0), vehicle=PRESETS["hexa-x"], motors=None), hexa)
+    code, _, err = run_cli(capsys, monkeypatch, "calibrate", model, hexa, "-o", out_model)
+    assert code == 2
+    one_error(err, "6-rotor vehicle", "4 rotors")
     code, _, err = run_cli(capsys, monkeypatch, "calibrate", tmp_path / "absent.pwm", data_dir / "f0.mcap", "-o", out_model)
     assert code == 2
     one_error(err, "absent.pwm")
