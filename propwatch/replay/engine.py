@@ -223,6 +223,7 @@ def estimates_from_predictions(
                 rotor_probs=[float(v) for v in rotor_probs[i]],
                 latency_ms=latency_ms,
                 features=p.features[i],
+                trim=None if p.trim is None else (float(p.trim[i, 0]), float(p.trim[i, 1]), float(p.trim[i, 2])),
             )
         )
     return out

@@ -34,7 +34,8 @@ class Estimate:
     replay (0 first), ``type_probs`` maps each family in ``FAMILIES`` order to its probability,
     cut estimates are NaN where the most likely family has none, ``rotor_probs`` lists rotor 1
     first, ``latency_ms`` is the wall time the detector took on this window, ``features`` the
-    window's feature vector.
+    window's feature vector, ``trim`` the model's trim history less its healthy trim (torque
+    roll, pitch, yaw; None for a model without one).
     """
 
     t: float
@@ -45,6 +46,7 @@ class Estimate:
     rotor_probs: list[float]
     latency_ms: float
     features: np.ndarray = field(repr=False, compare=False)
+    trim: tuple[float, float, float] | None = field(default=None, repr=False, compare=False)
 
     @property
     def family(self) -> str:

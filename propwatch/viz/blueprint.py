@@ -24,9 +24,12 @@ _SIGNAL_TITLES = {
 RAW_WINDOW_S = 2.0
 
 
-def default_blueprint(streams: Sequence[str], spectra: Sequence[str] = (), estimates: bool = True) -> rrb.Blueprint:
+def default_blueprint(
+    streams: Sequence[str], spectra: Sequence[str] = (), estimates: bool = True, trim_history: bool = False
+) -> rrb.Blueprint:
     """The layout for a recording of ``streams`` (raw signals present), band spectra of the
-    ``spectra`` signals, and the detector's views when ``estimates`` is true."""
+    ``spectra`` signals, the detector's views when ``estimates`` is true, and beside the torque
+    statistics the trim history when ``trim_history`` is true."""
     raw_range = rrb.VisibleTimeRange(
         ent.TIMELINE,
         start=rrb.TimeRangeBoundary.cursor_relative(seconds=-RAW_WINDOW_S),
@@ -71,13 +74,15 @@ def default_blueprint(streams: Sequence[str], spectra: Sequence[str] = (), estim
     stats = [
         rrb.TimeSeriesView(origin=ent.torque_stat_entity(s), name=s) for s in ent.TORQUE_STATS
     ]
+    if trim_history:
+        stats.append(rrb.TimeSeriesView(origin=ent.TRIM_HISTORY, name="trim history less healthy trim"))
     right_parts: list[rrb.Container | rrb.View] = [rrb.Grid(*raw, grid_columns=2)]
     shares = [1.2]
     if bars:
         right_parts.append(rrb.Grid(*bars, grid_columns=2))
         shares.append(1.2)
     if "torque" in spectra:
-        right_parts.append(rrb.Grid(*stats, grid_columns=4))
+        right_parts.append(rrb.Grid(*stats, grid_columns=len(stats)))
         shares.append(0.6)
     right = rrb.Vertical(*right_parts, row_shares=shares)
     return rrb.Blueprint(

@@ -17,6 +17,7 @@ SPECTROGRAM_IMAGE = "/spectrogram/image"  # band energy over the whole flight (s
 SPECTROGRAM_LABELS = "/spectrogram/labels"  # one labelled box per channel block (static)
 SPECTROGRAM_CURSOR = "/spectrogram/cursor"  # vertical line at the current window
 TORQUE_STATS_ROOT = "/torque_stats"  # /torque_stats/mean, variance, skewness, kurtosis
+TRIM_HISTORY = "/torque_stats/trim_history"  # the model's trim history less its healthy trim (if it has one)
 ESTIMATES_ROOT = "/estimates"
 TYPE_PROBS = "/estimates/type"  # P(none), P(sym_asym), P(longitudinal)
 ROTOR_PROBS = "/estimates/rotor"  # P(rotor k | damaged), rotor 1 first

@@ -94,6 +94,7 @@ class FlightRecording:
         self.rec: rr.RecordingStream | None = None
         self._tmp: Path | None = None
         self._config: FeatureConfig | None = None
+        self._trim_history = False
         self._energies: list[np.ndarray] = []
         self._spread = {"sum": deque(maxlen=SPREAD_WINDOWS), "diff": deque(maxlen=SPREAD_WINDOWS)}
         self._n_rotors = 0
@@ -106,12 +107,14 @@ class FlightRecording:
         self._last_probs: np.ndarray | None = None
 
     # ---- lifecycle ----------------------------------------------------------------------------
-    def start(self, flight: Flight, config: FeatureConfig | None = None) -> None:
+    def start(self, flight: Flight, config: FeatureConfig | None = None, trim_history: bool = False) -> None:
         """Open the outputs, send the blueprint and everything known before the first window:
-        flight info, raw signals, the vehicle and its attitude. On failure nothing is left."""
+        flight info, raw signals, the vehicle and its attitude. On failure nothing is left.
+        ``trim_history``: the model has one (its estimates carry it), shown beside the torque statistics."""
         self._config = config
+        self._trim_history = trim_history and config is not None
         spectra = config.signals if config is not None else ()
-        blueprint = default_blueprint(tuple(flight.streams()), spectra, estimates=config is not None)
+        blueprint = default_blueprint(tuple(flight.streams()), spectra, estimates=config is not None, trim_history=self._trim_history)
         rec = rr.RecordingStream(ent.APPLICATION_ID, recording_id=uuid.uuid4())
         rec.set_log_time_enabled(False)  # one timeline: flight seconds
         rec.set_log_tick_enabled(False)
@@ -278,6 +281,8 @@ class FlightRecording:
             )
         for s in ent.TORQUE_STATS if config.has_torque else ():
             rec.log(ent.torque_stat_entity(s), rr.SeriesLines(names=list(SIGNAL_CHANNELS["torque"])), static=True)
+        if self._trim_history:
+            rec.log(ent.TRIM_HISTORY, rr.SeriesLines(names=list(SIGNAL_CHANNELS["torque"])), static=True)
         for signal in config.signals:
             channels = [c for c in config.channels if c in SIGNAL_CHANNELS[signal]]
             abscissas, width = band_layout(config.bands, len(channels))
@@ -312,6 +317,9 @@ class FlightRecording:
         for path, key, attr in ((ent.CUT_SUM, "sum", "cut_sum_mm"), (ent.CUT_DIFF, "diff", "cut_diff_mm")):
             values = self._with_spread(np.array([getattr(e, attr) for e in estimates], dtype=np.float64), key)
             rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
+        if self._trim_history and estimates[0].trim is not None:
+            trim = np.array([e.trim for e in estimates], dtype=np.float64)
+            rec.send_columns(ent.TRIM_HISTORY, indexes=index, columns=rr.Scalars.columns(scalars=trim))
         self._log_rotors(index, rotor_probs)
         self._log_windows(index, np.array([e.index for e in estimates]), np.stack([e.features for e in estimates]))
 

@@ -152,8 +152,21 @@ def test_one_timeline_in_flight_seconds(replayed):
 def test_default_blueprint_is_in_the_file(replayed):
     texts = blueprint_texts(replayed["rrd"])
     for view in ("Vehicle: rotor colour = damage probability", "Events", "Damage type probability",
-                 "Spectrogram: band energy over the flight", "Accelerometer (m/s²)", "acc band spectrum (Hz)"):
+                 "Spectrogram: band energy over the flight", "Accelerometer (m/s²)", "acc band spectrum (Hz)",
+                 "trim history less healthy trim"):
         assert view in texts, view
+
+
+def test_trim_history_is_the_models_one_window_per_row(rrd, replayed):
+    """A model with a trim history (the tiny model has the default 50 windows): its running mean
+    torque command less the healthy trim, one row per window, as a batch prediction gives it."""
+    model = replayed["model"]
+    assert model.uses_trim_history
+    batch = model.predict(replayed["flight"]).trim
+    e = rrd[ent.TRIM_HISTORY]
+    np.testing.assert_allclose(e.t, [line["t"] for line in estimate_lines(replayed)], atol=1e-9)
+    np.testing.assert_allclose(np.array(e.column("Scalars:scalars")), batch, rtol=1e-6, atol=1e-9)
+    assert e.static["SeriesLines:names"] == ["torque_roll", "torque_pitch", "torque_yaw"]
 
 
 def test_spectrogram_covers_every_window_and_channel(rrd, replayed):
