@@ -419,7 +419,7 @@ def train(
             "--paper-inputs",
             help="Train every stage on the paper's features only: without the size of the roll and pitch trims "
             "(type and size stages), without log band energies (all stages), the logs of the torque moments "
-            "and trims (type stage) and the trim history (type and rotor stages).",
+            "and trims (type stage) and the trim history (every stage).",
         ),
     ] = False,
     trim_windows: Annotated[
@@ -493,13 +493,11 @@ def calibrate(
     output: Annotated[str, typer.Option("--output", "-o", help="Calibrated model file to write.")],
 ) -> None:
     """Zero a model's trim history on healthy flights of the vehicle it will watch."""
-    from propwatch.models.dataset import flight_name
     from propwatch.models.modelfile import load_model, save_model
 
     cascade = load_model(model)
     before = cascade.healthy_trim_.copy()
-    flights = _read_flights(data, "calibration")
-    cascade.calibrate(flights, [flight_name(f, i) for i, f in enumerate(flights)])
+    cascade.calibrate(_read_flights(data, "calibration"))
     path = save_model(cascade, output)
     cal = cascade.summary_["calibration"]
     fmt = lambda v: ", ".join(f"{x:+.4f}" for x in v)  # noqa: E731

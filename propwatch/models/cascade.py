@@ -76,7 +76,7 @@ from propwatch.labels import FAMILIES
 from propwatch.models.augment import AUGMENTS
 from propwatch.models.blas import single_thread
 from propwatch.models.balance import kmeans_balance
-from propwatch.models.dataset import Dataset, Progress, build_dataset, check_vehicles
+from propwatch.models.dataset import Dataset, Progress, build_dataset, check_vehicles, flight_name
 from propwatch.models.features import FeatureConfig
 from propwatch.models.linear import LinearProb, fit_linear_svm
 from propwatch.models.mlp import MLPAverage, train_mlps
@@ -265,7 +265,7 @@ class Cascade:
         self.summary_ = summary
         return self
 
-    def calibrate(self, flights: Sequence[Flight], names: Sequence[str] | None = None) -> Cascade:
+    def calibrate(self, flights: Sequence[Flight]) -> Cascade:
         """Take the healthy trim from healthy flights of the vehicle the model will watch.
 
         The trim history is measured against the healthy trim of the training flights' vehicle.
@@ -280,9 +280,9 @@ class Cascade:
             raise InvalidValueError("this model has no trim history (trained with trim_windows 0 or without torque): nothing to calibrate")
         if not flights:
             raise InvalidValueError("calibration needs at least one healthy flight")
-        names = names or [f.source.path or f"flight {i}" for i, f in enumerate(flights)]
         means = []
-        for name, flight in zip(names, flights):
+        for i, flight in enumerate(flights):
+            name = flight_name(flight, i)
             if flight.label is not None and flight.label.damaged:
                 raise InvalidValueError(f"flight {name} is labelled {flight.label}; calibrate on flights with healthy propellers")
             if flight.vehicle.n_rotors != self.vehicle.n_rotors:
