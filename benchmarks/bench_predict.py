@@ -24,7 +24,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     t = time.perf_counter()
-    flights = campaign("paper", rotors=args.rotors, duration=args.duration, seed=args.seed)
+    flights = campaign("paper", rotors=args.rotors, duration=args.duration, seed=args.seed, extra_healthy=0)
     print(f"simulated {len(flights)} flights of {args.duration:g} s in {time.perf_counter() - t:.1f} s")
 
     t = time.perf_counter()

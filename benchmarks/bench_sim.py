@@ -59,7 +59,7 @@ def main() -> None:
 
     print(f"cpus {os.cpu_count()}, load average before {os.getloadavg()[0]:.1f}")
     c0, t0 = cpu_seconds(), time.perf_counter()
-    flights = campaign("paper", "1", "f450", args.duration, seed=0, workers=args.workers)
+    flights = campaign("paper", "1", "f450", args.duration, seed=0, workers=args.workers, extra_healthy=0)
     wall = time.perf_counter() - t0
     cpu = cpu_seconds() - c0
     n = len(flights)

@@ -6,10 +6,9 @@ on seed 1, 120 s flights, fast extractor, the paper's features). Each line chang
 1. Damage type on flights with no damage or cuts of 10 mm or more (target 95 %):
    - the cascade's stage (linear SVM on K-means-balanced windows, with |roll/pitch trim|, the
      logs of the band energies, torque moments and trims, and the trim history);
-   - the same without the trim history (``trim_windows=0``, propwatch 0.5's cascade);
-   - the same without the logs either (``log_classifiers=False``, propwatch 0.4's type stage);
-   - the paper's cascade (222 features only, one MLP a family: ``abs_trim=False``,
-     ``log_energies=False``, ``mlp_members=1``, ``log_classifiers=False``, ``trim_windows=0``);
+   - the same without the trim history (the ``portable`` preset);
+   - the same without the logs either (``NO_LOGS``: the paper's features and |roll/pitch trim|);
+   - the paper's cascade (the ``paper`` preset: 222 features only, one MLP a family);
    - a nonlinear classifier (scikit-learn's HistGradientBoosting) on the same balanced windows
      of the paper's features: how much a better classifier could get out of them;
    - the linear stage trained with 4 and 12 extra healthy flights of other seeds: the campaign
@@ -26,6 +25,7 @@ Usage: .venv/bin/python benchmarks/check_limits.py [--duration 120]
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 
@@ -33,9 +33,16 @@ from propwatch.labels import FAMILIES
 from propwatch.models.balance import kmeans_balance
 from propwatch.models.cascade import Cascade
 from propwatch.models.dataset import Dataset, build_dataset
-from propwatch.models.default import extra_healthy_specs
 from propwatch.models.features import FeatureConfig
+from propwatch.models.presets import PRESETS, Design
 from propwatch.sim import campaign, simulate_batch
+from propwatch.sim.campaign import campaign_specs
+
+#: The portable preset without its log inputs (the type stage of propwatch 0.4).
+NO_LOGS = Design(
+    "no-logs", ("bands", "torque_moments", "trim_size"), ("log_bands", "torque_moments", "trim_size"),
+    ("bands", "cross", "torque_moments"), svm_c=0.1, mlp_members=3,
+)
 
 
 def big_cut(ds: Dataset) -> np.ndarray:
@@ -65,13 +72,11 @@ def type_stage(
     vehicle = train_flights[0].vehicle
     cascade = Cascade(cfg).fit_dataset(train, vehicle)
     type_line("cascade (linear SVM, K-means balanced)", predicted_family(cascade, test), test)
-    no_history = Cascade(cfg, trim_windows=0).fit_dataset(train, vehicle)
+    no_history = Cascade(cfg, "portable").fit_dataset(train, vehicle)
     type_line("without the trim history", predicted_family(no_history, test), test)
-    plain = Cascade(cfg, log_classifiers=False, trim_windows=0, epochs=1).fit_dataset(train, vehicle)  # type stage only
+    plain = Cascade(cfg, NO_LOGS, epochs=1).fit_dataset(train, vehicle)  # type stage only
     type_line("without the log inputs either", predicted_family(plain, test), test)
-    paper = Cascade(
-        cfg, abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False, trim_windows=0
-    ).fit_dataset(train, vehicle)
+    paper = Cascade(cfg, "paper").fit_dataset(train, vehicle)
     type_line("the paper's features only", predicted_family(paper, test), test)
     x, y = kmeans_balance(train.features, train.family, cascade.max_per_class, cascade.seed)
     hgb = HistGradientBoostingClassifier(max_iter=300, random_state=0).fit(x, y)
@@ -85,7 +90,8 @@ def type_stage(
 
 def size_stage(first: Cascade, no_history: Cascade, paper: Cascade, train: Dataset, test: Dataset, vehicle) -> None:
     print("cut sum (windows of damaged flights typed right by the seed-0 cascade):")
-    singles = [Cascade(first.feature_config, seed=s, mlp_members=1).fit_dataset(train, vehicle) for s in (0, 1, 2)]
+    one = replace(PRESETS["default"], name="one-mlp", mlp_members=1)
+    singles = [Cascade(first.feature_config, one, seed=s).fit_dataset(train, vehicle) for s in (0, 1, 2)]
     right = (predicted_family(first, test) == test.family) & np.isfinite(test.cut_sum) & (test.family > 0)
 
     def estimates(c: Cascade) -> np.ndarray:
@@ -97,7 +103,7 @@ def size_stage(first: Cascade, no_history: Cascade, paper: Cascade, train: Datas
         return e[right]
 
     truth, flight = test.cut_sum[right], test.flight[right]
-    rows = [(f"cascade ({first.mlp_members} MLPs)", estimates(first))]
+    rows = [(f"cascade ({first.design.mlp_members} MLPs)", estimates(first))]
     rows += [(f"one MLP, seed {c.seed}", estimates(c)) for c in singles]
     rows += [("no trim history", estimates(no_history)), ("paper's cascade", estimates(paper))]
     for label, e in rows:
@@ -111,9 +117,9 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=120.0)
     args = ap.parse_args()
     cfg = FeatureConfig()
-    train_flights = campaign("paper", rotors="all", duration=args.duration, seed=0)
-    test_flights = campaign("paper", rotors="all", duration=args.duration, seed=1)
-    extra = simulate_batch("f450", extra_healthy_specs(12), args.duration)
+    train_flights = campaign("paper", rotors="all", duration=args.duration, seed=0, extra_healthy=0)
+    test_flights = campaign("paper", rotors="all", duration=args.duration, seed=1, extra_healthy=0)
+    extra = simulate_batch("f450", campaign_specs("paper", "1", 4, 0, extra_healthy=12)[-12:], args.duration)
     train = build_dataset(train_flights, cfg, "symmetry")
     test = build_dataset(test_flights, cfg, "none")
     cascade, no_history, paper = type_stage(train_flights, train, test, extra, cfg)

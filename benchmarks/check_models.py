@@ -1,41 +1,75 @@
-"""Acceptance checks of the detection cascade; prints every number the models issue asks for.
+"""Acceptance checks of the detection cascade; prints every number and can write docs/results.md.
 
-1. Simulated accuracy: train on one seeded paper campaign (damage on all rotors), evaluate on a
-   campaign of another seed on the same airframe (as the paper flew one F450): damage-type
-   accuracy on flights with cuts >= 10 mm, rotor localisation, MAE of the cut sum; the same
-   with the reference extractor (fast vs reference accuracy within one percentage point); and
-   the fast model on a campaign of another airframe (other build trims: a new vehicle), as
-   trained and calibrated (``Cascade.calibrate``) on one healthy flight of that airframe.
-2. Leave-one-group-out of the paper's 20-20 propeller (number 4, symmetric): each tip's estimate.
-3. Symmetry against rotation augmentation: distance of a rotor-2 flight's features to the
-   symmetry- and rotation-augmented copies of the same damage flown on rotor 1 (same seed and
-   airframe: the two flights differ only in the damaged rotor).
-4. Real CSVs (acc+gyro, healthy vs damaged carbon quad): train on the first 60 % of each
-   flight, evaluate on the last 40 %.
-Each simulated check is also run with the cross block (``FeatureConfig(cross=True)``, in-band
-acc/gyro correlations for the rotor stage), and that model names a rotor for the real F450 ULog.
-Usage: .venv/bin/python benchmarks/check_models.py [--duration 120] [--test-seed 1] [--skip-reference] [--json out.json]
+1. Simulated F450: train on the seed-0 paper campaign flown on every rotor, evaluate on a
+   campaign of another seed on the same airframe (as the paper flew one F450), for each preset
+   (``default``, ``portable``, ``paper``), the reference extractor and the cross block: damage
+   type (all windows and flights with cuts >= 10 mm), rotor, cut-sum error, healthy windows.
+   The same models on a campaign of another airframe, as trained and calibrated on one healthy
+   flight of it.
+2. The README's path: ``simulate --campaign paper`` (with its extra healthy flights) and
+   ``train``; how many healthy flights of another seed a replay would call damaged.
+3. Leave-one-group-out of the paper's 20-20 propeller (number 4, symmetric): each tip's estimate.
+4. Symmetry against rotation augmentation: distance of a rotor-2 flight's features to the
+   symmetry- and rotation-augmented copies of the same damage flown on rotor 1.
+5. Real logs: the carbon-quad CSVs (acc+gyro; train on the first 60 % of each flight, test on
+   the rest), and what a simulator-trained cross model and the built-in model say for the real
+   F450 ULog (asymmetric 0/15 mm on rotor 1).
+
+Usage: python benchmarks/check_models.py [--duration 120] [--test-seed 1] [--skip-reference]
+       [--only sim|readme|symmetry|real] [--json out.json] [--write docs/results.md]
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import datetime
 import json
+import os
+import platform
+import subprocess
+import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from propwatch import __version__
 from propwatch.converters import read_log
+from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
 from propwatch.models.augment import augment, healthy_trim
 from propwatch.models.cascade import Cascade
-from propwatch.models.evaluate import evaluate, leave_one_group_out, time_split
+from propwatch.models.dataset import flight_name
+from propwatch.models.evaluate import evaluate, leave_one_group_out
 from propwatch.models.features import FeatureConfig
+from propwatch.replay.scan import analyse_flight
 from propwatch.sim import campaign, simulate
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+ULOG = DATA / "ulog" / "f450_prop13_asym_0_15mm.ulg"
+#: The simulated models: (key, feature config, preset, what it is).
+MODELS = (
+    ("default", FeatureConfig(), "default", "default preset"),
+    ("portable", FeatureConfig(), "portable", "portable preset (no trim history)"),
+    ("paper", FeatureConfig(), "paper", "paper preset (the paper's cascade)"),
+    ("cross", FeatureConfig(cross=True), "default", "default preset, cross block"),
+    ("reference", FeatureConfig("reference"), "default", "default preset, reference extractor"),
+)
+
+
+def time_split(flights: list[Flight], fraction: float) -> tuple[list[Flight], list[Flight]]:
+    """Each flight cut at ``fraction`` of its duration: (first parts, last parts)."""
+    if not 0 < fraction < 1:
+        raise ValueError(f"split fraction must be in (0, 1), got {fraction}")
+    first, last = [], []
+    for i, f in enumerate(flights):
+        cut = f.t_start + fraction * f.duration
+        name = f.source.path or flight_name(f, i)
+        first.append(replace(f.slice(f.t_start, cut), source=replace(f.source, path=f"{name}[:{fraction:g}]")))
+        last.append(replace(f.slice(cut, f.t_end + 1.0), source=replace(f.source, path=f"{name}[{fraction:g}:]")))
+    return first, last
 
 
 def big_cut_accuracy(rep: dict) -> float:
@@ -66,95 +100,86 @@ def summary(rep: dict) -> dict:
 
 
 def headline(res: dict) -> str:
-    return (f"type accuracy {100 * res['type_accuracy']:.2f} % (cuts >= 10 mm: "
-            f"{100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), rotor {100 * res['rotor_accuracy']:.2f} % of windows "
-            f"({100 * res['rotor_flight_accuracy']:.1f} % of flights), "
-            f"MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm, healthy flights "
-            f"{100 * res['healthy_right']:.1f} % none")
+    return (f"type {100 * res['type_accuracy']:.2f} % (cuts >= 10 mm: {100 * res['type_accuracy_cuts_ge_10mm']:.2f} %), "
+            f"rotor {100 * res['rotor_accuracy']:.2f} % of windows ({100 * res['rotor_flight_accuracy']:.1f} % of flights), "
+            f"MAE sum {res['mae_sum_mm']:.2f} mm, diff {res['mae_diff_mm']:.2f} mm, healthy {100 * res['healthy_right']:.1f} % none")
 
 
-def calibrated(cascade: Cascade, duration: float, test_seed: int) -> Cascade:
-    """A copy of the cascade calibrated on one healthy flight of airframe 1 that no test campaign flies."""
-    healthy = simulate("f450", "none", duration=duration, seed=777_000 + test_seed, airframe=1)
-    return copy.deepcopy(cascade).calibrate([healthy])
+def per_propeller(rep: dict) -> list[dict]:
+    """The first 18 flights (rotor 1): each propeller's type fractions and mean estimates."""
+    rows = []
+    for r in rep["type"]["per_flight"][:18]:
+        e = next((p for p in rep["estimate"]["per_flight"] if p["flight"] == r["flight"]), None)
+        rows.append({"label": r["label"], "fractions": r["fractions"],
+                     "mean_sum": None if e is None else e["mean_sum"], "mean_diff": None if e is None else e["mean_diff"]})
+    return rows
 
 
-def other_airframe(cascade: Cascade, flights: list, duration: float, test_seed: int, key: str, out: dict) -> dict:
-    """Headlines of the test campaign on airframe 1, as trained and calibrated on it."""
-    other = summary(evaluate(cascade, flights))
-    out[key] = other
-    print(f"{key}: {headline(other)}")
-    cal = summary(evaluate(calibrated(cascade, duration, test_seed), flights))
-    out[f"{key}_calibrated"] = cal
-    print(f"{key}, calibrated on one healthy flight of it: {headline(cal)}")
-    return other
-
-
-def simulated(duration: float, out: dict, skip_reference: bool, test_seed: int = 1) -> list:
+def simulated(duration: float, out: dict, skip_reference: bool, test_seed: int) -> list:
     t = time.perf_counter()
-    train = campaign("paper", rotors="all", duration=duration, seed=0)
-    test = campaign("paper", rotors="all", duration=duration, seed=test_seed)
-    new_airframe = campaign("paper", rotors="all", duration=duration, seed=test_seed, airframe=1)
-    print(f"simulated 3 x {len(train)} flights (test seed {test_seed}) in {time.perf_counter() - t:.0f} s")
-    for ext in ("fast",) if skip_reference else ("fast", "reference"):
+    train = campaign("paper", rotors="all", duration=duration, seed=0, extra_healthy=0)
+    test = campaign("paper", rotors="all", duration=duration, seed=test_seed, extra_healthy=0)
+    new_airframe = campaign("paper", rotors="all", duration=duration, seed=test_seed, airframe=1, extra_healthy=0)
+    healthy_other = simulate("f450", "none", duration=duration, seed=777_000 + test_seed, airframe=1)
+    print(f"simulated 3 x {len(train)} flights (test seed {test_seed}) in {time.perf_counter() - t:.0f} s", flush=True)
+    out["simulated"] = {}
+    for key, cfg, preset, what in MODELS:
+        if key == "reference" and skip_reference:
+            continue
         t = time.perf_counter()
-        c = Cascade(FeatureConfig(ext)).fit(train)
-        fit_s = time.perf_counter() - t
-        rep = evaluate(c, test)
-        res = {"fit_s": fit_s, **summary(rep)}
-        out[f"simulated_{ext}"] = res
-        print(f"[{ext}] fit {fit_s:.0f} s; {headline(res)}")
-        print(f"[{ext}] type confusion (rows none/sym_asym/longitudinal): {res['type_confusion']}")
-        for r in rep["type"]["per_flight"][:18]:
-            e = next((p for p in rep["estimate"]["per_flight"] if p["flight"] == r["flight"]), None)
-            est = "" if e is None else f"  sum {e['mean_sum']:.1f}±{e['std_sum']:.1f}" + (
-                f" diff {e['mean_diff']:.1f}±{e['std_diff']:.1f}" if e["mean_diff"] is not None else "")
-            print(f"   {r['label']:22s} " + " ".join(f"{k} {100 * v:5.1f}%" for k, v in r["fractions"].items()) + est)
-        if ext == "fast":
-            other = other_airframe(c, new_airframe, duration, test_seed, "simulated_fast_other_airframe", out)
-            print(f"[{ext}] rotor confusion, same airframe: {res['rotor_confusion']}; other: {other['rotor_confusion']}")
+        c = Cascade(cfg, preset).fit(train)
+        res = {"what": what, "fit_s": time.perf_counter() - t, **summary(rep := evaluate(c, test))}
+        res["other_airframe"] = summary(evaluate(c, new_airframe))
+        if c.uses_trim_history:
+            res["other_airframe_calibrated"] = summary(evaluate(copy.deepcopy(c).calibrate([healthy_other]), new_airframe))
+        if key == "default":
+            res["per_propeller"] = per_propeller(rep)
             t = time.perf_counter()
-            logo = leave_one_group_out(c, train + test, "symmetric:20-20")
-            out["logo_20_20"] = logo
-            print(f"[{ext}] LOGO symmetric 20-20 ({time.perf_counter() - t:.0f} s): sum {logo['mean_sum']:.2f} diff "
-                  f"{logo['mean_diff']:.2f} -> tips {logo['d1']:.2f} / {logo['d2']:.2f} mm, errors "
-                  f"{logo['error_d1']:+.2f} / {logo['error_d2']:+.2f} mm")
-    t = time.perf_counter()
-    c = Cascade(FeatureConfig(cross=True)).fit(train)
-    fit_s = time.perf_counter() - t
-    res = {"fit_s": fit_s, **summary(evaluate(c, test))}
-    out["simulated_fast_cross"] = res
-    print(f"[fast, cross block] fit {fit_s:.0f} s; {headline(res)}")
-    other_airframe(c, new_airframe, duration, test_seed, "simulated_fast_cross_other_airframe", out)
-    print(f"[fast, cross block] rotor confusion, same airframe: {res['rotor_confusion']}")
-    real_ulog_rotor(c, out)
-    if not skip_reference:
-        d = out["simulated_fast"]["type_accuracy"] - out["simulated_reference"]["type_accuracy"]
-        print(f"fast - reference type accuracy: {100 * d:+.2f} percentage points")
+            res["logo_20_20"] = leave_one_group_out(c, train + test, "symmetric:20-20")
+            res["logo_20_20"]["seconds"] = time.perf_counter() - t
+        if key == "cross" and ULOG.is_file():
+            res["real_ulog_rotor_probs"] = c.predict(read_log(ULOG)).rotor_probs.mean(axis=0).tolist()
+        out["simulated"][key] = res
+        print(f"[{what}] fit {res['fit_s']:.0f} s; {headline(res)}", flush=True)
+        print(f"    other airframe: {headline(res['other_airframe'])}", flush=True)
+        if "other_airframe_calibrated" in res:
+            print(f"    other airframe, calibrated: {headline(res['other_airframe_calibrated'])}", flush=True)
+        if "logo_20_20" in res:
+            g = res["logo_20_20"]
+            print(f"    LOGO symmetric 20-20: tips {g['d1']:.2f} / {g['d2']:.2f} mm, errors {g['error_d1']:+.2f} / "
+                  f"{g['error_d2']:+.2f} mm", flush=True)
+        if "real_ulog_rotor_probs" in res:
+            print("    real F450 ULog (rotor 1 damaged): mean rotor probabilities "
+                  + ", ".join(f"M{i + 1} {v:.2f}" for i, v in enumerate(res["real_ulog_rotor_probs"])), flush=True)
     return train
 
 
-def real_ulog_rotor(cascade: Cascade, out: dict) -> None:
-    """The rotor a simulator-trained cross model names for the real F450 log (damage on rotor 1):
-    right only if the simulated frame carries the 1/rev vibration with the real one's phases
-    (simulator version 5 is calibrated on this log and on a second F450 flight: M1 0.70 with
-    propwatch 0.5's log inputs, 0.78 without)."""
-    p = cascade.predict(read_log(DATA / "ulog" / "f450_prop13_asym_0_15mm.ulg"))
-    mean = p.rotor_probs.mean(axis=0)
-    out["real_ulog_cross_rotor_probs"] = mean.tolist()
-    print("[fast, cross block] real F450 ULog (rotor 1 damaged): mean rotor probabilities "
-          + ", ".join(f"M{i + 1} {v:.2f}" for i, v in enumerate(mean)))
+def readme_path(duration: float, out: dict, test_seed: int) -> None:
+    """The campaign ``propwatch simulate --campaign paper --rotors all`` writes (with its extra
+    healthy flights), ``propwatch train``, then every healthy flight of a campaign of another seed
+    through the replay's decision layer."""
+    train = campaign("paper", rotors="all", duration=duration, seed=0)
+    test = campaign("paper", rotors="all", duration=duration, seed=test_seed)
+    c = Cascade().fit(train)
+    res = summary(evaluate(c, test))
+    healthy = [f for f in test if not f.label.damaged]
+    res["healthy_flights"] = len(healthy)
+    res["healthy_declared"] = sum(analyse_flight(f, c).verdict != "healthy" for f in healthy)
+    res["training_healthy_flights"] = sum(not f.label.damaged for f in train)
+    out["readme_path"] = res
+    print(f"[README path: {res['training_healthy_flights']} healthy training flights] {headline(res)}; "
+          f"{res['healthy_declared']} of {res['healthy_flights']} healthy test flights not called healthy", flush=True)
 
 
 def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
     """Mean over seeds of the distance between a rotor-2 flight and each augmented copy of the
     rotor-1 flight of the same seed and airframe with the same damage (feature means,
-    standardised by the rotor-2 windows' spread; band energies alone; the yaw torque command's
-    mean). Same seed: the pilot's setpoints, turbulence and battery placement are the same, so
-    the distance measures the augmentation, not one flight's noise against another's. The copies
-    keep the airframe's trim, taken from a healthy flight of it, as the cascade's are."""
-    cfg = FeatureConfig(cross=True)  # the paper's features are all but the cross block
-    paper = cfg.paper_columns
+    standardised by the rotor-2 windows' spread; band energies alone; the cross block). Same
+    seed: the two flights differ only in the damaged rotor. The copies keep the airframe's trim,
+    taken from a healthy flight of it, as the cascade's are."""
+    cfg = FeatureConfig(cross=True)
+    n_bands, n_cross = cfg.n_bands * len(cfg.channels), cfg.n_bands * len(cfg.cross_pairs)
+    paper = np.r_[np.arange(n_bands), np.arange(n_bands + n_cross, cfg.n_features)]  # all but the cross block
     acc: dict[str, list[float]] = {}
     for k in range(pairs):
         on2 = simulate("f450", "asymmetric:0:10@2", duration=duration, seed=100 + k)
@@ -168,43 +193,169 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
         for method in ("symmetry", "rotation"):
             copies = {str(lab): m for m, lab in augment(m1, cfg.signals, on1.vehicle, on1.label, method, trim)}
             f_full = cfg.matrix_features(copies["asymmetric:0:10@2"])
-            f = f_full[:, paper]
-            d = f.mean(axis=0) - target.mean(axis=0)
+            d = f_full[:, paper].mean(axis=0) - target.mean(axis=0)
             dc = cfg.correlations(f_full).mean(axis=0) - cfg.correlations(full).mean(axis=0)
-            acc.setdefault(f"{method}_cross", []).append(float(np.linalg.norm(dc)))
             acc.setdefault(method, []).append(float(np.linalg.norm(d / scale)))
             acc.setdefault(f"{method}_bands", []).append(float(np.linalg.norm(d[:210])))
-            sig = np.r_[np.arange(210), [210, 214, 218]]  # bands and torque means, not manoeuvre moments
-            acc.setdefault(f"{method}_bands_means", []).append(float(np.linalg.norm(d[sig] / scale[sig])))
-            acc.setdefault(f"{method}_torque_yaw_mean", []).append(float(f[:, -4].mean()))
+            acc.setdefault(f"{method}_cross", []).append(float(np.linalg.norm(dc)))
+            acc.setdefault(f"{method}_torque_yaw_mean", []).append(float(f_full[:, paper][:, -4].mean()))
     res = {k: float(np.mean(v)) for k, v in acc.items()}
     out["symmetry_vs_rotation"] = res
-    print(f"symmetry vs rotation ({pairs} seeds, asymmetric:0:10 on rotor 1 -> rotor 2, same seed):")
-    print(f"  distance, all features standardised: symmetry {res['symmetry']:.2f}, rotation {res['rotation']:.2f}")
-    print(f"  distance, band energies:             symmetry {res['symmetry_bands']:.4f}, rotation {res['rotation_bands']:.4f}")
-    print(f"  distance, bands + torque means, std: symmetry {res['symmetry_bands_means']:.2f}, "
-          f"rotation {res['rotation_bands_means']:.2f}")
-    print(f"  distance, cross block (correlations): symmetry {res['symmetry_cross']:.2f}, rotation {res['rotation_cross']:.2f}")
-    print(f"  mean yaw torque command: rotor-2 flights {res['rotor2_torque_yaw_mean']:+.4f}, symmetry copies "
-          f"{res['symmetry_torque_yaw_mean']:+.4f}, rotation copies {res['rotation_torque_yaw_mean']:+.4f}")
+    print(f"symmetry vs rotation ({pairs} seeds): all features standardised {res['symmetry']:.2f} / {res['rotation']:.2f}, "
+          f"band energies {res['symmetry_bands']:.4f} / {res['rotation_bands']:.4f}, cross block "
+          f"{res['symmetry_cross']:.2f} / {res['rotation_cross']:.2f}; mean yaw command rotor-2 flights "
+          f"{res['rotor2_torque_yaw_mean']:+.4f}, copies {res['symmetry_torque_yaw_mean']:+.4f} / "
+          f"{res['rotation_torque_yaw_mean']:+.4f}", flush=True)
 
 
-def real_csv(out: dict) -> None:
+def real_logs(out: dict) -> None:
     csv = DATA / "csv"
     flights = [
         read_log(csv / "carbonquad_M1_Hnominal_1000g_inertial.csv", label="none"),
         read_log(csv / "carbonquad_M1_Hasymm164_1000g_inertial.csv", label="asymmetric:severity=164code@1"),
     ]
     first, last = time_split(flights, 0.6)
+    out["real_csv"] = {}
     for cross in (False, True):
         c = Cascade(FeatureConfig(signals=("acc", "gyro"), cross=cross)).fit(first)
         rep = evaluate(c, last)
         fr = [r["fractions"] for r in rep["type"]["per_flight"]]
-        out["real_csv_cross" if cross else "real_csv"] = {
-            "type_accuracy": rep["type"]["accuracy"], "per_flight": rep["type"]["per_flight"], "families": list(c.families)}
-        print(f"real CSVs (acc+gyro{', cross block' if cross else ''}, last 40 %): healthy/damaged accuracy "
-              f"{100 * rep['type']['accuracy']:.2f} % (healthy flight: {100 * fr[0]['none']:.1f} % none; damaged flight: "
-              f"{100 * fr[1]['sym_asym']:.1f} % damaged); model families {c.families}")
+        res = {"type_accuracy": rep["type"]["accuracy"], "healthy_right": fr[0]["none"], "damaged_right": fr[1]["sym_asym"]}
+        out["real_csv"]["cross" if cross else "plain"] = res
+        print(f"real carbon-quad CSVs (acc+gyro{', cross block' if cross else ''}, last 40 %): "
+              f"{100 * res['type_accuracy']:.2f} % (healthy flight {100 * res['healthy_right']:.1f} % none, "
+              f"damaged flight {100 * res['damaged_right']:.1f} % damaged)", flush=True)
+    from propwatch.models.default import train_default
+
+    t = time.perf_counter()
+    model = train_default()
+    row = analyse_flight(read_log(ULOG), model)
+    out["default_model"] = {
+        "fit_s": time.perf_counter() - t, "verdict": row.verdict, "rotor": row.rotor, "family": row.family,
+        "cut_sum_mm": row.cut_sum_mm, "cut_sum_std": row.cut_sum_std, "cut_diff_mm": row.cut_diff_mm,
+        "cut_diff_std": row.cut_diff_std, "first_detected_s": row.first_detected_s,
+    }
+    print(f"built-in model on the real F450 ULog (truth asymmetric 0/15 mm, rotor 1): {row.verdict}, rotor {row.rotor}, "
+          f"{row.family}, cut sum {row.cut_sum_mm:.1f} mm (std {row.cut_sum_std:.1f}), difference {row.cut_diff_mm:.1f} mm "
+          f"(std {row.cut_diff_std:.1f}), first detected at {row.first_detected_s:.1f} s", flush=True)
+
+
+# ---- docs/results.md ------------------------------------------------------------------------------
+def _stamp(args: argparse.Namespace, seconds: float) -> list[str]:
+    root = Path(__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True,
+                               text=True).stdout.strip()
+    except OSError:
+        commit, dirty = "unknown", ""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return [
+        f"Written by `python benchmarks/check_models.py {' '.join(sys.argv[1:])}` on "
+        f"{datetime.date.today().isoformat()}: propwatch {__version__}, commit {commit or 'unknown'}"
+        f"{' with uncommitted changes' if dirty else ''}; training seed 0, test seed {args.test_seed}, "
+        f"{args.duration:g} s flights; {platform.machine()}, {cores} cores, load {load:.1f} at the end, "
+        f"{seconds / 60:.0f} min in all.",
+    ]
+
+
+def _p(v: float | None) -> str:
+    return "-" if v is None else f"{100 * v:.1f} %"
+
+
+def _mm(v: float | None) -> str:
+    return "-" if v is None else f"{v:.2f} mm"
+
+
+def write_results(out: dict, path: Path, stamp: list[str]) -> None:
+    lines = ["# Measured results", "", "Generated: do not edit by hand. " + stamp[0], ""]
+    sim = out.get("simulated")
+    if sim:
+        lines += [
+            "## Simulated F450 paper campaign", "",
+            "Trained on the paper's 18 propellers flown on every rotor (seed 0), evaluated on the campaign of the",
+            "test seed, same airframe. Type: share of windows given the right damage family; rotor: share of",
+            "damaged windows given the right rotor (and of flights, by their mean rotor probabilities); cut sum:",
+            "mean absolute error over the windows typed right; healthy: share of the healthy flight's windows",
+            "called healthy (the campaign has one healthy training flight).", "",
+            "| model | type | type, cuts ≥ 10 mm | rotor (windows / flights) | cut sum | cut diff | healthy | fit |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in sim.values():
+            lines.append(
+                f"| {r['what']} | {_p(r['type_accuracy'])} | {_p(r['type_accuracy_cuts_ge_10mm'])} | "
+                f"{_p(r['rotor_accuracy'])} / {_p(r['rotor_flight_accuracy'])} | {_mm(r['mae_sum_mm'])} | "
+                f"{_mm(r['mae_diff_mm'])} | {_p(r['healthy_right'])} | {r['fit_s']:.0f} s |"
+            )
+        if "default" in sim and "reference" in sim:
+            d = sim["default"]["type_accuracy"] - sim["reference"]["type_accuracy"]
+            lines += ["", f"Fast minus reference extractor, type accuracy: {100 * d:+.2f} percentage points."]
+        lines += [
+            "", "### Another airframe", "",
+            "The same models on the campaign of another simulated airframe (its own centre of mass, motor tilt",
+            "and tolerances), as trained and calibrated (`propwatch calibrate`) on one healthy flight of it.", "",
+            "| model | | type, cuts ≥ 10 mm | rotor | cut sum | healthy |", "|---|---|---|---|---|---|",
+        ]
+        for r in sim.values():
+            for tag, key in (("as trained", "other_airframe"), ("calibrated", "other_airframe_calibrated")):
+                if key in r:
+                    o = r[key]
+                    lines.append(f"| {r['what']} | {tag} | {_p(o['type_accuracy_cuts_ge_10mm'])} | {_p(o['rotor_accuracy'])} "
+                                 f"| {_mm(o['mae_sum_mm'])} | {_p(o['healthy_right'])} |")
+        if "default" in sim:
+            d = sim["default"]
+            lines += ["", "### Per propeller (default preset, rotor 1)", "",
+                      "| propeller | none | sym/asym | longitudinal | mean cut sum | mean cut diff |", "|---|---|---|---|---|---|"]
+            for r in d["per_propeller"]:
+                fr = r["fractions"]
+                lines.append(f"| {r['label']} | {_p(fr['none'])} | {_p(fr['sym_asym'])} | {_p(fr['longitudinal'])} | "
+                             f"{_mm(r['mean_sum'])} | {_mm(r['mean_diff'])} |")
+            g = d["logo_20_20"]
+            lines += ["", "### Leave one group out", "",
+                      f"Trained without the symmetric 20-20 mm propeller, its flights estimate tips of {g['d1']:.2f} / "
+                      f"{g['d2']:.2f} mm (errors {g['error_d1']:+.2f} / {g['error_d2']:+.2f} mm)."]
+        if "cross" in sim and "real_ulog_rotor_probs" in sim["cross"]:
+            probs = ", ".join(f"M{i + 1} {v:.2f}" for i, v in enumerate(sim["cross"]["real_ulog_rotor_probs"]))
+            lines += ["", f"The cross model, trained on simulated flights only, on the real F450 ULog (rotor 1 damaged): "
+                          f"mean rotor probabilities {probs}."]
+    if "readme_path" in out:
+        r = out["readme_path"]
+        lines += [
+            "", "## The README's path", "",
+            f"`propwatch simulate --campaign paper --rotors all` ({r['training_healthy_flights']} healthy flights) and "
+            f"`propwatch train` (default preset), evaluated on the same campaign of the test seed: type "
+            f"{_p(r['type_accuracy'])} ({_p(r['type_accuracy_cuts_ge_10mm'])} on cuts ≥ 10 mm), rotor "
+            f"{_p(r['rotor_accuracy'])}, cut sum {_mm(r['mae_sum_mm'])}, healthy windows {_p(r['healthy_right'])}; "
+            f"{r['healthy_declared']} of {r['healthy_flights']} healthy test flights not called healthy by the replay's "
+            "decision layer.",
+        ]
+    if "symmetry_vs_rotation" in out:
+        s = out["symmetry_vs_rotation"]
+        lines += [
+            "", "## Symmetry against rotation augmentation", "",
+            "Distance between a rotor-2 flight's mean features and the augmented copy of the same seed's rotor-1",
+            "flight (smaller is better):", "",
+            "| | symmetry | rotation |", "|---|---|---|",
+            f"| all features, standardised | {s['symmetry']:.2f} | {s['rotation']:.2f} |",
+            f"| band energies | {s['symmetry_bands']:.4f} | {s['rotation_bands']:.4f} |",
+            f"| cross block | {s['symmetry_cross']:.2f} | {s['rotation_cross']:.2f} |",
+            f"| mean yaw command (rotor-2 flights {s['rotor2_torque_yaw_mean']:+.4f}) | {s['symmetry_torque_yaw_mean']:+.4f} "
+            f"| {s['rotation_torque_yaw_mean']:+.4f} |",
+        ]
+    if "real_csv" in out:
+        lines += ["", "## Real logs", "",
+                  "Carbon-quad CSVs (acc and gyro; trained on the first 60 % of each flight, tested on the rest):", ""]
+        for tag, r in out["real_csv"].items():
+            lines.append(f"- {'with the cross block' if tag == 'cross' else 'default preset'}: {_p(r['type_accuracy'])} of "
+                         f"windows right (healthy flight {_p(r['healthy_right'])}, damaged flight {_p(r['damaged_right'])}).")
+    if "default_model" in out:
+        d = out["default_model"]
+        lines += ["", f"The built-in model on the real F450 ULog (asymmetric 0/15 mm on rotor 1): {d['verdict']}, rotor "
+                      f"{d['rotor']}, {d['family']}, cut sum {d['cut_sum_mm']:.1f} mm (std {d['cut_sum_std']:.1f}), difference "
+                      f"{d['cut_diff_mm']:.1f} mm (std {d['cut_diff_std']:.1f}), first detected at {d['first_detected_s']:.1f} s."]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print(f"wrote {path}")
 
 
 def main() -> None:
@@ -212,18 +363,24 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=120.0)
     ap.add_argument("--test-seed", type=int, default=1, help="seed of the test campaigns (training uses seed 0)")
     ap.add_argument("--skip-reference", action="store_true")
+    ap.add_argument("--only", choices=("sim", "readme", "symmetry", "real"))
     ap.add_argument("--json", type=Path)
-    ap.add_argument("--only", choices=("sim", "symmetry", "csv"))
+    ap.add_argument("--write", type=Path, help="write the results as Markdown (docs/results.md)")
     args = ap.parse_args()
+    t0 = time.perf_counter()
     out: dict = {}
-    if args.only in (None, "csv"):
-        real_csv(out)
+    if args.only in (None, "real") and DATA.is_dir():
+        real_logs(out)
     if args.only in (None, "symmetry"):
         symmetry_vs_rotation(min(args.duration, 60.0), out)
     if args.only in (None, "sim"):
         simulated(args.duration, out, args.skip_reference, args.test_seed)
+    if args.only in (None, "readme"):
+        readme_path(min(args.duration, 60.0), out, args.test_seed)
     if args.json:
         args.json.write_text(json.dumps(out, indent=1, default=str))
+    if args.write:
+        write_results(out, args.write, _stamp(args, time.perf_counter() - t0))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
-"""Atomic outputs: write a temporary file beside the target and rename it into place when it is
-complete, so a failed or interrupted run never leaves a half-written output."""
+"""Atomic outputs: a temporary file beside the target, renamed into place when it is complete,
+so a failed or interrupted run never leaves a half-written output."""
 
 from __future__ import annotations
 
@@ -10,31 +10,42 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
-
-def temp_beside(path: Path, suffix: str = ".tmp") -> Path:
-    """A new, empty, hidden temporary file in ``path``'s folder."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
-    os.close(fd)
-    return Path(tmp)
+from propwatch.errors import InvalidValueError
 
 
-def publish(tmp: Path, path: Path) -> None:
-    """Rename ``tmp`` to ``path`` with the permissions a plain ``open()`` would give (``mkstemp``
-    creates files readable by their owner only)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
+class AtomicFile:
+    """A new, empty, hidden temporary file ``tmp`` beside ``path``: ``commit()`` renames it to
+    ``path``, ``discard()`` removes it. Writers that take a path (Rerun, a zip) write to ``tmp``."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        if not self.path.parent.is_dir():
+            raise InvalidValueError(f"cannot write {self.path}: folder {self.path.parent} does not exist")
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        os.close(fd)
+        self.tmp = Path(tmp)
+
+    def commit(self) -> None:
+        """Rename the temporary file to ``path`` with the permissions a plain ``open()`` would give
+        (``mkstemp`` creates files readable by their owner only)."""
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self.tmp, 0o666 & ~umask)
+        os.replace(self.tmp, self.path)
+
+    def discard(self) -> None:
+        self.tmp.unlink(missing_ok=True)
 
 
 @contextmanager
-def atomic_write(path: Path, mode: str = "wb", encoding: str | None = None) -> Iterator[IO[Any]]:
-    """Open a temporary file beside ``path``; on success it becomes ``path``, on error it is removed."""
-    tmp = temp_beside(path)
+def atomic_write(path: str | os.PathLike[str], mode: str = "wb", **open_kw: Any) -> Iterator[IO[Any]]:
+    """Open a temporary file beside ``path`` (``open_kw`` go to ``open``); on success it becomes
+    ``path``, on error it is removed."""
+    out = AtomicFile(path)
     try:
-        with open(tmp, mode, encoding=encoding) as fh:
+        with open(out.tmp, mode, **open_kw) as fh:
             yield fh
-        publish(tmp, path)
+        out.commit()
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        out.discard()
         raise

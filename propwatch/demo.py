@@ -4,9 +4,10 @@ It gets the default model (trained on a simulated F450 campaign, or loaded from 
 simulates one damaged and one healthy F450 flight (or loads them from the cache), replays both
 as fast as possible through the detector, and writes both recordings into one .rrd.
 
-Cache: ``$PROPWATCH_CACHE`` or ``~/.cache/propwatch`` holds the default model
+The cache (:func:`propwatch.models.default.cache_dir`) holds the default model
 (``default-f450-*.pwm``) and the demo flights (``demo-*.mcap``); delete the folder to start
-over.
+over. Progress steps: ``simulate``, ``features``, ``train`` (the default model, first run only),
+``flights``, ``replay damaged``, ``replay healthy``, ``write``.
 """
 
 from __future__ import annotations
@@ -18,16 +19,16 @@ import os
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from propwatch import __version__
-from propwatch.atomic import publish, temp_beside
+from propwatch.atomic import AtomicFile
 from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.progress import Progress
 
 if TYPE_CHECKING:
     from propwatch.replay.events import Estimate, Event, Summary
@@ -41,10 +42,6 @@ DEMO_FLIGHTS: tuple[tuple[str, str, int], ...] = (
     ("healthy", "none", 102),
 )
 DEMO_DURATION_S = 60.0
-
-#: progress(stage, fraction): stages "simulate", "train" (the default model, first run only),
-#: "flights", "replay damaged", "replay healthy", "write".
-Progress = Callable[[str, float], None]
 
 
 @dataclass(frozen=True)
@@ -113,19 +110,22 @@ class _ReplayProgress:
     def close(self, summary: Summary) -> None:
         self.progress(self.stage, 1.0)
 
+    def abort(self) -> None:
+        pass
+
 
 def merge_rrds(parts: list[Path], out: Path) -> None:
     """Write ``out`` holding every recording of ``parts`` (``rerun rrd merge``; concatenated
     .rrd files do not read back) via a temporary file renamed into place."""
-    tmp = temp_beside(out)
+    merged = AtomicFile(out)
     try:
-        cmd = [sys.executable, "-m", "rerun_cli", "rrd", "merge", *map(str, parts), "-o", str(tmp)]
+        cmd = [sys.executable, "-m", "rerun_cli", "rrd", "merge", *map(str, parts), "-o", str(merged.tmp)]
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             raise PropwatchError(f"rerun rrd merge failed writing {out}: {done.stderr.strip()[-400:]}")
-        publish(tmp, out)
+        merged.commit()
     finally:
-        tmp.unlink(missing_ok=True)
+        merged.discard()
 
 
 def run_demo(out: str | os.PathLike[str] = "demo.rrd", progress: Progress | None = None) -> list[DemoFlight]:

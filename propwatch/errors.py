@@ -32,3 +32,8 @@ class InvalidValueError(PropwatchError):
 
 class ModelError(PropwatchError):
     """A model file is missing, corrupt, of another version or unfit for the input."""
+
+
+class IncompatibleFlightError(PropwatchError):
+    """A flight cannot feed a model or feature set: a signal it needs is missing, the flight is
+    logged too slowly, or its vehicle's rotor layout is another."""

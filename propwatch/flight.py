@@ -160,9 +160,6 @@ class Flight:
     def duration(self) -> float:
         return self.t_end - self.t_start
 
-    def with_warning(self, message: str) -> Flight:
-        return replace(self, warnings=(*self.warnings, message))
-
     def require(self, signals: tuple[str, ...] | list[str]) -> None:
         """Raise MissingSignalError naming every signal in ``signals`` that is absent."""
         missing = [s for s in signals if getattr(self, s) is None]

@@ -40,7 +40,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 import zstandard
-from mcap.data_stream import ReadDataStream, RecordBuilder
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
@@ -48,14 +48,9 @@ from mcap.records import (
     Channel,
     Chunk,
     ChunkIndex,
-    DataEnd,
-    Footer,
     Header,
-    Metadata,
-    MetadataIndex,
     Schema,
     Statistics,
-    SummaryOffset,
 )
 
 from propwatch import __version__
@@ -64,14 +59,13 @@ from propwatch.cdr import SCHEMAS, Layout, layout, new_messages
 from propwatch.errors import CorruptFileError, InputNotFoundError, InvalidValueError, UnsupportedFormatError
 from propwatch.flight import Flight, Source, Stream
 from propwatch.labels import DamageLabel
+from propwatch.mcap_writer import MAGIC, MESSAGE_HEADER, McapBuilder, message_records
 from propwatch.vehicle import Vehicle
 
 FORMAT_VERSION = 1
 METADATA_NAME = "propwatch"
-MAGIC = b"\x89MCAP0\r\n"
 BLOCK_S = 10.0
 _ZSTD_LEVEL = 1
-_MSG_HEADER = 31  # opcode 1 + length 8 + channel 2 + sequence 4 + log time 8 + publish time 8
 
 
 @dataclass(frozen=True)
@@ -157,34 +151,6 @@ def _payloads(flight: Flight, spec: _ChannelSpec, lay: Layout, log_ns: np.ndarra
     return msgs
 
 
-def _records(channel_id: int, log_ns: np.ndarray, payload: np.ndarray) -> np.ndarray:
-    """MCAP Message records, one row of bytes per message (filled column-wise: far faster than
-    assigning a structured dtype with a void field)."""
-    n, size = log_ns.shape[0], payload.dtype.itemsize
-    out = np.empty((n, _MSG_HEADER + size), dtype=np.uint8)
-    out[:, :11] = np.frombuffer(struct.pack("<BQH", Opcode.MESSAGE, _MSG_HEADER - 9 + size, channel_id), np.uint8)
-    out[:, 11:15] = np.arange(n, dtype="<u4").view(np.uint8).reshape(n, 4)
-    stamps = log_ns.astype("<u8").view(np.uint8).reshape(n, 8)
-    out[:, 15:23] = stamps
-    out[:, 23:31] = stamps
-    out[:, _MSG_HEADER:] = payload.view(np.uint8).reshape(n, size)
-    return out
-
-
-def _message_index(channel_id: int, log_ns: np.ndarray, offsets: np.ndarray) -> bytes:
-    entries = np.empty((log_ns.shape[0], 2), dtype="<u8")
-    entries[:, 0] = log_ns
-    entries[:, 1] = offsets
-    body = entries.tobytes()
-    return struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
-
-
-def _record_bytes(record: Any) -> bytes:
-    b = RecordBuilder()
-    record.write(b)
-    return b.end()
-
-
 def _metadata(flight: Flight, specs: list[_ChannelSpec], t0_ns: int) -> dict[str, str]:
     return {
         "format_version": str(FORMAT_VERSION),
@@ -207,11 +173,12 @@ def write_flight(flight: Flight, path: str | Path) -> Path:
         raise InvalidValueError(f"output {path} is a folder; give a file name ending in .mcap")
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(path, "wb") as f:
-        _write(flight, f)
+        write_flight_to(flight, f)
     return path
 
 
-def _write(flight: Flight, f: BinaryIO) -> None:
+def write_flight_to(flight: Flight, f: BinaryIO) -> None:
+    """Write ``flight`` as a flight file to the open binary file ``f``."""
     specs = _channel_specs(flight)
     t_min = min(float(s.t[0]) for s in flight.streams().values())
     start_ns = int(round(flight.start_time * 1e9))
@@ -224,10 +191,11 @@ def _write(flight: Flight, f: BinaryIO) -> None:
         log_ns = t0_ns + np.round(stream.t * 1e9).astype(np.int64)
         lay = layout(spec.schema, flight.vehicle.n_rotors)
         payload = _payloads(flight, spec, lay, log_ns)
-        channels.append((cid, spec, stream.t, log_ns, _records(cid, log_ns, payload)))
+        channels.append((cid, spec, stream.t, log_ns, message_records(cid, log_ns, payload)))
 
-    out = bytearray(MAGIC)
-    out += _record_bytes(Header(profile="ros2", library=f"propwatch {__version__}"))
+    out = McapBuilder(zstd_level=_ZSTD_LEVEL)
+    out.buf += MAGIC
+    out.add(Header(profile="ros2", library=f"propwatch {__version__}"))
     schema_records = [
         Schema(id=i, name=name, encoding="ros2msg", data=SCHEMAS[name].encode())
         for i, name in enumerate(sorted({s.schema for s in specs}), start=1)
@@ -238,16 +206,15 @@ def _write(flight: Flight, f: BinaryIO) -> None:
         for cid, spec, *_ in channels
     ]
     for r in (*schema_records, *channel_records):
-        out += _record_bytes(r)
+        out.add(r)
 
     chunk_indexes = []
     counts = {cid: 0 for cid, *_ in channels}
     n_blocks = max(1, int(np.ceil((flight.t_end - t_min + 1e-9) / BLOCK_S)))
     edges = t_min + BLOCK_S * np.arange(n_blocks + 1)
     edges[-1] = np.inf
-    compressor = zstandard.ZstdCompressor(level=_ZSTD_LEVEL)
     for b in range(n_blocks):
-        parts, index_parts, first, last, pos = [], [], None, None, 0
+        parts, index, pos = [], [], 0
         for cid, _spec, t, log_ns, records in channels:
             i, j = np.searchsorted(t, edges[b : b + 2], side="left")
             if j <= i:
@@ -255,87 +222,26 @@ def _write(flight: Flight, f: BinaryIO) -> None:
             part = records[i:j]
             size = part.shape[1]
             parts.append(memoryview(part).cast("B"))
-            index_parts.append((cid, log_ns[i:j], pos + size * np.arange(j - i, dtype=np.uint64)))
+            index.append((cid, log_ns[i:j], pos + size * np.arange(j - i, dtype=np.uint64)))
             pos += size * (j - i)
-            first = int(log_ns[i]) if first is None else min(first, int(log_ns[i]))
-            last = int(log_ns[j - 1]) if last is None else max(last, int(log_ns[j - 1]))
             counts[cid] += j - i
-        if not parts:
-            continue
-        data = b"".join(parts)
-        chunk = Chunk(
-            compression="zstd",
-            data=compressor.compress(data),
-            message_start_time=first,
-            message_end_time=last,
-            uncompressed_crc=zlib.crc32(data),
-            uncompressed_size=len(data),
-        )
-        chunk_start = len(out)
-        out += _record_bytes(chunk)
-        chunk_length = len(out) - chunk_start
-        index_offsets = {}
-        index_start = len(out)
-        for cid, stamps, offsets in index_parts:
-            index_offsets[cid] = len(out)
-            out += _message_index(cid, stamps, offsets)
-        chunk_indexes.append(
-            ChunkIndex(
-                message_start_time=first,
-                message_end_time=last,
-                chunk_start_offset=chunk_start,
-                chunk_length=chunk_length,
-                message_index_offsets=index_offsets,
-                message_index_length=len(out) - index_start,
-                compression="zstd",
-                compressed_size=len(chunk.data),
-                uncompressed_size=len(data),
-            )
-        )
+        if parts:
+            chunk_indexes.append(out.add_chunk(b"".join(parts), index))
 
-    meta = Metadata(name=METADATA_NAME, metadata=_metadata(flight, specs, t0_ns))
-    meta_offset = len(out)
-    out += _record_bytes(meta)
-    meta_index = MetadataIndex(offset=meta_offset, length=len(out) - meta_offset, name=METADATA_NAME)
-    out += _record_bytes(DataEnd(data_section_crc=0))  # 0: not computed; chunks carry CRCs
-
-    summary_start = len(out)
-    groups: list[tuple[Opcode, list[Any]]] = [
-        (Opcode.SCHEMA, schema_records),
-        (Opcode.CHANNEL, channel_records),
-        (
-            Opcode.STATISTICS,
-            [
-                Statistics(
-                    message_count=sum(counts.values()),
-                    schema_count=len(schema_records),
-                    channel_count=len(channel_records),
-                    attachment_count=0,
-                    metadata_count=1,
-                    chunk_count=len(chunk_indexes),
-                    message_start_time=min((c.message_start_time for c in chunk_indexes), default=0),
-                    message_end_time=max((c.message_end_time for c in chunk_indexes), default=0),
-                    channel_message_counts=counts,
-                )
-            ],
-        ),
-        (Opcode.CHUNK_INDEX, chunk_indexes),
-        (Opcode.METADATA_INDEX, [meta_index]),
-    ]
-    offsets = []
-    for opcode, records in groups:
-        group_start = len(out)
-        for r in records:
-            out += _record_bytes(r)
-        offsets.append(SummaryOffset(group_opcode=opcode, group_start=group_start, group_length=len(out) - group_start))
-    summary_offset_start = len(out)
-    for o in offsets:
-        out += _record_bytes(o)
-    crc = zlib.crc32(out[summary_start:])
-    crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, summary_offset_start), crc)
-    out += _record_bytes(Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc))
-    out += MAGIC
-    f.write(out)
+    meta_index = out.add_metadata(METADATA_NAME, _metadata(flight, specs, t0_ns))
+    statistics = Statistics(
+        message_count=sum(counts.values()),
+        schema_count=len(schema_records),
+        channel_count=len(channel_records),
+        attachment_count=0,
+        metadata_count=1,
+        chunk_count=len(chunk_indexes),
+        message_start_time=min((c.message_start_time for c in chunk_indexes), default=0),
+        message_end_time=max((c.message_end_time for c in chunk_indexes), default=0),
+        channel_message_counts=counts,
+    )
+    out.end(schema_records, channel_records, statistics, chunk_indexes, [meta_index])
+    f.write(out.buf)
 
 
 # ---- reading ------------------------------------------------------------------------------
@@ -444,7 +350,7 @@ def _runs(buf: bytes) -> Iterator[tuple[int, np.ndarray]]:
         if op != Opcode.MESSAGE:
             pos += size
             continue
-        if pos + size > end or length < _MSG_HEADER - 9:
+        if pos + size > end or length < MESSAGE_HEADER - 9:
             raise CorruptFileError("chunk ends inside a message")
         head = data[pos : pos + 11]
         n, block = 1, 64
@@ -484,13 +390,13 @@ def _decode_chunk(f: BinaryIO, opened: _Opened, index: ChunkIndex, path: Path) -
         if channel not in opened.topics:
             continue
         topic, lay, streams = opened.topics[channel]
-        if rows.shape[1] != _MSG_HEADER + lay.size:
+        if rows.shape[1] != MESSAGE_HEADER + lay.size:
             raise CorruptFileError(
-                f"{path}: {topic} messages are {rows.shape[1] - _MSG_HEADER} bytes, expected {lay.size}"
+                f"{path}: {topic} messages are {rows.shape[1] - MESSAGE_HEADER} bytes, expected {lay.size}"
             )
         rows = np.ascontiguousarray(rows)
         log_ns = rows[:, 15:23].copy().view("<u8")[:, 0].astype(np.int64)
-        msgs = np.ascontiguousarray(rows[:, _MSG_HEADER:]).view(lay.dtype)[:, 0]
+        msgs = np.ascontiguousarray(rows[:, MESSAGE_HEADER:]).view(lay.dtype)[:, 0]
         t = (log_ns - opened.t0_ns) / 1e9
         for name in streams:
             out.setdefault(name, []).append((t, _field(msgs, name)))
@@ -549,18 +455,6 @@ def iter_blocks(path: str | Path) -> Iterator[tuple[FlightHeader, dict[str, Stre
         opened = _open(path, f)
         for index in opened.chunks:
             yield opened.header, _merge(_decode_chunk(f, opened, index, path))
-
-
-def iter_messages(path: str | Path) -> Iterator[tuple[float, str, np.ndarray]]:
-    """Every sample of every stream as ``(t, stream, values)`` in log-time order, streamed."""
-    for _, block in iter_blocks(path):
-        names = list(block)
-        t = np.concatenate([block[n].t for n in names])
-        which = np.concatenate([np.full(len(block[n]), i) for i, n in enumerate(names)])
-        row = np.concatenate([np.arange(len(block[n])) for n in names])
-        for k in np.argsort(t, kind="stable"):
-            name = names[which[k]]
-            yield float(t[k]), name, block[name].values[row[k]]
 
 
 def read_flight(path: str | Path) -> Flight:

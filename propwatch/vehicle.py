@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +22,8 @@ import numpy as np
 from propwatch.errors import InputNotFoundError, InvalidValueError
 
 _TOL = 1e-6
+#: Largest azimuth difference (degrees) at which two vehicles' rotors are the same rotor.
+MAX_AZIMUTH_ERROR_DEG = 15.0
 
 
 @dataclass(frozen=True)
@@ -180,6 +182,31 @@ class Vehicle:
             raise InvalidValueError(
                 f"bad vehicle description ({exc}): need name, [[rotors]] with x, y, spin = 'cw'|'ccw'"
             ) from exc
+
+
+@lru_cache(maxsize=64)
+def rotor_map(source: Vehicle, target: Vehicle) -> np.ndarray | None:
+    """``perm`` with ``target`` rotor ``perm[k] + 1`` at the place of ``source`` rotor ``k + 1``,
+    or None when the layouts differ (rotor count, positions or spins).
+
+    Rotors are matched by azimuth and must spin the same way: a model trained on the paper's
+    quad numbering reports rotors in a PX4 quad-x flight's own numbering through this map.
+    The array is read-only (it is cached).
+    """
+    if source.n_rotors != target.n_rotors:
+        return None
+    az_s = np.degrees(np.arctan2(source.rotor_xy[:, 1], source.rotor_xy[:, 0]))
+    az_t = np.degrees(np.arctan2(target.rotor_xy[:, 1], target.rotor_xy[:, 0]))
+    diff = np.abs((az_s[:, None] - az_t[None, :] + 180.0) % 360.0 - 180.0)
+    perm = np.argmin(diff, axis=1)
+    if (
+        np.unique(perm).size != source.n_rotors
+        or diff[np.arange(source.n_rotors), perm].max() > MAX_AZIMUTH_ERROR_DEG
+        or not np.array_equal(source.spin, target.spin[perm])
+    ):
+        return None
+    perm.setflags(write=False)
+    return perm
 
 
 def _parse_spin(s: Any) -> int:

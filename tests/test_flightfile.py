@@ -12,7 +12,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from propwatch.errors import CorruptFileError, InputNotFoundError, UnsupportedFormatError
 from propwatch.flight import Flight, Source, Stream
-from propwatch.flightfile import BLOCK_S, iter_blocks, iter_messages, read_flight, read_header, write_flight
+from propwatch.flightfile import BLOCK_S, iter_blocks, read_flight, read_header, write_flight
 from propwatch.labels import DamageLabel
 from propwatch.vehicle import PRESETS
 
@@ -146,9 +146,10 @@ def test_streaming_reader_is_in_time_order_block_by_block(tmp_path):
     assert len(blocks) == 3
     for _, block in blocks:
         assert block["acc"].t[-1] - block["acc"].t[0] < BLOCK_S
-    times = [t for t, _, _ in iter_messages(path)]
-    assert len(times) == 2 * len(f.acc) + 3 * len(f.torque)  # one per stream sample
-    assert np.all(np.diff(times) >= 0)
+    ends = [max(s.t[-1] for s in block.values()) for _, block in blocks]
+    starts = [min(s.t[0] for s in block.values()) for _, block in blocks]
+    assert all(e < s for e, s in zip(ends, starts[1:]))  # blocks follow each other in time
+    assert sum(len(block["acc"]) for _, block in blocks) == len(f.acc)
     header = read_header(path)
     assert header.label == f.label
     assert header.message_counts["/imu"] == len(f.acc)
@@ -197,16 +198,16 @@ def test_failed_write_leaves_no_output(tmp_path):
     target = tmp_path / "out.mcap"
     import propwatch.flightfile as ff
 
-    original = ff._write
+    original = ff.write_flight_to
 
     def failing(flight, fh):
         fh.write(b"partial")
         raise Boom()
 
-    ff._write = failing
+    ff.write_flight_to = failing
     try:
         with pytest.raises(Boom):
             write_flight(f, target)
     finally:
-        ff._write = original
+        ff.write_flight_to = original
     assert list(tmp_path.iterdir()) == []

@@ -9,6 +9,9 @@ from __future__ import annotations
 import importlib
 import inspect
 import logging
+import os
+from collections.abc import Iterable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +19,7 @@ from propwatch.converters.common import check_input
 from propwatch.errors import UnsupportedFormatError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.progress import Progress, notify
 from propwatch.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
@@ -32,7 +36,7 @@ CONVERTERS: dict[str, str] = {
 }
 FORMATS = ("auto", *CONVERTERS)
 
-__all__ = ["CONVERTERS", "FORMATS", "detect_format", "read_log"]
+__all__ = ["CONVERTERS", "FORMATS", "detect_format", "read_log", "read_logs"]
 
 
 def detect_format(path: str | Path) -> str:
@@ -65,3 +69,20 @@ def read_log(
         log.info("option %s does not apply to %s logs; ignored", k, fmt)
         del kwargs[k]
     return module.read(path, **kwargs)
+
+
+def read_logs(paths: Iterable[str | os.PathLike[str]], progress: Progress | None = None) -> list[Flight]:
+    """Every log in ``paths`` (files, and folders searched as
+    :func:`~propwatch.converters.discover.log_paths` does), read with :func:`read_log`; a flight
+    without a source path (a simulated one) is named after its file."""
+    from propwatch.converters.discover import log_paths
+
+    files = log_paths(paths)
+    flights = []
+    for i, f in enumerate(files):
+        flight = read_log(f)
+        if not flight.source.path:
+            flight = replace(flight, source=replace(flight.source, path=str(f)))
+        flights.append(flight)
+        notify(progress, "read", i + 1, len(files))
+    return flights

@@ -8,25 +8,25 @@ so a failed job leaves nothing behind.
 from __future__ import annotations
 
 import csv
-import re
+import os
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from propwatch.converters import read_log
 from propwatch.converters.common import resolve_label
+from propwatch.converters.discover import is_ros2_bag, log_paths
 from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
 from propwatch.flight import Flight
 from propwatch.flightfile import write_flight
 from propwatch.labels import DamageLabel
+from propwatch.progress import Progress, notify
 
-#: File names a folder scan picks up (content decides the format; ``.log`` must be DataFlash text).
-LOG_SUFFIXES = {".ulg", ".bag", ".tlog", ".bin", ".log", ".mat", ".csv", ".db3", ".mcap"}
-#: Companion files read together with another file of the same flight, not converted alone.
-_COMPANION = re.compile(r"(_cont\.csv|_(RCOU|ATT|RATE|ESC_\d+)\.csv)$")
+if TYPE_CHECKING:
+    from rich.table import Table
 
 
 @dataclass(frozen=True)
@@ -54,60 +54,21 @@ class Result:
         return self.error is None
 
 
-def find_logs(folder: Path, any_csv: bool = False) -> list[Path]:
-    """Logs under ``folder`` (recursing), ROS 2 bag folders as one input, companions left out.
-
-    CSV files count only in a layout propwatch knows, unless ``any_csv`` (a ``--columns`` mapping).
-    """
-    found: list[Path] = []
-    for p in sorted(folder.iterdir()):
-        if p.is_dir():
-            found.extend([p] if (p / "metadata.yaml").is_file() else find_logs(p, any_csv))
-        elif p.suffix.lower() in LOG_SUFFIXES and not _is_companion(p) and _plausible(p, any_csv):
-            found.append(p)
-    return found
-
-
-def _is_companion(p: Path) -> bool:
-    m = _COMPANION.search(p.name)
-    if m is None:
-        return False
-    stem = p.name[: m.start()]
-    if m.group(1) == "_cont.csv":
-        return p.with_name(stem + "_inertial.csv").is_file()
-    return any(p.with_name(f"{stem}_{imu}.csv").is_file() for imu in ("IMU_0", "IMU"))
-
-
-def _plausible(p: Path, any_csv: bool) -> bool:
-    suffix = p.suffix.lower()
-    if suffix == ".log":
-        with open(p, "rb") as f:
-            return f.read(4) == b"FMT,"
-    if suffix == ".csv" and not any_csv:
-        with open(p, encoding="utf-8-sig", errors="replace") as f:
-            header = {c.strip() for c in f.readline().split(",")}
-        return {"timestamp", "accelerometer_m_s2_1"} <= header or {"TimeUS", "GyrX"} <= header
-    return True
-
-
 def plan(
     inputs: Sequence[str | Path], out: str | Path, labels: dict[str, str] | None = None, *, any_csv: bool = False
 ) -> list[Job]:
     """Jobs for ``inputs`` (files or folders): one input and an ``out`` not naming a folder -> that
     file; otherwise files under the ``out`` folder mirroring the input names with ``.mcap``.
-    ``any_csv``: see :func:`find_logs`."""
+    ``any_csv``: see :func:`~propwatch.converters.discover.find_logs`."""
     out = Path(out)
     pairs: list[tuple[Path, Path, str]] = []  # (source, relative output, shown name)
     for item in inputs:
         p = Path(item)
-        if not p.exists():
-            raise InputNotFoundError(f"input not found: {p}")
-        if p.is_dir() and not (p / "metadata.yaml").is_file():
-            logs = find_logs(p, any_csv)
-            if not logs:
-                raise InputNotFoundError(f"no logs found under {p} (looked for {', '.join(sorted(LOG_SUFFIXES))})")
+        if p.is_dir() and not is_ros2_bag(p):
+            logs = log_paths([p], any_csv)
             pairs.extend((f, _mcap_name(f.relative_to(p), f.is_dir()), f.relative_to(p).as_posix()) for f in logs)
         else:
+            log_paths([p])  # it exists
             pairs.append((p, _mcap_name(Path(p.name), p.is_dir()), str(item)))
     single_file = (
         len(pairs) == 1 and len(inputs) == 1 and pairs[0][0] == Path(inputs[0]) and out.suffix == ".mcap" and not out.is_dir()
@@ -215,7 +176,7 @@ def convert_many(
     jobs: Iterable[Job],
     *,
     workers: int = 1,
-    on_result: Callable[[Result], None] | None = None,
+    progress: Progress | None = None,
     **kwargs: Any,
 ) -> list[Result]:
     """Run ``jobs`` (``workers`` processes when > 1); results in job order. ``kwargs`` go to
@@ -227,13 +188,28 @@ def convert_many(
     if workers == 1 or len(jobs) == 1:
         for i, job in enumerate(jobs):
             results[i] = _run(job, kwargs)
-            if on_result:
-                on_result(results[i])
+            notify(progress, "convert", len(results), len(jobs))
     else:
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
             futures = {pool.submit(_run, job, kwargs): i for i, job in enumerate(jobs)}
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()
-                if on_result:
-                    on_result(results[futures[fut]])
+                notify(progress, "convert", len(results), len(jobs))
     return [results[i] for i in range(len(jobs))]
+
+
+def results_table(results: list[Result]) -> Table:
+    """Converted and failed jobs as a rich table (output paths relative to the working folder)."""
+    from rich.table import Table
+
+    table = Table()
+    for name in ("input", "output", "duration (s)", "warnings / reason"):
+        table.add_column(name, overflow="fold")
+    for r in results:
+        if r.ok:
+            text = str(r.job.output)
+            rel = os.path.relpath(text)
+            table.add_row(r.job.name, text if rel.startswith("..") else rel, f"{r.duration_s:.1f}", str(len(r.warnings)))
+        else:
+            table.add_row(r.job.name, "[red]failed[/red]", "", r.error or "")
+    return table

@@ -5,6 +5,7 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
+from propwatch.converters.discover import is_ros2_bag
 from propwatch.errors import CorruptFileError, UnsupportedFormatError
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -22,7 +23,7 @@ _TLOG_USEC = (631152000 * 10**6, 4102444800 * 10**6)
 def detect(path: Path) -> str:
     """The format name for ``path`` (a file, or a ROS 2 bag folder)."""
     if path.is_dir():
-        if (path / "metadata.yaml").is_file():
+        if is_ros2_bag(path):
             return "rosbag"
         raise UnsupportedFormatError(f"{path} is a folder but not a ROS 2 bag (no metadata.yaml)")
     with open(path, "rb") as f:

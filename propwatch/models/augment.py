@@ -8,10 +8,8 @@ spins the other way. Thrust is a scalar and never changes.
 
 What moves with the damage is the flight's deviation from the vehicle's healthy mean signal
 (``trim``): the torque commands that hold a centre of mass off centre or twisted arms belong to
-the airframe, not to the damaged rotor, so a copy keeps them where they are. Moving them too
-gave a simulated rotor-1 flight's symmetry copy on rotor 2 a mean yaw command of +0.006 where
-the rotor-2 flight of the same airframe and seed has -0.014 (the airframe's yaw trim mirrored);
-keeping the trim gives -0.0135 (``benchmarks/check_models.py --only symmetry``).
+the airframe, not to the damaged rotor, so a copy keeps them where they are
+(``benchmarks/check_models.py --only symmetry`` compares the copies with real rotor-2 flights).
 """
 
 from __future__ import annotations

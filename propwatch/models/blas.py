@@ -1,10 +1,9 @@
 """One-thread BLAS for the detector's matrix products.
 
 The products here are small or medium (a flight's windows against a few hundred columns), and
-on a machine shared with other work OpenBLAS's worker threads spin and wait for cores: measured
-on the 2-core project machine, batch prediction ran 3.6x faster and the fast features about
-1.3x faster with one BLAS thread. ``single_thread()`` limits BLAS to one thread for a block
-(a few microseconds per call, so it also suits replay's one-window predictions).
+on a machine shared with other work OpenBLAS's worker threads spin and wait for cores, so one
+thread is faster. ``single_thread()`` limits BLAS to one thread for a block (a few
+microseconds per call, so it also suits replay's one-window predictions).
 """
 
 from __future__ import annotations

@@ -1,92 +1,51 @@
-"""The detection cascade: damage type, then per family the cut size and the damaged rotor.
+"""The detection cascade: damage type, then per damage family the cut size and the damaged rotor.
 
-Stage 1, a linear SVM with probabilities, classifies each window as ``none``, ``sym_asym`` or
-``longitudinal`` (FAMILIES). For each damage family the data supports, MLPs estimate the
-cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for ``longitudinal``)
-and a linear SVM locates the rotor; with the feature config's cross block
-(``FeatureConfig(cross=True)``) the rotor stage alone also gets the in-band correlations.
-Classes are balanced by K-means centroids, as in the paper.
-With ``abs_trim`` (the default; not in the paper) the type and size stages also get the size
-of the roll and pitch torque commands' window means, the controller's trim: a cut rotor makes
-less thrust (symmetric, asymmetric) or more (longitudinal), and the controller holds the
-vehicle level with a steady roll/pitch command whose signs say which rotor and whose size says
-how much. The signs are the rotor stage's business (it keeps the signed means); a linear type
-stage cannot use them, because healthy windows lie between the four rotors' clusters, but it
-can use the size. On the simulated paper campaign (simulator version 5, trained on seed 0,
-120 s flights) this raised damage type on cuts >= 10 mm from 93.58 to 95.30 % (test seed 1)
-and 90.90 to 92.99 % (seed 2), and lowered the cut-sum MAE from 3.41 to 3.25 mm and 3.43 to
-3.23 mm. Not the yaw command: in a real flight it is mostly the pilot's (the real F450 ULog's
-yaw mean is 0.08, four times any simulated damage's); with |yaw mean| too the simulated numbers
-were the same (95.28 / 92.94 %, 3.25 / 3.26 mm) and a seed-0 cascade's mean cut sum for that
-log 18.4 mm instead of 17.0 mm (truth 15 mm).
-With ``trim_windows`` (default 50; not in the paper) the stages also get the trim history
-(:mod:`propwatch.models.trim`): each window's torque commands averaged over the flight's last
-50 windows (7.2 s of strides), less the mean command of the healthy training windows. The type
-and size stages get its size on each axis (the type stage its log too), the rotor stage its
-signs. One window's mean command is mostly the pilot's and the gusts'; averaged over 50, a
-10 mm symmetric cut's trim stands out. Simulated paper campaign, trained on seed 0, test seeds
-1 / 2: type on cuts >= 10 mm 96.36 / 94.34 -> 97.00 / 97.38 %, rotor (cross block) 95.21 /
-94.23 -> 95.58 / 95.15 %, cut-sum MAE 2.91 / 2.91 -> 2.04 / 1.98 mm. Longer averages type
-damage better but call more healthy windows damaged (type stage alone, cuts >= 10 mm / healthy
-windows right, seed 2; the campaign has one healthy flight): 10 windows 95.41 / 52.0 %, 30
-96.94 / 43.3 %, 50 97.38 / 40.6 %, 100 97.79 / 33.5 %, 200 97.83 / 20.8 %, none 94.34 / 53.2 %;
-with 12 more healthy training flights 50 windows gave 96.46 / 98.3 % against 92.70 / 97.8 %
-without the history. Predictions take consecutive windows of one flight in order (see
-``predict_features``).
-The size stage (not in the paper either) takes the band energies as log(energy + 0.001), and
-averages ``mlp_members`` (default 3) of the paper's MLPs, each trained alike on seed + k: the
-MAE is mostly window noise plus MLP training-seed spread (single MLPs of seeds 0 / 1 / 2 gave
-3.25 / 3.26 / 3.34 mm on test seed 1). With the trim inputs, test seeds 1 / 2: log energies
-alone 3.08 / 3.11 mm (mean over three training seeds 3.15 against 3.27 mm), three members alone
-3.05 mm (seed 1), both 2.90 / 2.87 mm. The members train together as one batched network
-(:func:`~propwatch.models.mlp.train_mlps`), in less time than one MLP alone took before.
-With ``log_classifiers`` (the default; not in the paper) the type SVM also gets logarithms of
-its inputs and the rotor SVM log band energies (see ``_type_inputs``, ``_rotor_inputs``).
-``Cascade(abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False)`` is the
-paper's cascade.
-A family without training data is recorded as missing and always gets probability 0.
-The classifiers' classes are balanced as the paper does: every class larger than the smallest
-becomes that many K-means centroids (the smallest keeps its windows; ``max_per_class`` bounds
-the count for speed, and a cap below the smallest class turns every class into centroids,
-which are smoother than real windows and cost accuracy);
-the estimators train on at most ``max_per_cut`` random windows of each distinct cut (the
-default 4000 keeps every window of a 120 s paper campaign flown on four rotors: on the
-simulated campaign (simulator version 3), 1500 windows a cut gave a sym/asym cut-sum MAE of
-4.1 mm over all windows of a new seed, 3000 gave 3.4 mm; the MLP is still improving at
-epoch 200, so more distinct windows, not more epochs, is what helps within the paper's 200).
+The type stage, a linear SVM with probabilities, classifies each window as ``none``,
+``sym_asym`` or ``longitudinal`` (FAMILIES). For each damage family the data holds, MLPs
+estimate the cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for
+``longitudinal``) and a linear SVM locates the rotor. Which input blocks each stage takes, the
+SVMs' C, the MLPs averaged and the trim history come from a :class:`~propwatch.models.presets.Design`
+(presets ``paper``, ``default``, ``portable``).
+
+Classes are balanced as the paper does: every class larger than the smallest becomes that many
+K-means centroids (``max_per_class`` bounds the count for speed). The estimators train on at
+most ``max_per_cut`` random windows of each distinct cut: centroids are smoother than the
+windows the estimator sees in flight. A family without training data is recorded as missing
+and always gets probability 0.
 
 Per window, the estimates follow the most probable family: ``none`` gives 0 mm; a family
 without a size estimate (no mm labels, or longitudinal's difference) gives NaN.
-``rotor_probs[:, k]`` is the probability that rotor k+1 is damaged: the sum over damage
-families of P(family) * P(rotor | family); it sums to P(damaged).
+``rotor_probs[:, k]`` is the probability that rotor k+1 is damaged, in the numbering of the
+flight's vehicle: the sum over damage families of P(family) * P(rotor | family); it sums to
+P(damaged).
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from propwatch.errors import InvalidValueError, ModelError
+from propwatch.errors import IncompatibleFlightError, InvalidValueError, ModelError
 from propwatch.flight import Flight
 from propwatch.labels import FAMILIES
 from propwatch.models.augment import AUGMENTS
-from propwatch.models.blas import single_thread
 from propwatch.models.balance import kmeans_balance
-from propwatch.models.dataset import Dataset, Progress, build_dataset, check_vehicles, flight_name
+from propwatch.models.blas import single_thread
+from propwatch.models.dataset import Dataset, build_dataset, check_vehicles, flight_name
 from propwatch.models.features import FeatureConfig
+from propwatch.models.inputs import StageInputs, column_names
 from propwatch.models.linear import LinearProb, fit_linear_svm
 from propwatch.models.mlp import MLPAverage, train_mlps
+from propwatch.models.presets import Design, design
 from propwatch.models.trim import TrimHistory
-from propwatch.vehicle import Vehicle
+from propwatch.progress import Progress, notify
+from propwatch.vehicle import Vehicle, rotor_map
 
 log = logging.getLogger(__name__)
-
-#: Added to the normalised band energies (at most 1) before the size stage's log.
-_LOG_EPS = 1e-3
 
 #: Estimator outputs per damage family.
 ESTIMATES: dict[str, tuple[str, ...]] = {"sym_asym": ("sum", "diff"), "longitudinal": ("sum",)}
@@ -100,7 +59,7 @@ class Predictions:
     type_probs: np.ndarray  # (W, 3)
     cut_sum_mm: np.ndarray  # (W,)
     cut_diff_mm: np.ndarray  # (W,) NaN where the family has no estimate
-    rotor_probs: np.ndarray  # (W, n_rotors)
+    rotor_probs: np.ndarray  # (W, n_rotors), rotor 1 first, in the flight's vehicle numbering
     features: np.ndarray  # (W, F)
     trim: np.ndarray | None = None  # (W, 3) trim history less the healthy trim; None without one
 
@@ -119,11 +78,16 @@ class Predictions:
 
 
 class Cascade:
-    """Damage type, size and rotor from flight windows; ``fit`` then ``predict``."""
+    """Damage type, size and rotor from flight windows; ``fit`` then ``predict``.
+
+    ``preset`` is a preset name or a :class:`Design`; the blocks ``feature_config`` cannot feed
+    are left out (``self.design`` is what the stages take).
+    """
 
     def __init__(
         self,
         feature_config: FeatureConfig | None = None,
+        preset: str | Design = "default",
         augment: str = "symmetry",
         seed: int = 0,
         epochs: int = 200,
@@ -131,13 +95,9 @@ class Cascade:
         max_per_cut: int = 4000,
         val_fraction: float = 0.3,
         hidden: tuple[int, ...] = (32, 8, 4),
-        abs_trim: bool = True,
-        log_energies: bool = True,
-        mlp_members: int = 3,
-        log_classifiers: bool = True,
-        trim_windows: int = 50,
     ) -> None:
         self.feature_config = feature_config or FeatureConfig()
+        self.design = design(preset).for_features(self.feature_config)
         self.augment = augment
         self.seed = seed
         self.epochs = epochs
@@ -145,15 +105,6 @@ class Cascade:
         self.max_per_cut = max_per_cut
         self.val_fraction = val_fraction
         self.hidden = tuple(hidden)
-        self.abs_trim = bool(abs_trim)
-        self.log_energies = bool(log_energies)
-        self.mlp_members = int(mlp_members)
-        self.log_classifiers = bool(log_classifiers)
-        self.trim_windows = int(trim_windows)
-        if self.trim_windows < 0:
-            raise InvalidValueError(f"trim_windows must be 0 (off) or more, got {trim_windows}")
-        if self.mlp_members < 1:
-            raise InvalidValueError(f"mlp_members must be at least 1, got {mlp_members}")
         if augment not in AUGMENTS:
             raise InvalidValueError(f"unknown augmentation {augment!r}: use one of {', '.join(AUGMENTS)}")
 
@@ -175,8 +126,19 @@ class Cascade:
         self._check_fitted()
         return tuple(f for f in FAMILIES if f not in self.families)
 
+    @property
+    def trim_windows(self) -> int:
+        """Windows the trim history spans (0: none)."""
+        return self.design.trim_windows
+
+    @property
+    def uses_trim_history(self) -> bool:
+        """Whether the stages get the trim history (a design with one, and torque among the signals)."""
+        return self.design.trim_windows > 0
+
     def params(self) -> dict[str, Any]:
         return {
+            "design": self.design.to_dict(),
             "augment": self.augment,
             "seed": self.seed,
             "epochs": self.epochs,
@@ -184,43 +146,36 @@ class Cascade:
             "max_per_cut": self.max_per_cut,
             "val_fraction": self.val_fraction,
             "hidden": list(self.hidden),
-            "abs_trim": self.abs_trim,
-            "log_energies": self.log_energies,
-            "mlp_members": self.mlp_members,
-            "log_classifiers": self.log_classifiers,
-            "trim_windows": self.trim_windows,
         }
 
     @classmethod
     def from_params(cls, feature_config: FeatureConfig, params: dict[str, Any]) -> Cascade:
-        """An unfitted cascade with ``params()``'s settings; model files written before these
-        options existed have the paper's stage inputs and one MLP a family (format 2 and 3) and
-        plain classifier inputs (2 to 4), no trim history (2 to 5)."""
+        """An unfitted cascade with ``params()``'s settings."""
         return cls(
             feature_config,
+            preset=Design.from_dict(params["design"]),
             augment=params["augment"],
             seed=int(params["seed"]),
             epochs=int(params["epochs"]),
             max_per_class=int(params["max_per_class"]),
             max_per_cut=int(params["max_per_cut"]),
             val_fraction=float(params["val_fraction"]),
-            hidden=tuple(params["hidden"]),
-            abs_trim=bool(params.get("abs_trim", False)),
-            log_energies=bool(params.get("log_energies", False)),
-            mlp_members=int(params.get("mlp_members", 1)),
-            log_classifiers=bool(params.get("log_classifiers", False)),
-            trim_windows=int(params.get("trim_windows", 0)),
+            hidden=tuple(int(h) for h in params["hidden"]),
         )
+
+    def input_names(self, stage: str) -> tuple[str, ...]:
+        """The column names of a stage's (``type``, ``size``, ``rotor``) inputs."""
+        return column_names(self.design.inputs(stage), self.feature_config)
 
     # ---- training ---------------------------------------------------------------------------
     def fit(self, flights: Sequence[Flight], progress: Progress | None = None) -> Cascade:
         """Build the dataset (features, augmentation) from labelled flights and fit every stage."""
         vehicle = check_vehicles(flights)
         ds = build_dataset(flights, self.feature_config, self.augment, progress)
-        return self.fit_dataset(ds, vehicle)
+        return self.fit_dataset(ds, vehicle, progress)
 
-    def fit_dataset(self, ds: Dataset, vehicle: Vehicle) -> Cascade:
-        """Fit every stage the data supports on a built dataset."""
+    def fit_dataset(self, ds: Dataset, vehicle: Vehicle, progress: Progress | None = None) -> Cascade:
+        """Fit every stage the data supports on a built dataset; ``progress`` step ``train``."""
         if ds.features.shape[1] != self.feature_config.n_features:
             raise InvalidValueError("dataset features do not match this cascade's feature config")
         present = ds.families_present
@@ -230,10 +185,14 @@ class Cascade:
                 f"training data has only {only!r} windows ({len(ds.flight_names)} flights); the damage-type "
                 f"classifier needs at least two of {', '.join(FAMILIES)}"
             )
+        steps, done = 1 + 2 * (len(present) - 1), 0
+        notify(progress, "train", done, steps)
         self.healthy_trim_ = self._healthy_trim(ds)
         trim = self.dataset_trim(ds)
-        x, fam = kmeans_balance(self._type_inputs(ds.features, trim=trim), ds.family, self.max_per_class, self.seed)
-        type_model = fit_linear_svm(x, fam, self.seed, self._svm_c)
+        inputs = StageInputs(self.feature_config, ds.features, trim)
+        x, fam = kmeans_balance(inputs.stack(self.design.type_inputs), ds.family, self.max_per_class, self.seed)
+        type_model = fit_linear_svm(x, fam, self.seed, self.design.svm_c)
+        notify(progress, "train", done := done + 1, steps)
         summary: dict[str, Any] = {
             "windows": len(ds),
             "flights": len(ds.flight_names),
@@ -249,14 +208,15 @@ class Cascade:
         for name in present:
             if name == "none":
                 continue
-            sel = ds.family == FAMILIES.index(name)
-            part = None if trim is None else trim[sel]
+            sel = np.flatnonzero(ds.family == FAMILIES.index(name))
             rotor_models[name], summary["rotor"][name] = self._fit_rotor(
-                self._rotor_inputs(ds.features[sel], trim=part), ds.rotor[sel]
+                inputs.stack(self.design.rotor_inputs, sel), ds.rotor[sel]
             )
-            mlp = self._fit_estimator(name, ds.subset(sel), part)
+            notify(progress, "train", done := done + 1, steps)
+            mlp = self._fit_estimator(name, ds.subset(sel), inputs.stack(self.design.size_inputs, sel))
             if mlp is not None:
                 estimators[name], summary["estimators"][name] = mlp
+            notify(progress, "train", done := done + 1, steps)
         self.vehicle = vehicle
         self.families = tuple(FAMILIES[int(c)] for c in type_model.classes)
         self.type_model_ = type_model
@@ -268,16 +228,14 @@ class Cascade:
     def calibrate(self, flights: Sequence[Flight]) -> Cascade:
         """Take the healthy trim from healthy flights of the vehicle the model will watch.
 
-        The trim history is measured against the healthy trim of the training flights' vehicle.
-        Another airframe of the same type has its own (centre of mass, motor tilt and tolerances;
-        on the simulated F450 a new airframe's healthy trim is as far from the trained one as a
-        10 mm symmetric cut's), so before the model watches it, fly it with good propellers and
-        calibrate on that flight. Flights labelled damaged are refused; unlabelled ones are taken
-        as healthy. Returns self, with the change recorded in ``summary_["calibration"]``.
+        The trim history is measured against the healthy trim of the training flights' vehicle;
+        another airframe of the same type has its own (centre of mass, motor tilt and
+        tolerances). Flights labelled damaged are refused; unlabelled ones are taken as healthy.
+        Returns self, with the change recorded in ``summary_["calibration"]``.
         """
         self._check_fitted()
         if not self.uses_trim_history:
-            raise InvalidValueError("this model has no trim history (trained with trim_windows 0 or without torque): nothing to calibrate")
+            raise InvalidValueError("this model has no trim history (a design without one, or no torque): nothing to calibrate")
         if not flights:
             raise InvalidValueError("calibration needs at least one healthy flight")
         means = []
@@ -285,11 +243,7 @@ class Cascade:
             name = flight_name(flight, i)
             if flight.label is not None and flight.label.damaged:
                 raise InvalidValueError(f"flight {name} is labelled {flight.label}; calibrate on flights with healthy propellers")
-            if flight.vehicle.n_rotors != self.vehicle.n_rotors:
-                raise ModelError(
-                    f"flight {name} is of a {flight.vehicle.n_rotors}-rotor vehicle; the model is for "
-                    f"{self.vehicle.name!r} ({self.vehicle.n_rotors} rotors)"
-                )
+            self.check_flight(flight, name)
             features = self.feature_config.flight_features(flight)[1]
             means.append(self.feature_config.torque_stats(features)[:, :, 0])
         trim = np.concatenate(means)
@@ -308,12 +262,7 @@ class Cascade:
             log.warning("damage seen on rotor %d only: the rotor stage always answers it", int(rotors[0]))
             return int(rotors[0]), {"rotors": [int(rotors[0])], "samples": int(x.shape[0])}
         xb, rb = kmeans_balance(x, rotor, self.max_per_class, self.seed)
-        return fit_linear_svm(xb, rb, self.seed, self._svm_c), {"rotors": rotors.tolist(), "samples": int(xb.shape[0])}
-
-    @property
-    def uses_trim_history(self) -> bool:
-        """Whether the stages get the trim history (``trim_windows`` > 0 and torque among the signals)."""
-        return self.trim_windows > 0 and self.feature_config.has_torque
+        return fit_linear_svm(xb, rb, self.seed, self.design.svm_c), {"rotors": rotors.tolist(), "samples": int(xb.shape[0])}
 
     def trim_history(self) -> TrimHistory | None:
         """A fresh trim history for one flight's windows (None when the model uses none): give it
@@ -350,21 +299,20 @@ class Cascade:
         history = self.trim_history() if history is None else history
         return history.update(self.feature_config.torque_stats(features)[:, :, 0]) - self.healthy_trim_
 
-    def _fit_estimator(self, name: str, ds: Dataset, trim: np.ndarray | None) -> tuple[MLPAverage, dict[str, Any]] | None:
+    def _fit_estimator(self, name: str, ds: Dataset, x: np.ndarray) -> tuple[MLPAverage, dict[str, Any]] | None:
         cols = [ds.cut_sum, ds.cut_diff][: len(ESTIMATES[name])]
         y = np.column_stack(cols)
         ok = np.all(np.isfinite(y), axis=1)
         if not ok.any():
             log.warning("no %s windows with cut sizes in mm: no size estimate for that family", name)
             return None
-        x, y = self._estimator_inputs(ds.features[ok], trim=None if trim is None else trim[ok]), y[ok]
-        # At most max_per_cut windows of each distinct cut, drawn at random. Not K-means
-        # centroids: averaged windows are less noisy than the windows the estimator sees in
-        # flight, and training on them raised the simulated cut-sum MAE from 2.7 to 3.6 mm.
+        x, y = x[ok], y[ok]
+        # At most max_per_cut windows of each distinct cut, drawn at random (not centroids:
+        # averaged windows are less noisy than the windows the estimator sees in flight).
         key = np.unique(y, axis=0, return_inverse=True)[1].ravel()
         rng = np.random.default_rng(self.seed)
         idx = np.concatenate([rng.permutation(np.flatnonzero(key == k))[: self.max_per_cut] for k in np.unique(key)])
-        seeds = tuple(self.seed + k for k in range(self.mlp_members))
+        seeds = tuple(self.seed + k for k in range(self.design.mlp_members))
         trained = train_mlps(
             x[idx], y[idx], seeds, self.hidden, self.epochs, val_fraction=self.val_fraction, batch_size=128
         )
@@ -382,110 +330,34 @@ class Cascade:
         est = self.summary_.get("estimators", {}) if self.fitted else {}
         return {name: float(info["sum_max_mm"]) for name, info in est.items() if "sum_max_mm" in info}
 
-    @property
-    def n_size_inputs(self) -> int:
-        """How many inputs the size stage takes (see ``_estimator_inputs``)."""
-        return self._estimator_inputs(self._no_windows, trim=self._no_trim).shape[1]
+    # ---- compatibility ----------------------------------------------------------------------
+    def check_flight(self, flight: Flight, name: str | None = None) -> np.ndarray:
+        """:meth:`check_streams` for a Flight."""
+        return self.check_streams(
+            flight.vehicle, {k: s.rate_hz for k, s in flight.streams().items()}, name or flight.source.path or "(in memory)"
+        )
 
-    def _stage_inputs(self, features: np.ndarray) -> np.ndarray:
-        """What the type and size stages get: every feature but the cross block, which only the
-        rotor stage gets (with it, the type stage and the estimators did worse on the
-        simulated campaign: type 89.5 vs 90.7 %, cut-sum MAE 4.25 vs 3.71 mm), then with
-        ``abs_trim`` and torque signals |window mean| of the roll and of the pitch torque command."""
-        cols = self.feature_config.paper_columns
-        x = features if cols is None else features[:, cols]
-        stats = self.feature_config.torque_stats(features) if self.abs_trim else None
-        return x if stats is None else np.column_stack([x, np.abs(stats[:, :2, 0])])
+    def check_streams(self, vehicle: Vehicle, rates_hz: Mapping[str, float], name: str) -> np.ndarray:
+        """The model's rotors in ``vehicle``'s numbering (see :func:`~propwatch.vehicle.rotor_map`),
+        after checking that a flight of ``vehicle`` with these streams (name -> rate in Hz) can
+        feed the model: IncompatibleFlightError naming what does not fit."""
+        self._check_fitted()
+        self.feature_config.check_streams(rates_hz, name)
+        return self._rotor_perm(vehicle, name)
 
-    @property
-    def n_type_inputs(self) -> int:
-        """How many inputs the type stage takes (see ``_type_inputs``)."""
-        return self._type_inputs(self._no_windows, trim=self._no_trim).shape[1]
-
-    @property
-    def n_rotor_inputs(self) -> int:
-        """How many inputs the rotor stage takes (see ``_rotor_inputs``)."""
-        return self._rotor_inputs(self._no_windows, trim=self._no_trim).shape[1]
-
-    @property
-    def _no_windows(self) -> np.ndarray:
-        """(0, n_features) features: the input builders on it give their widths."""
-        return np.empty((0, self.feature_config.n_features))
-
-    @property
-    def _no_trim(self) -> np.ndarray | None:
-        """``_trim`` of ``_no_windows``."""
-        return np.empty((0, 3)) if self.uses_trim_history else None
-
-    @property
-    def _svm_c(self) -> float:
-        """The type and rotor SVMs' C: 0.03 on the log inputs (simulated type on cuts >= 10 mm
-        96.36 / 94.37 % on test seeds 1 / 2, against 96.24 / 94.29 % at 0.1), the paper's 0.1 else."""
-        return 0.03 if self.log_classifiers else 0.1
-
-    def _type_inputs(
-        self, features: np.ndarray, logged: np.ndarray | None = None, trim: np.ndarray | None = None
-    ) -> np.ndarray:
-        """The type stage's inputs: ``_stage_inputs``, with ``log_classifiers`` after their logs:
-        log(band energy + 0.001), log(m + 1e-12) of each torque command's variance and fourth
-        moment, and log(|trim| + 0.001). A linear stage gets a cheap nonlinearity: on the
-        simulated paper campaign (seed 0, 120 s flights; test seeds 1 / 2) the type on cuts >=
-        10 mm went from 95.30 / 92.99 % to 95.40 / 93.77 % with log energies instead of the raw
-        ones, 95.82 / 94.02 % with both, 96.22 / 94.18 % with the moments' logs too, 96.36 /
-        94.37 % with the trims' and C = 0.03. ``logged``, if given, is ``_with_log_bands(features)``
-        (prediction computes it once for every stage). With the trim history, the size of each
-        axis's ``trim`` (W, 3) deviation, and with ``log_classifiers`` its log(| | + 0.001) too."""
-        x = self._stage_inputs(features)
-        size = None if trim is None else np.abs(trim)
-        if not self.log_classifiers:
-            return x if size is None else np.column_stack([x, size])
-        cfg = self.feature_config
-        logged = self._with_log_bands(features) if logged is None else logged
-        logs = [logged[:, : self._n_band_columns]]
-        stats = cfg.torque_stats(features)
-        if stats is not None:
-            logs.append(np.log(stats[:, :, [1, 3]].reshape(len(x), 6) + 1e-12))
-            if self.abs_trim:
-                logs.append(np.log(x[:, -2:] + _LOG_EPS))
-        extra = [] if size is None else [np.log(size + _LOG_EPS), size]
-        return np.concatenate([*logs, x, *extra], axis=1)
-
-    def _rotor_inputs(
-        self, features: np.ndarray, logged: np.ndarray | None = None, trim: np.ndarray | None = None
-    ) -> np.ndarray:
-        """The rotor stage's inputs: every feature (with the cross block), with
-        ``log_classifiers`` the band energies as log(energy + 0.001): rotor on the simulated
-        campaign 84.02 -> 84.58 % of windows (test seed 1; seed 2 82.96 -> 83.57 %), with the
-        cross block 94.81 -> 95.13 % (93.62 -> 93.94 %). Its logs of moments and trims, and a
-        rotor stage pooled over the families, did no better. ``logged`` as in ``_type_inputs``;
-        with the trim history, the signed ``trim`` (W, 3) deviations last (their signs point
-        at the rotor)."""
-        x = features
-        if self.log_classifiers:
-            x = self._with_log_bands(features) if logged is None else logged
-        return x if trim is None else np.column_stack([x, trim])
-
-    def _estimator_inputs(
-        self, features: np.ndarray, logged: np.ndarray | None = None, trim: np.ndarray | None = None
-    ) -> np.ndarray:
-        """The size stage's inputs: ``_stage_inputs``, with ``log_energies`` of the features with
-        the band energies as log(energy + 0.001) (the trims and moments are the same either way).
-        ``logged`` as in ``_type_inputs``; with the trim history, the size of the ``trim`` (W, 3)
-        deviations last."""
-        if self.log_energies:
-            features = self._with_log_bands(features) if logged is None else logged
-        x = self._stage_inputs(features)
-        return x if trim is None else np.column_stack([x, np.abs(trim)])
-
-    def _with_log_bands(self, features: np.ndarray) -> np.ndarray:
-        """(W, F) features with their band energies (the first columns) as log(energy + 0.001)."""
-        n = self._n_band_columns
-        return np.concatenate([np.log(features[:, :n] + _LOG_EPS), features[:, n:]], axis=1)
-
-    @property
-    def _n_band_columns(self) -> int:
-        """How many band-energy columns lead the features (and the stage inputs)."""
-        return self.feature_config.n_bands * len(self.feature_config.channels)
+    def _rotor_perm(self, vehicle: Vehicle, name: str) -> np.ndarray:
+        perm = rotor_map(self.vehicle, vehicle)
+        if perm is not None:
+            return perm
+        if vehicle.n_rotors != self.vehicle.n_rotors:
+            raise IncompatibleFlightError(
+                f"the model is for a {self.vehicle.n_rotors}-rotor vehicle ({self.vehicle.name!r}); "
+                f"flight {name} has {vehicle.n_rotors} rotors ({vehicle.name!r})"
+            )
+        raise IncompatibleFlightError(
+            f"the model's vehicle {self.vehicle.name!r} does not match flight {name}'s vehicle "
+            f"{vehicle.name!r} (rotor positions or spin directions differ); use a model trained for this vehicle"
+        )
 
     # ---- prediction ---------------------------------------------------------------------------
     def estimate(self, family: str, features: np.ndarray, trim: np.ndarray | None = None) -> np.ndarray:
@@ -493,7 +365,8 @@ class Cascade:
         and, with the trim history, their (W, 3) ``trim`` (``Predictions.trim``, ``dataset_trim``)."""
         if self.uses_trim_history and trim is None:
             raise InvalidValueError("this model's size stage needs the windows' trim history: pass trim")
-        return self._estimate(family, self._estimator_inputs(features, trim=trim))
+        inputs = StageInputs(self.feature_config, np.asarray(features, dtype=np.float64), trim)
+        return self._estimate(family, inputs.stack(self.design.size_inputs))
 
     def _estimate(self, family: str, inputs: np.ndarray) -> np.ndarray:
         return np.maximum(self.estimators_[family].predict(inputs), 0.0)
@@ -503,42 +376,52 @@ class Cascade:
             raise ModelError("this cascade is not fitted: call fit(flights) or load a model file")
 
     def predict(self, flight: Flight) -> Predictions:
-        """Predictions for every window of a flight (the flight must have the model's signals)."""
-        self._check_fitted()
-        if flight.vehicle.n_rotors != self.vehicle.n_rotors:
-            raise ModelError(
-                f"model is for vehicle {self.vehicle.name!r} ({self.vehicle.n_rotors} rotors); the flight's "
-                f"vehicle {flight.vehicle.name!r} has {flight.vehicle.n_rotors}"
-            )
+        """Predictions for every window of a flight, rotors in its vehicle's numbering."""
+        perm = self.check_flight(flight)
         t_end, features = self.feature_config.flight_features(flight)
-        return self.predict_features(features, t_end)
+        f = self._checked_features(features)
+        with single_thread():
+            return self._predict(f, t_end, self._trim(f, None), perm)
 
     def predict_windows(
-        self, windows: np.ndarray, t_end: np.ndarray | None = None, history: TrimHistory | None = None
+        self,
+        windows: np.ndarray,
+        t_end: np.ndarray | None = None,
+        history: TrimHistory | None = None,
+        vehicle: Vehicle | None = None,
     ) -> Predictions:
-        """Predictions for (W, window, C) windows in the model's channel order; ``history`` as
-        in ``predict_features``."""
+        """Predictions for (W, window, C) windows in the model's channel order; ``history`` and
+        ``vehicle`` as in ``predict_features``."""
         self._check_fitted()
         features = self.feature_config.extract(windows)
         t = np.arange(features.shape[0], dtype=float) if t_end is None else np.asarray(t_end, dtype=float)
-        return self.predict_features(features, t, history)
+        return self.predict_features(features, t, history, vehicle)
 
-    def predict_features(self, features: np.ndarray, t_end: np.ndarray, history: TrimHistory | None = None) -> Predictions:
+    def predict_features(
+        self,
+        features: np.ndarray,
+        t_end: np.ndarray,
+        history: TrimHistory | None = None,
+        vehicle: Vehicle | None = None,
+    ) -> Predictions:
         """Predictions for precomputed (W, F) features of consecutive windows of one flight, in
         order. A model with a trim history averages the windows' torque commands: ``history``
         (from ``trim_history()``) carries them from one call to the next on the same flight
-        (a replay's one window at a time); without it the windows are a flight of their own."""
+        (a replay's one window at a time); without it the windows are a flight of their own.
+        Rotors are numbered as ``vehicle``'s (default: the model's)."""
         self._check_fitted()
+        perm = None if vehicle is None else self._rotor_perm(vehicle, "(windows)")
         f = self._checked_features(features)
         with single_thread():
-            return self._predict(f, t_end, self._trim(f, history))
+            return self._predict(f, t_end, self._trim(f, history), perm)
 
     def predict_dataset(self, ds: Dataset) -> Predictions:
-        """Predictions for every window of a dataset (each flight and copy with its own trim history)."""
+        """Predictions for every window of a dataset (each flight and copy with its own trim
+        history), rotors in the model's numbering."""
         self._check_fitted()
         f = self._checked_features(ds.features)
         with single_thread():
-            return self._predict(f, ds.t_end, self.dataset_trim(ds))
+            return self._predict(f, ds.t_end, self.dataset_trim(ds), None)
 
     def _checked_features(self, features: np.ndarray) -> np.ndarray:
         f = np.asarray(features, dtype=np.float64)
@@ -546,12 +429,12 @@ class Cascade:
             raise ModelError(f"features of shape {f.shape} do not fit the model ({self.feature_config.n_features} per window)")
         return f
 
-    def _predict(self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None) -> Predictions:
+    def _predict(self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None, perm: np.ndarray | None) -> Predictions:
         n = f.shape[0]
-        logged = self._with_log_bands(f) if self.log_classifiers or self.log_energies else None  # once for every stage
+        inputs = StageInputs(self.feature_config, f, trim)  # each block computed once for every stage
         probs = np.zeros((n, len(FAMILIES)))
         if n:
-            p = self.type_model_.predict_proba(self._type_inputs(f, logged, trim))
+            p = self.type_model_.predict_proba(inputs.stack(self.design.type_inputs))
             for j, c in enumerate(self.type_model_.classes):
                 probs[:, int(c)] = p[:, j]
         best = np.argmax(probs, axis=1)
@@ -561,7 +444,7 @@ class Cascade:
         cut_sum[healthy] = 0.0
         cut_diff[healthy] = 0.0
         rotor_probs = np.zeros((n, self.vehicle.n_rotors))
-        rotor_x = self._rotor_inputs(f, logged, trim)
+        rotor_x = inputs.stack(self.design.rotor_inputs) if n else None
         for name, model in self.rotor_models_.items():
             fi = FAMILIES.index(name)
             if isinstance(model, int):
@@ -570,11 +453,14 @@ class Cascade:
                 pr = model.predict_proba(rotor_x)
                 for j, r in enumerate(model.classes):
                     rotor_probs[:, int(r) - 1] += probs[:, fi] * pr[:, j]
-            sel = best == fi
-            if name in self.estimators_ and sel.any():
-                part = (None if logged is None else logged[sel]), (None if trim is None else trim[sel])
-                est = self._estimate(name, self._estimator_inputs(f[sel], *part))
+            sel = np.flatnonzero(best == fi)
+            if name in self.estimators_ and sel.size:
+                est = self._estimate(name, inputs.stack(self.design.size_inputs, sel))
                 cut_sum[sel] = est[:, 0]
                 if est.shape[1] > 1:
                     cut_diff[sel] = np.minimum(est[:, 1], est[:, 0])
+        if perm is not None:  # the model's rotor k + 1 is the flight's rotor perm[k] + 1
+            renumbered = np.empty_like(rotor_probs)
+            renumbered[:, perm] = rotor_probs
+            rotor_probs = renumbered
         return Predictions(t_end, probs, cut_sum, cut_diff, rotor_probs, f, trim)

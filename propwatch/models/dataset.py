@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -12,10 +12,8 @@ from propwatch.flight import Flight
 from propwatch.labels import FAMILIES, DamageLabel
 from propwatch.models.augment import augment, healthy_trim
 from propwatch.models.features import FeatureConfig, window_times
+from propwatch.progress import Progress, notify
 from propwatch.vehicle import Vehicle
-
-#: progress(done, total, description): called once per flight.
-Progress = Callable[[int, int, str], None]
 
 
 @dataclass(frozen=True)
@@ -121,8 +119,7 @@ def build_dataset(
             parts["diff"].append(np.full(n, np.nan if d is None else d))
             parts["flight"].append(np.full(n, i))
             parts["copy"].append(np.full(n, k))
-        if progress is not None:
-            progress(i + 1, len(flights), names[i])
+        notify(progress, "features", i + 1, len(flights))
     cat = {k: np.concatenate(v) for k, v in parts.items()}
     return Dataset(
         cat["features"],
@@ -136,37 +133,3 @@ def build_dataset(
         names,
         tuple(f.label for f in flights),  # type: ignore[misc]
     )
-
-
-def split_by_flight(
-    ds: Dataset, fractions: Sequence[float] = (0.4, 0.3, 0.3), seed: int = 0
-) -> tuple[Dataset, ...]:
-    """Split whole flights (with their augmented copies) into parts of about ``fractions``.
-
-    Flights are shuffled within each damage family so every part gets each family when it
-    has enough flights.
-    """
-    fr = np.asarray(fractions, dtype=float)
-    if fr.ndim != 1 or fr.size < 2 or np.any(fr < 0) or not np.isclose(fr.sum(), 1.0):
-        raise InvalidValueError(f"split fractions must be >= 0 and sum to 1, got {list(fractions)}")
-    rng = np.random.default_rng(seed)
-    part_of = np.zeros(len(ds.flight_names), dtype=np.int64)
-    for fam in FAMILIES:
-        ids = np.array([i for i, lab in enumerate(ds.labels) if lab.family == fam])
-        if ids.size == 0:
-            continue
-        ids = rng.permutation(ids)
-        edges = np.round(np.cumsum(fr)[:-1] * ids.size).astype(int)
-        for p, chunk in enumerate(np.split(ids, edges)):
-            part_of[chunk] = p
-    return tuple(ds.subset(part_of[ds.flight] == p) for p in range(fr.size))
-
-
-def split_by_window(ds: Dataset, fractions: Sequence[float] = (0.4, 0.3, 0.3), seed: int = 0) -> tuple[Dataset, ...]:
-    """Split windows at random regardless of flight (the paper's split)."""
-    fr = np.asarray(fractions, dtype=float)
-    if fr.ndim != 1 or fr.size < 2 or np.any(fr < 0) or not np.isclose(fr.sum(), 1.0):
-        raise InvalidValueError(f"split fractions must be >= 0 and sum to 1, got {list(fractions)}")
-    order = np.random.default_rng(seed).permutation(len(ds))
-    edges = np.round(np.cumsum(fr)[:-1] * len(ds)).astype(int)
-    return tuple(ds.subset(np.sort(chunk)) for chunk in np.split(order, edges))

@@ -18,8 +18,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections.abc import Callable, Sequence
-from dataclasses import replace
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,9 +30,7 @@ from propwatch.flight import Flight
 from propwatch.labels import FAMILIES, DamageLabel
 from propwatch.models.cascade import Cascade, Predictions
 from propwatch.models.dataset import flight_name
-
-#: progress(done, total, description)
-Progress = Callable[[int, int, str], None]
+from propwatch.progress import Progress, notify
 
 
 def _num(x: float) -> float | None:
@@ -51,8 +48,7 @@ def predict_all(
                 f"flight {flight_name(f, i)} has no damage label; evaluation needs labelled flights"
             )
         out.append(cascade.predict(f))
-        if progress is not None:
-            progress(i + 1, len(flights), flight_name(f, i))
+        notify(progress, "predict", i + 1, len(flights))
     return out
 
 
@@ -223,19 +219,6 @@ def leave_one_group_out(
         "error_d2": d2 - c_lo,
         "type_fractions": {f: float(fam_counts[i] / fam_counts.sum()) for i, f in enumerate(FAMILIES)},
     }
-
-
-def time_split(flights: Sequence[Flight], fraction: float) -> tuple[list[Flight], list[Flight]]:
-    """Each flight cut at ``fraction`` of its duration: (first parts, last parts)."""
-    if not 0 < fraction < 1:
-        raise InvalidValueError(f"split fraction must be in (0, 1), got {fraction}")
-    first, last = [], []
-    for i, f in enumerate(flights):
-        cut = f.t_start + fraction * f.duration
-        name = f.source.path or flight_name(f, i)
-        first.append(replace(f.slice(f.t_start, cut), source=replace(f.source, path=f"{name}[:{fraction:g}]")))
-        last.append(replace(f.slice(cut, f.t_end + 1.0), source=replace(f.source, path=f"{name}[{fraction:g}:]")))
-    return first, last
 
 
 def write_report(rep: dict[str, Any], path: str | Path) -> Path:

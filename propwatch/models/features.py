@@ -9,8 +9,7 @@ among the signals. With the default 21 bands and all 10 channels that is 222 fea
 ``n_bands * P`` correlations, band-major: for each of the ``CROSS_PAIRS`` present, the
 correlation of the two channels' band-passed demeaned windows (390 features with all signals).
 They carry the relative sign of acc and gyro axes at the 1/rev frequency, which tells opposite
-rotors apart where the energies cannot (see ``CROSS_PAIRS``); the cascade feeds them to its
-rotor stage only.
+rotors apart where the energies cannot (see ``CROSS_PAIRS``).
 
 - ``reference``: the published code: a 10th-order Chebyshev-II band-pass (60 dB, second-order
   sections) per band, run from rest over each window, energy = sum of squares of the output.
@@ -21,19 +20,10 @@ rotor stage only.
   the largest: the Chebyshev-II stop band is equiripple at -60 dB. The energy is then
   ``sum_k (lambda_k - floor) (u_k . x)^2 + floor |x - mean|^2`` plus the mean's exact terms,
   all from one float32 matrix product of a flight's windows with the ``B * (rank + 1) + 1``
-  vectors u_k, M_b 1 and 1/n (the mean). Measured on the real F450 log (benchmarks/bench_features.py) this is
-  both faster and closer to the reference than one FFT per window weighted by the filters'
-  |H(f)|^2: the filters ring for longer than a window (80 % of an impulse response's energy
-  comes after its first 64 samples), so the start from rest, which no FFT weighting sees,
-  decides many low-energy features; the FFT with a rank-16 correction for it reached a
-  minimum feature correlation of 0.9989 at about a quarter of this speed on one core.
-  The product is about two thirds of the time on one core, at the core's float32 FMA rate
-  (85 GFLOP/s on the 2-core AVX2 machine). Tried and not kept: each band's quadratic form on
-  the DFT bins near it (minimum correlation below 0 even with 20 extra bins a side: the start
-  from rest couples distant bins); a two-way fast-FIR split of the overlapping windows into
-  three half-length products (25 % fewer flops, no faster once the half windows are copied
-  and recombined); rank 11 or 13 (eigenvalues come in pairs, so both cut one: minimum
-  correlation 0.9954 and 0.9991 against 0.99943 at 12).
+  vectors u_k, M_b 1 and 1/n (the mean). Not one FFT per window weighted by the filters'
+  |H(f)|^2: the filters ring for longer than a window, so the start from rest, which no FFT
+  weighting sees, decides many low-energy features. Eigenvalues come in pairs, so ``rank`` is
+  even. ``benchmarks/bench_features.py`` measures speed and agreement with the reference.
 - Windows go into float32 less an offset (the chunk's mean, or each window's first sample), so
   gravity on acc z costs no precision; the torque moments come from float64 power sums:
   running sums along the flight for every window of a signal matrix (``matrix_features``),
@@ -44,7 +34,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
@@ -54,7 +44,7 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
+from propwatch.errors import IncompatibleFlightError, InvalidValueError, ModelError
 from propwatch.flight import SIGNAL_CHANNELS, SIGNALS, Flight
 from propwatch.models.blas import single_thread
 
@@ -67,9 +57,8 @@ TORQUE_STATS = ("mean", "m2", "m3", "m4")
 #: rotors of one spin, but its yaw torque (r x F) changes sign with the rotor's position: seen
 #: from rotor 1, the opposite rotor's vibration has acc z and gyro z flipped. The mirror onto a
 #: neighbour of opposite spin flips acc y, gyro x and gyro z. These are the acc/gyro pairs whose
-#: sign one of the two maps flips (acc_x*gyro_y and acc_y*gyro_x flip under neither; with them
-#: the simulated rotor stage did no better: 95.63 against 95.72 % of windows). Band energies
-#: are blind to these signs.
+#: sign one of the two maps flips (acc_x*gyro_y and acc_y*gyro_x flip under neither). Band
+#: energies are blind to these signs.
 CROSS_PAIRS: tuple[tuple[str, str], ...] = (
     ("acc_x", "gyro_z"),
     ("acc_y", "gyro_z"),
@@ -154,18 +143,6 @@ class FeatureConfig:
         """The first and the second channel of every cross pair, as index lists."""
         return [a for a, _ in self.cross_pairs], [b for _, b in self.cross_pairs]
 
-    @cached_property
-    def paper_columns(self) -> np.ndarray | None:
-        """Indices (read-only) of the paper's features (band energies, torque statistics) among
-        all; None when there is no cross block (then all of them are)."""
-        if not self.cross_pairs:
-            return None
-        n_bands = self.n_bands * len(self.channels)
-        n_cross = self.n_bands * len(self.cross_pairs)
-        cols = np.r_[np.arange(n_bands), np.arange(n_bands + n_cross, self.n_features)]
-        cols.setflags(write=False)
-        return cols
-
     @property
     def n_features(self) -> int:
         return self.n_bands * (len(self.channels) + len(self.cross_pairs)) + (12 if self.has_torque else 0)
@@ -209,19 +186,26 @@ class FeatureConfig:
         matrix, t = self.signal_matrix(flight)
         return window_times(t, self.window, self.stride), sliding_windows(matrix, self.window, self.stride)
 
-    def signal_matrix(self, flight: Flight) -> tuple[np.ndarray, np.ndarray]:
-        """The flight's (N, C) signals resampled at ``fs`` and their times (N,)."""
-        try:
-            flight.require(self.signals)
-        except MissingSignalError as exc:
-            raise MissingSignalError(f"{exc}; this feature set needs {','.join(self.signals)}") from None
-        name = flight.source.path or "(in memory)"
-        rate = min(getattr(flight, s).rate_hz for s in self.signals)
+    def check_streams(self, rates_hz: Mapping[str, float], name: str) -> None:
+        """Refuse a flight whose streams (name -> rate in Hz) lack a signal of this config or log
+        one too slowly for features at ``fs``."""
+        missing = [s for s in self.signals if s not in rates_hz]
+        if missing:
+            raise IncompatibleFlightError(
+                f"flight {name} lacks {', '.join(missing)} (has {', '.join(rates_hz) or 'no signals'}); "
+                f"these features need {','.join(self.signals)}"
+            )
+        rate = min(rates_hz[s] for s in self.signals)
         if rate < MIN_RATE_FRACTION * self.fs:
-            raise InvalidValueError(
-                f"flight {name}: signals logged at {rate:.1f} Hz, too low for features at {self.fs:g} Hz "
+            raise IncompatibleFlightError(
+                f"flight {name} logs its signals at {rate:.1f} Hz, too low for features at {self.fs:g} Hz "
                 f"(need at least {MIN_RATE_FRACTION * self.fs:.0f} Hz)"
             )
+
+    def signal_matrix(self, flight: Flight) -> tuple[np.ndarray, np.ndarray]:
+        """The flight's (N, C) signals resampled at ``fs`` and their times (N,)."""
+        name = flight.source.path or "(in memory)"
+        self.check_streams({k: s.rate_hz for k, s in flight.streams().items()}, name)
         # only the streams the features use are resampled (and they alone set the time grid)
         unused = {n: None for n in ("torque", "thrust", "motors", "attitude") if n not in self.signals}
         grid = replace(flight, **unused).resample(self.fs)
@@ -401,8 +385,8 @@ def window_times(t: np.ndarray, window: int, stride: int) -> np.ndarray:
 
 def _in_chunks(n: int, work: Callable[[int, int], None]) -> None:
     """``work(lo, hi)`` over chunks of ``CHUNK_WINDOWS`` windows, one thread per core (numpy's
-    products and ufuncs release the GIL), each with one-thread BLAS: on the 2-core machine that
-    beats OpenBLAS's own threads, which spin while they wait for a core."""
+    products and ufuncs release the GIL), each with one-thread BLAS: OpenBLAS's own threads
+    spin while they wait for a core on a busy machine."""
     spans = [(lo, min(lo + CHUNK_WINDOWS, n)) for lo in range(0, n, CHUNK_WINDOWS)]
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     with single_thread():

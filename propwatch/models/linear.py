@@ -42,7 +42,7 @@ class LinearProb:
     def _folded(self) -> tuple[np.ndarray, np.ndarray]:
         """Every fold's decision columns as one (F, K * c) matrix and (K * c,) offset, with the
         standardisation folded in: one product per prediction instead of a standardised copy of
-        the inputs and a product per fold (the type stage took 11 us a window, now a third)."""
+        the inputs and a product per fold."""
         w = self.coef / self.scale  # (K, c, F)
         b = self.intercept - np.einsum("kcf,f->kc", w, self.mean)
         return np.ascontiguousarray(w.reshape(-1, w.shape[-1]).T), b.reshape(-1)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import io
 import json
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -19,21 +20,55 @@ import numpy as np
 
 from propwatch import __version__
 from propwatch.atomic import atomic_write
-from propwatch.errors import InputNotFoundError, ModelError
+from propwatch.errors import InputNotFoundError, InvalidValueError, ModelError
 from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
 from propwatch.models.linear import LinearProb
 from propwatch.models.mlp import MLPAverage
+from propwatch.models.presets import PRESETS, Design
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 6
-#: Versions this propwatch reads: 2 has no ``cross`` in its feature config (the paper's
-#: features); 2 and 3 have no ``abs_trim``, ``log_energies`` and ``mlp_members`` in their
-#: parameters (the paper's stage inputs) and one MLP a family directly under ``mlp/<family>/``;
-#: 2 to 4 have no ``log_classifiers`` (plain inputs to the type and rotor SVMs); 2 to 5 have no
-#: ``trim_windows`` and ``healthy_trim`` (no trim history).
-READS_VERSIONS = (2, 3, 4, 5, 6)
+FORMAT_VERSION = 7
+READS_VERSIONS = (2, 3, 4, 5, 6, 7)
+
+#: Formats 2 to 6 stored the cascade's design as flags in ``params``; a format that did not
+#: store a flag yet had this value (2 and 3: the paper's stage inputs and one MLP a family; 2
+#: to 4: plain SVM inputs; 2 to 5: no trim history). Format 2 also has no ``cross`` in its
+#: feature config (read by FeatureConfig.from_dict). :func:`_legacy_design` maps the flags onto
+#: input blocks; format 7 stores the design itself.
+LEGACY_FLAGS: dict[str, Any] = {
+    "abs_trim": False,
+    "log_energies": False,
+    "mlp_members": 1,
+    "log_classifiers": False,
+    "trim_windows": 0,
+}
+
+
+def _legacy_design(params: dict[str, Any], config: FeatureConfig) -> Design:
+    """The design that formats 2 to 6 describe with ``LEGACY_FLAGS`` (named after the preset
+    it is, for ``config``'s features, if any)."""
+    f = {k: params.get(k, v) for k, v in LEGACY_FLAGS.items()}
+    logs, trim, history = bool(f["log_classifiers"]), bool(f["abs_trim"]), int(f["trim_windows"]) > 0
+    size_trim = ("trim_size",) if trim else ()
+    type_inputs = (
+        (("log_bands", "log_torque_spread") + (("log_trim_size",) if trim else ()) if logs else ())
+        + ("bands", "torque_moments") + size_trim
+        + ((("log_trim_history_size",) if logs else ()) + ("trim_history_size",) if history else ())
+    )
+    legacy = Design(
+        "legacy",
+        type_inputs=type_inputs,
+        size_inputs=("log_bands" if f["log_energies"] else "bands", "torque_moments", *size_trim)
+        + (("trim_history_size",) if history else ()),
+        rotor_inputs=("log_bands" if logs else "bands", "cross", "torque_moments") + (("trim_history",) if history else ()),
+        svm_c=0.03 if logs else 0.1,
+        mlp_members=int(f["mlp_members"]),
+        trim_windows=int(f["trim_windows"]),
+    )
+    fitted = legacy.for_features(config)
+    return next((p for p in PRESETS.values() if replace(fitted, name=p.name) == p.for_features(config)), legacy)
 
 
 def save_model(cascade: Cascade, path: str | Path) -> Path:
@@ -81,7 +116,11 @@ def load_model(path: str | Path) -> Cascade:
     with _open(path) as z:
         meta = _meta(z, path)
         try:
-            cascade = Cascade.from_params(FeatureConfig.from_dict(meta["feature_config"]), meta["params"])
+            config = FeatureConfig.from_dict(meta["feature_config"])
+            params = dict(meta["params"])
+            if meta["format_version"] < 7:
+                params["design"] = _legacy_design(params, config).to_dict()
+            cascade = Cascade.from_params(config, params)
             cascade.vehicle = Vehicle.from_dict(meta["vehicle"])
             cascade.families = tuple(meta["families"])
             cascade.healthy_trim_ = np.asarray(meta.get("healthy_trim", [0.0, 0.0, 0.0]), dtype=np.float64).reshape(3)
@@ -96,24 +135,22 @@ def load_model(path: str | Path) -> Cascade:
             }
         except ModelError:
             raise
-        except (KeyError, TypeError, ValueError, zipfile.BadZipFile, OSError) as exc:
+        except (InvalidValueError, KeyError, TypeError, ValueError, zipfile.BadZipFile, OSError) as exc:
             raise ModelError(f"model file {path} is incomplete or corrupt ({type(exc).__name__}: {exc})") from None
     n_classes = len(cascade.type_model_.classes)
     if n_classes != len(cascade.families):
         raise ModelError(f"model file {path} is inconsistent: {n_classes} type classes for families {cascade.families}")
     widths = {
-        "type": ({cascade.type_model_.n_features}, cascade.n_type_inputs),
-        "size": ({m.n_inputs for m in cascade.estimators_.values()} or {cascade.n_size_inputs}, cascade.n_size_inputs),
-        "rotor": (
-            {m.n_features for m in cascade.rotor_models_.values() if not isinstance(m, int)} or {cascade.n_rotor_inputs},
-            cascade.n_rotor_inputs,
-        ),
+        "type": {cascade.type_model_.n_features},
+        "size": {m.n_inputs for m in cascade.estimators_.values()},
+        "rotor": {m.n_features for m in cascade.rotor_models_.values() if not isinstance(m, int)},
     }
-    for stage, (found, expected) in widths.items():
-        if found != {expected}:
+    for stage, found in widths.items():
+        expected = len(cascade.input_names(stage))
+        if found - {expected}:
             raise ModelError(
                 f"model file {path} is inconsistent: its {stage} stage takes {sorted(found)} inputs, its "
-                f"feature config and parameters give {expected}"
+                f"feature config and design give {expected}"
             )
     return cascade
 

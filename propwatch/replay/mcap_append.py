@@ -3,44 +3,33 @@
 The source's bytes up to its DataEnd record are copied verbatim (so every offset in its
 summary stays valid), then the new schemas, channels, one chunk of the new messages and the
 new metadata records follow, then a fresh summary section holding the old and the new index
-records. Hand-written on ``mcap.records`` because copying through ``mcap``'s reader and writer
-takes one Python call per message: about 50 s for a 1-hour flight file (270 MB), against about
-2 s here (measured with ``propwatch replay --mcap-out``). Output is checked with ``mcap``'s reader in the tests.
+records. Built with :mod:`propwatch.mcap_writer` because copying through ``mcap``'s reader and writer
+takes one Python call per message; here the copied part is one block copy. Output is checked
+with ``mcap``'s reader in the tests.
 """
 
 from __future__ import annotations
 
 import struct
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import BinaryIO
 
-import zstandard
-from mcap.data_stream import RecordBuilder
+import numpy as np
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import (
     Channel,
-    Chunk,
-    ChunkIndex,
-    DataEnd,
-    Footer,
     Message,
-    MessageIndex,
-    Metadata,
-    MetadataIndex,
     Schema,
     Statistics,
-    SummaryOffset,
 )
 
 from propwatch.errors import CorruptFileError
+from propwatch.mcap_writer import MAGIC, McapBuilder, record_bytes
 
-_MAGIC = b"\x89MCAP0\r\n"
-_MAGIC_LEN = len(_MAGIC)
 _FOOTER_LEN = 29  # opcode 1 + length 8 + summary start 8 + summary offset start 8 + crc 4
 _DATA_END_LEN = 13  # opcode 1 + length 8 + crc 4
 
@@ -57,15 +46,9 @@ class NewChannel:
     messages: list[tuple[int, bytes]] = field(default_factory=list)
 
 
-def _bytes(record: Any) -> bytes:
-    b = RecordBuilder()
-    record.write(b)
-    return b.end()
-
-
 def _data_end_offset(path: Path, f: BinaryIO) -> int:
     """Where the source's DataEnd record starts (just before its summary section)."""
-    f.seek(-(_MAGIC_LEN + _FOOTER_LEN), 2)
+    f.seek(-(len(MAGIC) + _FOOTER_LEN), 2)
     footer = f.read(_FOOTER_LEN)
     if len(footer) != _FOOTER_LEN or footer[0] != Opcode.FOOTER:
         raise CorruptFileError(f"{path}: no MCAP footer; cannot copy it")
@@ -97,13 +80,7 @@ def append_channels(
             n = min(1 << 22, end - pos)
             out.write(f.read(n))
             pos += n
-    buf = bytearray()
-
-    def put(record: Any) -> int:
-        at = end + len(buf)
-        buf.extend(_bytes(record))
-        return at
-
+    out_tail = McapBuilder(offset=end)
     schemas = dict(summary.schemas)
     chans = dict(summary.channels)
     counts = dict(summary.statistics.channel_message_counts)
@@ -115,48 +92,27 @@ def append_channels(
         chans[cid] = Channel(id=cid, topic=c.topic, message_encoding=c.message_encoding, schema_id=sid, metadata={})
         counts[cid] = len(c.messages)
         new_ids.append(cid)
-        put(schemas[sid])
-        put(chans[cid])
+        out_tail.add(schemas[sid])
+        out_tail.add(chans[cid])
 
     chunk_indexes = list(summary.chunk_indexes)
     stamps = [t for c in channels for t, _ in c.messages]
     if stamps:
         data = bytearray()
-        index: dict[int, list[tuple[int, int]]] = {}
+        index = []
         for cid, c in zip(new_ids, channels):
+            if not c.messages:
+                continue
+            at = []
             for seq, (t, payload) in enumerate(c.messages):
-                index.setdefault(cid, []).append((t, len(data)))
-                data.extend(_bytes(Message(channel_id=cid, log_time=t, data=payload, publish_time=t, sequence=seq)))
-        chunk = Chunk(
-            compression="zstd",
-            data=zstandard.ZstdCompressor(level=3).compress(bytes(data)),
-            message_start_time=min(stamps),
-            message_end_time=max(stamps),
-            uncompressed_crc=zlib.crc32(data),
-            uncompressed_size=len(data),
-        )
-        chunk_start = put(chunk)
-        chunk_length = end + len(buf) - chunk_start
-        offsets = {cid: put(MessageIndex(channel_id=cid, records=recs)) for cid, recs in index.items()}
-        chunk_indexes.append(
-            ChunkIndex(
-                message_start_time=chunk.message_start_time,
-                message_end_time=chunk.message_end_time,
-                chunk_start_offset=chunk_start,
-                chunk_length=chunk_length,
-                message_index_offsets=offsets,
-                message_index_length=end + len(buf) - chunk_start - chunk_length,
-                compression="zstd",
-                compressed_size=len(chunk.data),
-                uncompressed_size=len(data),
-            )
-        )
+                at.append(len(data))
+                data += record_bytes(Message(channel_id=cid, log_time=t, data=payload, publish_time=t, sequence=seq))
+            index.append((cid, np.array([t for t, _ in c.messages], dtype=np.uint64), np.array(at, dtype=np.uint64)))
+        chunk_indexes.append(out_tail.add_chunk(bytes(data), index))
 
     metadata_indexes = list(summary.metadata_indexes)
     for name, values in metadata.items():
-        at = put(Metadata(name=name, metadata=values))
-        metadata_indexes.append(MetadataIndex(offset=at, length=end + len(buf) - at, name=name))
-    put(DataEnd(data_section_crc=0))  # 0: not computed (the copied part is not re-read)
+        metadata_indexes.append(out_tail.add_metadata(name, values))
 
     old = summary.statistics
     stats = Statistics(
@@ -170,28 +126,8 @@ def append_channels(
         message_end_time=max([old.message_end_time, *stamps]),
         channel_message_counts=counts,
     )
-    summary_start = end + len(buf)
-    groups: list[tuple[Opcode, list[Any]]] = [
-        (Opcode.SCHEMA, list(schemas.values())),
-        (Opcode.CHANNEL, list(chans.values())),
-        (Opcode.STATISTICS, [stats]),
-        (Opcode.CHUNK_INDEX, chunk_indexes),
-        (Opcode.ATTACHMENT_INDEX, list(summary.attachment_indexes)),
-        (Opcode.METADATA_INDEX, metadata_indexes),
-    ]
-    offsets_out = []
-    for opcode, records in groups:
-        if not records:
-            continue
-        start = end + len(buf)
-        for r in records:
-            put(r)
-        offsets_out.append(SummaryOffset(group_opcode=opcode, group_start=start, group_length=end + len(buf) - start))
-    summary_offset_start = end + len(buf)
-    for o in offsets_out:
-        put(o)
-    crc = zlib.crc32(buf[summary_start - end :])
-    crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, summary_offset_start), crc)
-    put(Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc))
-    out.write(bytes(buf))
-    out.write(_MAGIC)
+    out_tail.end(
+        list(schemas.values()), list(chans.values()), stats, chunk_indexes, metadata_indexes,
+        list(summary.attachment_indexes),
+    )
+    out.write(bytes(out_tail.buf))

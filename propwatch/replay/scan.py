@@ -12,7 +12,7 @@ import logging
 import math
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -21,12 +21,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from propwatch.atomic import atomic_write
+from propwatch.converters.discover import log_paths
 from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
+from propwatch.progress import Progress, notify
 from propwatch.replay.decision import DecisionConfig, DecisionLayer
-from propwatch.replay.engine import estimates_from_predictions, rotor_map
-from propwatch.replay.sinks import _AtomicFile
+from propwatch.replay.engine import estimates_from_predictions
 
 if TYPE_CHECKING:
+    from rich.table import Table
+
     from propwatch.flight import Flight
     from propwatch.models.cascade import Cascade
 
@@ -67,10 +71,9 @@ COLUMNS = tuple(f.name for f in fields(ScanRow))
 
 def analyse_flight(flight: Flight, model: Cascade, decision: DecisionConfig | None = None) -> ScanRow:
     """Batch-predict one flight and summarise it as a row."""
-    perm = rotor_map(model.vehicle, flight.vehicle, flight.source.path or "(in memory)")
     pred = model.predict(flight)
     layer = DecisionLayer(flight.vehicle.n_rotors, decision, model.trained_max_sum_mm)
-    for e in estimates_from_predictions(pred, pred.t_end, perm=perm):
+    for e in estimates_from_predictions(pred, pred.t_end):
         layer.update(e)
     s = layer.summary()
     p_none = np.asarray(pred.type_probs)[:, 0]
@@ -132,30 +135,11 @@ def scan_file(path: str, model: str | None = None) -> ScanRow:
         return ScanRow(path=path, error=f"internal error: {type(exc).__name__}: {exc}")
 
 
-def expand_paths(paths: Iterable[str | os.PathLike[str]]) -> list[str]:
-    """Files named, and every non-hidden file under folders named, sorted within each folder."""
-    out: list[str] = []
-    for p in map(Path, paths):
-        if p.is_dir():
-            found = sorted(
-                f for f in p.rglob("*") if f.is_file() and not any(part.startswith(".") for part in f.relative_to(p).parts)
-            )
-            out += [str(f) for f in found]
-        elif p.exists():
-            out.append(str(p))
-        else:
-            raise InputNotFoundError(f"no such file or folder: {p}")
-    if not out:
-        raise InputNotFoundError(f"no files to scan in {', '.join(map(str, paths))}")
-    return list(dict.fromkeys(out))
-
-
-def _in_order(paths: list[str], done: Iterator[tuple[int, ScanRow]], progress: Callable[[ScanRow], None] | None) -> list[ScanRow]:
+def _in_order(paths: list[str], done: Iterator[tuple[int, ScanRow]], progress: Progress | None) -> list[ScanRow]:
     rows: list[ScanRow | None] = [None] * len(paths)
-    for i, row in done:
+    for k, (i, row) in enumerate(done):
         rows[i] = row
-        if progress is not None:
-            progress(row)
+        notify(progress, "scan", k + 1, len(paths))
     return [r for r in rows if r is not None]
 
 
@@ -164,7 +148,7 @@ def scan(
     model: str | os.PathLike[str] | None = None,
     jobs: int = 1,
     cluster: str | None = None,
-    progress: Callable[[ScanRow], None] | None = None,
+    progress: Progress | None = None,
 ) -> list[ScanRow]:
     """Scan files and folders; one row per file, in input order.
 
@@ -173,7 +157,7 @@ def scan(
     workers must see the logs and the model file at the same paths. ``model`` None uses the
     default model (trained and cached on first use, so it exists before workers start).
     """
-    files = expand_paths(paths)
+    files = [str(p) for p in log_paths(paths)]
     spec = None if model is None else str(Path(model).resolve())
     if spec is not None and not Path(spec).is_file():
         raise InputNotFoundError(f"no such model file: {model}")
@@ -208,7 +192,8 @@ def _limit_threads(n: int) -> None:
 
 def _on_dask(files: list[str], spec: str | None, address: str) -> Iterator[tuple[int, ScanRow]]:
     try:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
     except ImportError:
         raise InvalidValueError("--cluster needs Dask distributed: pip install 'propwatch[cluster]'") from None
     try:
@@ -228,16 +213,11 @@ def _on_dask(files: list[str], spec: str | None, address: str) -> Iterator[tuple
 
 def write_csv(rows: list[ScanRow], path: str | os.PathLike[str]) -> Path:
     """Write the rows as CSV (one header line, ``COLUMNS`` order); atomic."""
-    out = _AtomicFile(path)
-    try:
-        w = csv.DictWriter(out.fh, fieldnames=COLUMNS, lineterminator="\n")
+    with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS, lineterminator="\n")
         w.writeheader()
         for r in rows:
             w.writerow({k: _cell(v) for k, v in asdict(r).items()})
-        out.commit()
-    except BaseException:
-        out.discard()
-        raise
     return Path(path)
 
 
@@ -245,3 +225,22 @@ def _cell(v: Any) -> Any:
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return ""
     return v
+
+
+def rows_table(rows: list[ScanRow]) -> Table:
+    """The analysed rows as a rich table, one line per flight."""
+    from rich.table import Table
+
+    good = [r for r in rows if r.ok]
+    table = Table(box=None, title=f"{len(good)} flights")
+    table.add_column("file", overflow="fold", min_width=24)
+    for name in ("verdict", "rotor", "family", "sum mm", "diff mm", "conf", "damaged", "warnings"):
+        table.add_column(name, no_wrap=True, justify="left" if name in ("verdict", "family") else "right")
+    num = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
+    for r in good:
+        table.add_row(
+            r.path, r.verdict, "-" if r.rotor is None else str(r.rotor), r.family or "-",
+            f"{num(r.cut_sum_mm)}±{num(r.cut_sum_std)}", f"{num(r.cut_diff_mm)}±{num(r.cut_diff_std)}",
+            f"{r.confidence:.2f}", f"{100 * r.damaged_fraction:.0f}%", str(r.warnings.count("; ") + 1 if r.warnings else 0),
+        )
+    return table

@@ -3,8 +3,8 @@
 A sink implements :class:`Sink`. The engine calls ``open`` once before the first window,
 ``estimate`` for each window in order, ``event`` for each decision (right after the estimate
 that triggered it) and ``close`` with the summary at the end. If the replay fails after
-``open``, the engine calls ``abort()`` on sinks that define it (file sinks delete their
-temporary file there, so a failed run leaves no partial output) and never calls ``close``.
+``open``, the engine calls ``abort()`` (file sinks delete their temporary file there, so a
+failed run leaves no partial output) and never calls ``close``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import IO, TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
-from propwatch.atomic import publish, temp_beside
+from propwatch.atomic import AtomicFile, atomic_write
 from propwatch.errors import CorruptFileError, InvalidValueError, PropwatchError
 from propwatch.labels import FAMILIES
 from propwatch.replay.events import Estimate, Event, Summary
@@ -40,6 +40,10 @@ log = logging.getLogger(__name__)
 class Sink(Protocol):
     """Consumer of a replay's estimates, events and summary."""
 
+    #: True when the sink needs the flight's samples (then a flight file is read whole; else it
+    #: is streamed block by block and ``open`` gets only its first block).
+    needs_samples: bool
+
     def open(self, flight: Flight, model: Cascade) -> None:
         """Called once before the first estimate with the flight being replayed and the model."""
 
@@ -52,24 +56,8 @@ class Sink(Protocol):
     def close(self, summary: Summary) -> None:
         """The replay finished; write what is left and release resources."""
 
-
-class _AtomicFile:
-    """A text file written under a temporary name next to ``path`` and renamed on commit."""
-
-    def __init__(self, path: str | os.PathLike[str]) -> None:
-        self.path = Path(path)
-        if not self.path.parent.is_dir():
-            raise InvalidValueError(f"cannot write {self.path}: folder {self.path.parent} does not exist")
-        self.tmp = temp_beside(self.path)
-        self.fh: IO[str] = open(self.tmp, "w", encoding="utf-8")
-
-    def commit(self) -> None:
-        self.fh.close()
-        publish(self.tmp, self.path)
-
-    def discard(self) -> None:
-        self.fh.close()
-        self.tmp.unlink(missing_ok=True)
+    def abort(self) -> None:
+        """The replay failed after ``open``: discard partial output (``close`` is not called)."""
 
 
 class JsonlSink:
@@ -79,14 +67,16 @@ class JsonlSink:
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
-        self._file: _AtomicFile | None = None
+        self._file: AtomicFile | None = None
+        self._fh: IO[str] | None = None
 
     def open(self, flight: Flight, model: Cascade) -> None:
-        self._file = _AtomicFile(self.path)
+        self._file = AtomicFile(self.path)
+        self._fh = open(self._file.tmp, "w", encoding="utf-8")
 
     def _write(self, obj: dict) -> None:
-        assert self._file is not None, "JsonlSink used before open()"
-        self._file.fh.write(json.dumps(obj, allow_nan=False) + "\n")
+        assert self._fh is not None, "JsonlSink used before open()"
+        self._fh.write(json.dumps(obj, allow_nan=False) + "\n")
 
     def estimate(self, e: Estimate) -> None:
         self._write(e.to_dict())
@@ -96,15 +86,18 @@ class JsonlSink:
 
     def close(self, summary: Summary) -> None:
         self._write(summary.to_dict())
-        assert self._file is not None
+        assert self._file is not None and self._fh is not None
+        self._fh.close()
         self._file.commit()
-        self._file = None
+        self._file = self._fh = None
         log.info("wrote %s", self.path)
 
     def abort(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
         if self._file is not None:
             self._file.discard()
-            self._file = None
+        self._file = self._fh = None
 
 
 # ---- console ----------------------------------------------------------------------------------
@@ -291,24 +284,21 @@ class McapSink:
 
     def close(self, summary: Summary) -> None:
         assert self._flight is not None, "McapSink used before open()"
-        tmp = temp_beside(self.path)
-        written: Path | None = None
+        base = self.flight_file
+        written: AtomicFile | None = None
         try:
-            base = self.flight_file
-            if base is None:
-                from propwatch.flightfile import write_flight
+            if base is None:  # written first, then copied with the results; never published
+                from propwatch.flightfile import write_flight_to
 
-                written = write_flight(self._flight, tmp.with_suffix(".flight.mcap"))
-                base = written
-            with open(tmp, "wb") as out:
+                written = AtomicFile(self.path)
+                with open(written.tmp, "wb") as f:
+                    write_flight_to(self._flight, f)
+                base = written.tmp
+            with atomic_write(self.path, "wb") as out:
                 self._copy_with_results(base, out, summary)
-            publish(tmp, self.path)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
         finally:
             if written is not None:
-                written.unlink(missing_ok=True)
+                written.discard()
         log.info("wrote %s", self.path)
 
     def abort(self) -> None:

@@ -9,11 +9,10 @@ in one vectorised batch. Flights come as PX4 logs them: ``sensor_combined`` acc/
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
-from propwatch.sim.campaign import PAPER_PROPELLERS, campaign, paper_label
+from propwatch.progress import Progress
+from propwatch.sim.campaign import PAPER_PROPELLERS, campaign, flight_file_name, paper_label
 from propwatch.sim.params import SIM_VEHICLES, SimParams, sim_vehicle
 from propwatch.sim.simulator import SIM_VERSION, FlightSpec, simulate_batch
 from propwatch.vehicle import Vehicle
@@ -25,7 +24,7 @@ def simulate(
     duration: float = 120.0,
     seed: int = 0,
     wind: bool = False,
-    progress: Callable[[float], None] | None = None,
+    progress: Progress | None = None,
     airframe: int = 0,
 ) -> Flight:
     """One simulated flight; ``label`` a DamageLabel or its text (``asymmetric:0:15@1``), None for healthy."""
@@ -43,6 +42,7 @@ __all__ = [
     "FlightSpec",
     "SimParams",
     "campaign",
+    "flight_file_name",
     "paper_label",
     "sim_vehicle",
     "simulate",

@@ -2,7 +2,10 @@
 
 The table is the paper's Fig. 2 / ``paper_propellers.csv`` of its companion repository
 (propeller number, damage type, cut of each tip in mm); it is written out here so the simulator
-needs no data files.
+needs no data files. The paper's campaign has one healthy flight; a model trained on one
+healthy flight takes that flight's quirks (its pilot, turbulence, battery placement) for the
+healthy vehicle and calls other healthy flights damaged, so a campaign also flies
+``extra_healthy`` healthy flights of other seeds (0: the paper's campaign exactly).
 """
 
 from __future__ import annotations
@@ -10,12 +13,12 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.progress import Progress, notify
 from propwatch.sim.params import sim_vehicle
 from propwatch.sim.simulator import FlightSpec, n_log_samples, simulate_batch
 from propwatch.vehicle import Vehicle
@@ -42,6 +45,8 @@ PAPER_PROPELLERS: tuple[tuple[int, str, float, float], ...] = (
     (19, "longitudinal", 40, 40),
 )
 CAMPAIGNS = ("paper",)
+#: Healthy flights a campaign adds to the paper's one unless told otherwise.
+EXTRA_HEALTHY = 12
 #: Most flights simulated in one vectorised batch (bounds memory: about 8 MB per flight-minute).
 MAX_BATCH = 24
 #: Fewest batches a campaign is split into, so that two cores share the work.
@@ -56,13 +61,19 @@ def paper_label(propeller: int, rotor: int) -> DamageLabel:
     raise InvalidValueError(f"no propeller {propeller} in the paper's campaign")
 
 
-def campaign_specs(name: str, rotors: str, n_rotors: int, seed: int, airframe: int = 0) -> list[FlightSpec]:
+def campaign_specs(
+    name: str, rotors: str, n_rotors: int, seed: int, airframe: int = 0, extra_healthy: int = EXTRA_HEALTHY
+) -> list[FlightSpec]:
     """One FlightSpec per flight of campaign ``name`` with the damage on rotor 1 or on every rotor,
-    every flight on the airframe of seed ``airframe`` (as the paper flew one F450)."""
+    then ``extra_healthy`` healthy flights (seeds 900000 + 1000 * seed + i, metadata
+    ``extra_healthy`` i); every flight on the airframe of seed ``airframe`` (as the paper flew
+    one F450)."""
     if name not in CAMPAIGNS:
         raise InvalidValueError(f"unknown campaign {name!r}: use one of {', '.join(CAMPAIGNS)}")
     if rotors not in ("1", "all"):
         raise InvalidValueError(f"rotors must be '1' or 'all', got {rotors!r}")
+    if not 0 <= extra_healthy <= 999:
+        raise InvalidValueError(f"extra healthy flights must be 0 to 999, got {extra_healthy}")
     on = [1] if rotors == "1" else list(range(1, n_rotors + 1))
     specs = []
     for rotor in on:
@@ -73,7 +84,11 @@ def campaign_specs(name: str, rotors: str, n_rotors: int, seed: int, airframe: i
             label = paper_label(number, rotor)
             meta = {"campaign": name, "propeller": number}
             specs.append(FlightSpec(label, seed * 100_003 + index, meta, int(airframe)))
-    return specs
+    extra = [
+        FlightSpec(DamageLabel.none(), 900_000 + 1_000 * seed + i, {"campaign": name, "extra_healthy": i}, int(airframe))
+        for i in range(extra_healthy)
+    ]
+    return specs + extra
 
 
 def partition(specs: list[FlightSpec]) -> list[list[FlightSpec]]:
@@ -94,11 +109,13 @@ def campaign(
     duration: float = 120.0,
     seed: int = 0,
     wind: bool = False,
-    progress: Callable[[float], None] | None = None,
+    progress: Progress | None = None,
     workers: int | None = None,
     airframe: int = 0,
+    extra_healthy: int = EXTRA_HEALTHY,
 ) -> list[Flight]:
-    """Simulate a whole campaign, batched; flights in table order (rotor by rotor for ``all``).
+    """Simulate a whole campaign, batched; flights in table order (rotor by rotor for ``all``),
+    then the ``extra_healthy`` healthy flights.
 
     All flights fly the airframe of seed ``airframe`` (its build trims, see
     :mod:`propwatch.sim.airframe`); ``seed`` varies the flights themselves. Campaigns of two seeds
@@ -109,7 +126,7 @@ def campaign(
     """
     veh, _ = sim_vehicle(vehicle)
     n_log_samples(duration)  # validate before starting workers
-    specs = campaign_specs(name, str(rotors), veh.n_rotors, seed, airframe)
+    specs = campaign_specs(name, str(rotors), veh.n_rotors, seed, airframe, extra_healthy)
     batches = partition(specs)
     if workers is None:
         workers = os.cpu_count() or 1
@@ -120,22 +137,34 @@ def campaign(
         workers = 1
     workers = max(1, min(int(workers), len(batches)))
 
-    def report(done: int, fraction: float) -> None:
-        if progress is not None:
-            progress((done + fraction) / len(batches))
+    def batch_done(done: int, fraction: float) -> None:
+        notify(progress, "simulate", done + fraction, len(batches))
 
     results: list[list[Flight] | None] = [None] * len(batches)
     if workers == 1:
         for i, batch in enumerate(batches):
-            results[i] = simulate_batch(veh, batch, duration, wind, lambda f, i=i: report(i, f))
+            results[i] = simulate_batch(veh, batch, duration, wind, lambda _s, f, i=i: batch_done(i, f))
     else:
         ctx = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=workers - 1, mp_context=ctx) as pool:
             futures = {pool.submit(simulate_batch, veh, b, duration, wind): i for i, b in enumerate(batches) if i > 0}
-            results[0] = simulate_batch(veh, batches[0], duration, wind, lambda f: report(0, f))
+            results[0] = simulate_batch(veh, batches[0], duration, wind, lambda _s, f: batch_done(0, f))
             done = 1
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()
                 done += 1
-                report(done, 0.0)
+                batch_done(done, 0.0)
     return [f for r in results if r is not None for f in r]
+
+
+def flight_file_name(flight: Flight, vehicle: str, seed: int, airframe: int = 0) -> str:
+    """The file name ``propwatch simulate`` gives a simulated flight: ``f450_asymmetric_0_15_r1_s1``,
+    a campaign's ``f450_paper_p13_asymmetric_0_15_r1_s0`` and ``f450_paper_h03_none_s0`` (its
+    extra healthy flights), with ``_aN`` for airframe N, then ``.mcap``."""
+    label = str(flight.label or DamageLabel.none()).replace("@", "_r").replace(":", "_").replace(".", "p")
+    meta = flight.metadata
+    if "propeller" in meta:
+        label = f"{meta['campaign']}_p{int(meta['propeller']):02d}_{label}"
+    elif "extra_healthy" in meta:
+        label = f"{meta['campaign']}_h{int(meta['extra_healthy']):02d}_{label}"
+    return f"{vehicle}_{label}_s{seed}{f'_a{airframe}' if airframe else ''}.mcap"

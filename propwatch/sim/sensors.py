@@ -29,10 +29,7 @@ those of a rigid body shaken by the in-plane force at the hub except for two thi
 model takes from them: the yaw rate leads the rigid body's by ``phi_z`` = 90 degrees (a frame
 torsion mode near the rotor frequency: at resonance the rate is in phase with the torque), and
 the vertical shake is a local flex at the mount with ``t``'s sign as above (acc z against acc x
-+0.86 in the real log), which moves the IMU but puts no moment on the body. The first model had
-``kappa``'s vertical force act at the hub (it then dominated gyro x/y) and ``t`` of the other
-sign, and got six of the eight signs wrong: a model trained on it named rotor 3 for both real
-flights.
++0.86 in the real log), which moves the IMU but puts no moment on the body.
 
 **Broadband vibration**: a flat low-passed floor plus a band around a frame mode, scaled with
 the mean rotor thrust.

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,6 +24,7 @@ from threadpoolctl import threadpool_limits
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight, Source, Stream
 from propwatch.labels import DamageLabel
+from propwatch.progress import Progress
 from propwatch.sim import sensors
 from propwatch.sim.airframe import Airframe, build_airframe
 from propwatch.sim.controller import Controller
@@ -146,7 +146,7 @@ def simulate_batch(
     specs: list[FlightSpec],
     duration: float,
     wind: bool = False,
-    progress: Callable[[float], None] | None = None,
+    progress: Progress | None = None,
 ) -> list[Flight]:
     """Simulate ``specs`` together (one vectorised loop) and return one Flight each.
 
@@ -162,7 +162,7 @@ def _simulate_batch(
     specs: list[FlightSpec],
     duration: float,
     wind: bool,
-    progress: Callable[[float], None] | None,
+    progress: Progress | None,
 ) -> list[Flight]:
     veh, p = sim_vehicle(vehicle)
     sim_name = vehicle if isinstance(vehicle, str) else veh.name
@@ -254,14 +254,14 @@ def _simulate_batch(
             thrust_slow[:] = 0.0
             ext = body.gyroscopic() + torque_ext[k]
         if progress is not None and k % report_every == 0:
-            progress(0.85 * k / k_steps)
+            progress("simulate", 0.85 * k / k_steps)
     records = _Records(rec_sf, rec_w, rec_wr, rec_psi, rec_torque, rec_thrust, rec_u, rec_q)
     flights = []
     for i, spec in enumerate(specs):
         flights.append(_flight(veh, p, sim_name, spec, i, records, vib, env, bb[i], rotors.kt[i], n_log, duration, wind))
         bb[i] = None  # free as we go
         if progress is not None:
-            progress(0.85 + 0.15 * (i + 1) / b)
+            progress("simulate", 0.85 + 0.15 * (i + 1) / b)
     return flights
 
 

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun as rr
 
-from propwatch.atomic import publish, temp_beside
+from propwatch.atomic import AtomicFile
 from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import SIGNAL_CHANNELS, Flight
 from propwatch.labels import FAMILIES
@@ -92,7 +92,7 @@ class FlightRecording:
         self.live = live
         self.name = name
         self.rec: rr.RecordingStream | None = None
-        self._tmp: Path | None = None
+        self._out: AtomicFile | None = None
         self._config: FeatureConfig | None = None
         self._trim_history = False
         self._energies: list[np.ndarray] = []
@@ -122,8 +122,8 @@ class FlightRecording:
         try:
             sinks: list[rr.LogSinkLike] = [live] if live is not None else []
             if self.path is not None:
-                self._tmp = temp_beside(self.path)
-                sinks.append(rr.FileSink(self._tmp))
+                self._out = AtomicFile(self.path)
+                sinks.append(rr.FileSink(self._out.tmp))
             rr.set_sinks(*sinks, default_blueprint=blueprint, recording=rec)
             self.rec = rec
             if self.name:
@@ -168,9 +168,9 @@ class FlightRecording:
         rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S if self.live else 1e38)
         rec.disconnect()
         self.rec = None
-        if self._tmp is not None and self.path is not None:
-            publish(self._tmp, self.path)
-            self._tmp = None
+        if self._out is not None and self.path is not None:
+            self._out.commit()
+            self._out = None
             log.info("wrote %s", self.path)
             return self.path
         return None
@@ -180,9 +180,9 @@ class FlightRecording:
         if self.rec is not None:
             self.rec.disconnect()
             self.rec = None
-        if self._tmp is not None:
-            self._tmp.unlink(missing_ok=True)
-            self._tmp = None
+        if self._out is not None:
+            self._out.discard()
+            self._out = None
 
     def _require(self) -> rr.RecordingStream:
         if self.rec is None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from converters.writers import write_ros2_bag
-
-from propwatch.converters.batch import Job, convert_many, find_logs, load_labels, parse_time, plan
+from propwatch.converters.batch import Job, convert_many, load_labels, parse_time, plan
+from propwatch.converters.discover import find_logs
 from propwatch.errors import InputNotFoundError, InvalidValueError
 
 
@@ -55,7 +55,7 @@ def test_plan_refuses_collisions_missing_inputs_and_self_overwrite(tmp_path):
     a, b = _touch(tmp_path / "a" / "f.ulg"), _touch(tmp_path / "b" / "f.tlog")
     with pytest.raises(InvalidValueError, match="would both be written"):
         plan([a, b], tmp_path / "out")
-    with pytest.raises(InputNotFoundError, match="input not found"):
+    with pytest.raises(InputNotFoundError, match="no such file or folder"):
         plan([tmp_path / "nope.ulg"], tmp_path / "out")
     (tmp_path / "empty").mkdir()
     with pytest.raises(InputNotFoundError, match="no logs found"):
@@ -96,8 +96,8 @@ def test_convert_many_reports_each_failure_and_keeps_going(tmp_path):
     bad = _touch(tmp_path / "b.ulg", "")
     jobs = plan([bad, good], tmp_path / "out")
     seen = []
-    results = convert_many(jobs, workers=2, on_result=seen.append)
-    assert [r.ok for r in results] == [False, True] and len(seen) == 2
+    results = convert_many(jobs, workers=2, progress=lambda step, f: seen.append((step, f)))
+    assert [r.ok for r in results] == [False, True] and seen == [("convert", 0.5), ("convert", 1.0)]
     assert "empty" in results[0].error
     assert (tmp_path / "out" / "g_inertial.mcap").is_file() and not (tmp_path / "out" / "b.mcap").exists()
     with pytest.raises(InvalidValueError, match="at least 1"):

@@ -6,12 +6,11 @@ import json
 
 import numpy as np
 import pytest
-
 from cli_helpers import assert_one_error_line, propwatch
 from conftest import data_file
+
 from converters.conftest import F450
 from converters.writers import uavfd_tables, write_uavfd_mat
-
 from propwatch.flightfile import read_flight
 from propwatch.labels import DamageLabel
 
@@ -82,7 +81,7 @@ def test_labels_table_and_vehicle(tmp_path):
 @pytest.mark.parametrize(
     ("content", "fragments"),
     [
-        (None, ("input not found",)),
+        (None, ("no such file or folder",)),
         (b"", ("empty",)),
         (b"this is a text file, not a log\n", ("not a ulog log",)),
         (b"ULog\x01\x12\x35\x01" + b"\x00" * 5, ("truncated",)),

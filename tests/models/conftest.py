@@ -48,12 +48,11 @@ def sim():
 
 @pytest.fixture(scope="session")
 def training_flights() -> list[Flight]:
-    """A short simulated paper campaign (rotor 1) and six more healthy flights: the campaign
-    has one healthy flight, and a few more keep 'none' from being one flight's quirks."""
-    from propwatch.sim import campaign, simulate
+    """A short simulated paper campaign (rotor 1) with six extra healthy flights, so that 'none'
+    is not one flight's quirks."""
+    from propwatch.sim import campaign
 
-    flights = campaign("paper", rotors="1", duration=20.0, seed=0)
-    return flights + [simulate("f450", "none", duration=20.0, seed=s) for s in range(1, 7)]
+    return campaign("paper", rotors="1", duration=20.0, seed=0, extra_healthy=6)
 
 
 @pytest.fixture(scope="session")

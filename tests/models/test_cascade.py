@@ -7,10 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
+from propwatch.errors import IncompatibleFlightError, InvalidValueError, ModelError
 from propwatch.labels import FAMILIES
 from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
+from propwatch.models.inputs import StageInputs
 
 
 def test_predictions_shapes_and_probabilities(fitted, sim) -> None:
@@ -72,7 +73,7 @@ def test_signal_subset_and_missing_signal(synth) -> None:
     no_torque = dataclasses.replace(flights[0], torque=None, thrust=None)
     assert c.predict(no_torque).features.shape[1] == 126
     full = Cascade(epochs=5, max_per_class=100).fit(flights)
-    with pytest.raises(MissingSignalError, match="torque"):
+    with pytest.raises(IncompatibleFlightError, match="lacks torque, thrust"):
         full.predict(no_torque)
 
 
@@ -134,79 +135,31 @@ def test_cross_block_feeds_the_rotor_stage_only(fitted, fitted_cross, sim) -> No
     assert np.mean(right["cross"]) > np.mean(right["plain"]) + 0.05, right
 
 
-def test_abs_trim_inputs(fitted, synth_campaign) -> None:
-    """The type and size stages get |roll mean| and |pitch mean| of the torque commands after the
-    paper's 222 features (a healthy vehicle's trim is near zero whatever its rotor, a cut
-    rotor's is not); the rotor stage keeps the signed means only. Without torque signals the
-    option adds nothing."""
-    assert fitted.abs_trim and fitted._stage_inputs(fitted._no_windows).shape[1] == 224
-    assert Cascade(abs_trim=False)._stage_inputs(fitted._no_windows).shape[1] == 222
+def test_stage_widths_follow_the_design(fitted, synth_campaign) -> None:
+    """Every fitted stage takes as many inputs as its design's blocks have columns, and an
+    IMU-only default cascade drops the torque and trim-history blocks."""
+    assert fitted.design.name == "default"
+    assert fitted.type_model_.n_features == len(fitted.input_names("type"))
+    assert {m.n_inputs for m in fitted.estimators_.values()} == {len(fitted.input_names("size"))}
+    assert {m.n_features for m in fitted.rotor_models_.values() if not isinstance(m, int)} == {
+        len(fitted.input_names("rotor"))
+    }
     imu = Cascade(FeatureConfig(signals=("acc", "gyro")), epochs=5, max_per_cut=50).fit(synth_campaign)
-    assert imu.n_size_inputs == 6 * 21 and imu.n_type_inputs == imu.type_model_.n_features == 2 * 6 * 21
-    flight = synth_campaign[5]
-    t, f = fitted.feature_config.flight_features(flight)
-    means = fitted.feature_config.torque_stats(f)[:, :2, 0]
-    flipped = f.copy()
-    flipped[:, -12::4] *= -1  # each torque channel's mean
-    a = fitted._stage_inputs(f)
-    b = fitted._stage_inputs(flipped)
-    np.testing.assert_array_equal(a[:, -2:], np.abs(means))
-    np.testing.assert_array_equal(a[:, -2:], b[:, -2:])
-    assert np.any(np.abs(means) > 0) and not np.array_equal(a[:, :-2], b[:, :-2])
+    assert imu.design.type_inputs == ("log_bands", "bands") and imu.design.trim_windows == 0
+    assert imu.type_model_.n_features == 2 * 6 * 21 and len(imu.input_names("size")) == 6 * 21
 
 
-def test_size_stage_averages_seeded_mlps_on_log_energies(fitted, synth_campaign) -> None:
-    """Each size estimate is the mean of ``mlp_members`` MLPs trained alike on seeds seed + k;
-    their inputs are the stage inputs with log(band energy + 0.001)."""
-    assert fitted.mlp_members == 3 and fitted.log_energies
+def test_size_stage_averages_seeded_mlps(fitted, synth_campaign) -> None:
+    """Each size estimate is the mean of the design's ``mlp_members`` MLPs trained alike on
+    seeds seed + k."""
+    assert fitted.design.mlp_members == 3
     t, f = fitted.feature_config.flight_features(synth_campaign[6])
-    trim = fitted._trim(f, None)
-    x = fitted._estimator_inputs(f, trim=trim)
-    stage = fitted._stage_inputs(f)
-    n = fitted.feature_config.n_bands * len(fitted.feature_config.channels)
-    assert x.shape[1] == fitted.n_size_inputs == stage.shape[1] + 3
-    assert {m.n_inputs for m in fitted.estimators_.values()} == {fitted.n_size_inputs}
-    np.testing.assert_allclose(x[:, :n], np.log(stage[:, :n] + 1e-3), rtol=1e-12)
-    np.testing.assert_array_equal(x[:, n:-3], stage[:, n:])
-    np.testing.assert_array_equal(x[:, -3:], np.abs(trim))
+    x = StageInputs(fitted.feature_config, f, fitted._trim(f, None)).stack(fitted.design.size_inputs)
     est = fitted.estimators_["sym_asym"]
     each = [m.predict(x) for m in est.members]
     assert len(each) == 3 and not np.allclose(each[0], each[1])  # other seeds, other weights
     np.testing.assert_allclose(est.predict(x), np.mean(each, axis=0), rtol=1e-12)
     assert fitted.summary_["estimators"]["sym_asym"]["members"] == 3
-    with pytest.raises(InvalidValueError, match="mlp_members must be at least 1"):
-        Cascade(mlp_members=0)
-
-
-def test_log_classifiers_inputs(fitted, synth_campaign) -> None:
-    """With ``log_classifiers`` the type stage gets, before the stage inputs, log(band energy +
-    0.001), log(m + 1e-12) of each torque command's variance and fourth moment and log(|trim| +
-    0.001); the rotor stage gets every feature with the band energies as logs."""
-    assert fitted.log_classifiers and fitted._svm_c == 0.03
-    cfg = fitted.feature_config
-    nb = cfg.n_bands * len(cfg.channels)
-    assert fitted.n_type_inputs == fitted.type_model_.n_features == nb + 6 + 2 + 224 + 6
-    t, f = cfg.flight_features(synth_campaign[5])
-    trim = fitted._trim(f, None)
-    x, stage = fitted._type_inputs(f, trim=trim), fitted._stage_inputs(f)
-    np.testing.assert_array_equal(x[:, -230:-6], stage)
-    np.testing.assert_allclose(np.exp(x[:, -6:-3]) - 1e-3, np.abs(trim), rtol=1e-9, atol=1e-12)
-    np.testing.assert_array_equal(x[:, -3:], np.abs(trim))
-    np.testing.assert_allclose(np.exp(x[:, :nb]) - 1e-3, f[:, :nb], rtol=1e-9, atol=1e-12)
-    names = cfg.names
-    for k, col in enumerate(i for i, n in enumerate(names) if n.endswith((":m2", ":m4"))):
-        np.testing.assert_allclose(np.exp(x[:, nb + k]), f[:, col] + 1e-12, rtol=1e-9)
-    np.testing.assert_allclose(np.exp(x[:, nb + 6 : nb + 8]) - 1e-3, stage[:, -2:], rtol=1e-9, atol=1e-12)
-    r = fitted._rotor_inputs(f, trim=trim)
-    assert r.shape == (f.shape[0], 225) and fitted.n_rotor_inputs == 225
-    assert {m.n_features for m in fitted.rotor_models_.values() if not isinstance(m, int)} == {225}
-    np.testing.assert_allclose(r[:, :nb], np.log(f[:, :nb] + 1e-3), rtol=1e-12)
-    np.testing.assert_array_equal(r[:, nb:-3], f[:, nb:])
-    np.testing.assert_array_equal(r[:, -3:], trim)  # signed: it points at the rotor
-    plain = Cascade(log_classifiers=False, trim_windows=0)
-    assert plain._svm_c == 0.1 and plain.n_type_inputs == 224
-    np.testing.assert_array_equal(plain._type_inputs(f), stage)
-    assert plain._rotor_inputs(f) is f
 
 
 def test_trim_history_is_the_running_torque_command_less_the_healthy_trim(fitted, training_flights, sim) -> None:
@@ -229,10 +182,8 @@ def test_trim_history_is_the_running_torque_command_less_the_healthy_trim(fitted
     np.testing.assert_allclose(np.concatenate([first.cut_sum_mm, second.cut_sum_mm]), whole.cut_sum_mm, atol=1e-9)
     fresh = fitted.predict_features(f[70:], t[70:])
     assert not np.allclose(fresh.trim[:10], whole.trim[70:80])
-    assert Cascade(trim_windows=0).trim_history() is None
+    assert Cascade(preset="portable").trim_history() is None
     assert Cascade(FeatureConfig(signals=("acc", "gyro"))).trim_history() is None  # no torque, no trim
-    with pytest.raises(InvalidValueError, match="trim_windows"):
-        Cascade(trim_windows=-1)
 
 
 def test_trim_history_points_at_a_symmetric_cut(fitted, sim) -> None:

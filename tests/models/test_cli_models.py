@@ -67,26 +67,27 @@ def test_train_then_evaluate_with_json_and_logo(capsys, monkeypatch, data_dir, t
     assert "damage type per flight" in out and "leave-one-out 20-20" in out
 
 
-def test_train_cross_and_paper_inputs_are_stored(capsys, monkeypatch, data_dir, tmp_path) -> None:
+def test_train_presets_and_cross_are_stored(capsys, monkeypatch, data_dir, tmp_path) -> None:
     from propwatch.models.modelfile import load_model
 
     model = tmp_path / "cross.pwm"
     code, out, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", model, "--epochs", "2", "--cross")
     assert code == 0, err
-    assert "fast features with cross correlations and |roll/pitch trim| and a 50-window trim history and logs" in " ".join(out.split())
+    assert "(preset default, fast features with the cross block, acc,gyro,torque,thrust" in " ".join(out.split())
+    assert "3 MLPs" in out and "propwatch calibrate" in out
     loaded = load_model(model)
     assert loaded.feature_config.cross and loaded.feature_config.n_features == 390
     # the type stage: the paper's 222 features and |roll/pitch trim| after their logs, no cross
     # block, then the trim history's size and its log; the rotor stage gets the signed history
     assert loaded.rotor_models_["sym_asym"].n_features == 390 + 3 and loaded.type_model_.n_features == 224 + 210 + 6 + 2 + 6
-    args = ("train", data_dir, "-o", model, "--epochs", "2", "--paper-inputs", "--mlp-members", "1")
+    args = ("train", data_dir, "-o", model, "--epochs", "2", "--preset", "paper")
     code, out, err = run_cli(capsys, monkeypatch, *args)
     assert code == 0, err
-    assert "(fast features, acc,gyro,torque,thrust" in " ".join(out.split())
+    assert "(preset paper, fast features, acc,gyro,torque,thrust" in " ".join(out.split())
+    assert "1 MLP," in out and "propwatch calibrate" not in out
     loaded = load_model(model)
-    assert not loaded.abs_trim and loaded.type_model_.n_features == loaded.feature_config.n_features == 222
-    assert not loaded.log_energies and {len(m.members) for m in loaded.estimators_.values()} == {1}
-    assert not loaded.log_classifiers and loaded.trim_windows == 0
+    assert loaded.design.name == "paper" and loaded.type_model_.n_features == loaded.feature_config.n_features == 222
+    assert {len(m.members) for m in loaded.estimators_.values()} == {1} and loaded.trim_windows == 0
 
 
 def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
@@ -107,9 +108,9 @@ def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
     assert code == 2
     one_error(err, "cross block", "none of its pairs")
     assert not (tmp_path / "m.pwm").exists()
-    code, _, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", tmp_path / "m.pwm", "--mlp-members", "0")
+    code, _, err = run_cli(capsys, monkeypatch, "train", data_dir, "-o", tmp_path / "m.pwm", "--preset", "fancy")
     assert code == 2
-    one_error(err, "mlp_members must be at least 1")
+    one_error(err, "unknown cascade preset 'fancy'", "paper, default, portable")
     assert not (tmp_path / "m.pwm").exists()
     no_torque = tmp_path / "nt"
     no_torque.mkdir()
@@ -174,7 +175,7 @@ def test_calibrate_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> Non
     write_flight(dataclasses.replace(synth("none", seed=5, duration=4.0), vehicle=PRESETS["hexa-x"], motors=None), hexa)
     code, _, err = run_cli(capsys, monkeypatch, "calibrate", model, hexa, "-o", out_model)
     assert code == 2
-    one_error(err, "6-rotor vehicle", "4 rotors")
+    one_error(err, "4-rotor vehicle", "6 rotors")
     code, _, err = run_cli(capsys, monkeypatch, "calibrate", tmp_path / "absent.pwm", data_dir / "f0.mcap", "-o", out_model)
     assert code == 2
     one_error(err, "absent.pwm")
@@ -182,7 +183,7 @@ def test_calibrate_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> Non
     assert code == 2
     one_error(err, "nothing")
     paper = tmp_path / "paper.pwm"
-    assert run_cli(capsys, monkeypatch, "train", data_dir, "-o", paper, "--epochs", "1", "--paper-inputs")[0] == 0
+    assert run_cli(capsys, monkeypatch, "train", data_dir, "-o", paper, "--epochs", "1", "--preset", "paper")[0] == 0
     code, _, err = run_cli(capsys, monkeypatch, "calibrate", paper, data_dir / "f0.mcap", "-o", out_model)
     assert code == 2
     one_error(err, "no trim history")

@@ -7,7 +7,7 @@ import pytest
 
 from propwatch.errors import InvalidValueError
 from propwatch.models.balance import kmeans_balance, kmeans_cap
-from propwatch.models.dataset import build_dataset, split_by_flight, split_by_window
+from propwatch.models.dataset import build_dataset
 from propwatch.models.features import FeatureConfig
 
 
@@ -31,17 +31,6 @@ def test_build_with_augmentation_labels_every_copy(flights) -> None:
     assert np.all(ds.cut_sum[ds.family == 0] == 0)
     copies = ds.flight == 4
     assert sorted(np.unique(ds.rotor[copies]).tolist()) == [1, 2, 3, 4]
-
-
-def test_split_by_flight_never_mixes_flights(flights) -> None:
-    ds = build_dataset(flights, FeatureConfig(signals=("acc",)), "symmetry")
-    a, b = split_by_flight(ds, (0.5, 0.5), seed=3)
-    assert len(a) + len(b) == len(ds)
-    assert set(a.flight.tolist()).isdisjoint(b.flight.tolist())
-    w1, w2 = split_by_window(ds, (0.5, 0.5), seed=3)
-    assert len(w1) + len(w2) == len(ds) and not set(w1.flight.tolist()).isdisjoint(w2.flight.tolist())
-    with pytest.raises(InvalidValueError):
-        split_by_flight(ds, (0.5, 0.6))
 
 
 def test_kmeans_balance_cuts_big_classes_to_centroids() -> None:

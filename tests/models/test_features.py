@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import data_file
 
-from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
+from propwatch.errors import IncompatibleFlightError, InvalidValueError, ModelError
 from propwatch.flight import Flight, Stream
 from propwatch.models.features import (
     CHUNK_WINDOWS,
@@ -15,7 +16,6 @@ from propwatch.models.features import (
     sliding_windows,
     window_times,
 )
-from conftest import data_file
 
 
 @pytest.fixture(scope="module")
@@ -145,9 +145,9 @@ def test_flight_windows_count_and_extract() -> None:
 
 def test_flight_errors() -> None:
     cfg = FeatureConfig()
-    with pytest.raises(MissingSignalError, match="torque"):
+    with pytest.raises(IncompatibleFlightError, match="lacks torque"):
         cfg.windows(_flight(222.0, 5.0, torque=False))
-    with pytest.raises(InvalidValueError, match="too low"):
+    with pytest.raises(IncompatibleFlightError, match="50.0 Hz, too low for features at 222 Hz"):
         cfg.windows(_flight(50.0, 20.0))
     with pytest.raises(InvalidValueError, match="window needs"):
         cfg.windows(_flight(222.0, 0.5))

@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 from propwatch.errors import InputNotFoundError, ModelError
+from propwatch.models.cascade import Cascade
 from propwatch.models.modelfile import FORMAT_VERSION, load_model, read_model_meta, save_model
+from propwatch.models.presets import Design
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +51,7 @@ def test_file_holds_no_pickle(model_path) -> None:
         with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
             assert all(npz[k].dtype != object for k in npz.files)  # loads without pickle
     meta = read_model_meta(model_path)
-    assert meta["format_version"] == FORMAT_VERSION == 6 and meta["feature_config"]["extractor"] == "fast"
+    assert meta["format_version"] == FORMAT_VERSION == 7 and meta["feature_config"]["extractor"] == "fast"
 
 
 def test_other_version_is_refused(model_path, tmp_path) -> None:
@@ -60,106 +62,84 @@ def test_other_version_is_refused(model_path, tmp_path) -> None:
         load_model(bad)
 
 
+def _as_format(src: Path, dst: Path, version: int, flags: dict) -> Path:
+    """A copy of a format-7 model file written as format ``version`` would have held it: the
+    design as the flags of ``params`` (those the format had), no healthy trim before format 6."""
+    meta = read_model_meta(src)
+    meta["format_version"] = version
+    del meta["params"]["design"]
+    meta["params"].update(flags)
+    if version < 6:
+        del meta["healthy_trim"]
+    return _rewrite(src, dst, "model.json", json.dumps(meta).encode())
+
+
+def _same_predictions(a, b, flight) -> None:
+    pa, pb = a.predict(flight), b.predict(flight)
+    for k in ("type_probs", "cut_sum_mm", "rotor_probs"):
+        np.testing.assert_array_equal(getattr(pa, k), getattr(pb, k))
+
+
 def test_version_2_files_still_load(fitted, model_path, sim, tmp_path) -> None:
     """Files of 0.2.0 (format 2) have no ``cross`` in their feature config: the paper's features."""
     meta = read_model_meta(model_path)
+    flags = {"abs_trim": True, "log_energies": True, "mlp_members": 3, "log_classifiers": True, "trim_windows": 50}
+    v6 = _as_format(model_path, tmp_path / "v6.pwm", 6, flags)
+    meta = read_model_meta(v6)
     meta["format_version"] = 2
     del meta["feature_config"]["cross"]
-    old = load_model(_rewrite(model_path, tmp_path / "v2.pwm", "model.json", json.dumps(meta).encode()))
+    old = load_model(_rewrite(v6, tmp_path / "v2.pwm", "model.json", json.dumps(meta).encode()))
     assert not old.feature_config.cross
-    flight = sim("symmetric:20:20@3", 77)
-    np.testing.assert_array_equal(old.predict(flight).rotor_probs, fitted.predict(flight).rotor_probs)
+    _same_predictions(old, fitted, sim("symmetric:20:20@3", 77))
     meta["format_version"] = 1
-    with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3, 4, 5, 6"):
-        load_model(_rewrite(model_path, tmp_path / "v1.pwm", "model.json", json.dumps(meta).encode()))
+    with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3, 4, 5, 6, 7"):
+        load_model(_rewrite(v6, tmp_path / "v1.pwm", "model.json", json.dumps(meta).encode()))
 
 
-def test_version_3_files_have_the_paper_stage_inputs(synth_campaign, model_path, tmp_path) -> None:
-    """Files of 0.3.0 (format 3) have no ``abs_trim``, ``log_energies`` or ``mlp_members`` and
-    one MLP a family directly under ``mlp/<family>/``: they load as the paper's cascade and
-    predict as before. A file whose stages do not match its parameters is refused."""
-    from propwatch.models.cascade import Cascade
-
-    paper = Cascade(
-        epochs=5, max_per_cut=50, abs_trim=False, log_energies=False, mlp_members=1, log_classifiers=False, trim_windows=0
-    ).fit(synth_campaign)
-    assert paper.type_model_.n_features == 222
-    src = save_model(paper, tmp_path / "paper.pwm")
-    meta = read_model_meta(src)
-    meta["format_version"] = 3
-    for key in ("abs_trim", "log_energies", "mlp_members", "log_classifiers", "trim_windows"):
-        del meta["params"][key]
-    del meta["healthy_trim"]
-    v3 = _rewrite(src, tmp_path / "v3-meta.pwm", "model.json", json.dumps(meta).encode())
+def test_version_3_files_are_the_paper_cascade(synth_campaign, model_path, tmp_path) -> None:
+    """Files of 0.3.0 (format 3) have none of the design flags and one MLP a family directly
+    under ``mlp/<family>/``: they load as the paper preset and predict as before. A file whose
+    stages do not match its flags is refused."""
+    paper = Cascade(preset="paper", epochs=5, max_per_cut=50).fit(synth_campaign)
+    v3 = _as_format(save_model(paper, tmp_path / "paper.pwm"), tmp_path / "v3-meta.pwm", 3, {})
     with zipfile.ZipFile(v3) as z, np.load(io.BytesIO(z.read("arrays.npz"))) as npz:
         arrays = {k.replace("/0/", "/"): npz[k] for k in npz.files}  # format 3's MLP layout
     assert "mlp/sym_asym/w0" in arrays
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     old = load_model(_rewrite(v3, tmp_path / "v3.pwm", "arrays.npz", buf.getvalue()))
-    assert not old.abs_trim and not old.log_energies and old.mlp_members == 1
+    assert old.design == paper.design and old.design.name == "paper"
     assert {len(m.members) for m in old.estimators_.values()} == {1}
-    flight = synth_campaign[4]
-    a, b = old.predict(flight), paper.predict(flight)
-    np.testing.assert_array_equal(a.type_probs, b.type_probs)
-    np.testing.assert_array_equal(a.cut_sum_mm, b.cut_sum_mm)
-    meta = read_model_meta(model_path)  # stages with the |roll/pitch trim| inputs
-    meta["format_version"] = 3
-    for key in ("abs_trim", "log_energies", "mlp_members", "log_classifiers", "trim_windows"):
-        del meta["params"][key]
+    _same_predictions(old, paper, synth_campaign[4])
+    # the default cascade's file called format 3: its stages take the additions' inputs
     with pytest.raises(ModelError, match=r"inconsistent: its type stage takes \[448\] inputs.* give 222"):
-        load_model(_rewrite(model_path, tmp_path / "v3-abs.pwm", "model.json", json.dumps(meta).encode()))
+        load_model(_as_format(model_path, tmp_path / "v3-default.pwm", 3, {}))
 
 
-def test_version_4_files_have_plain_classifier_inputs(synth_campaign, model_path, tmp_path) -> None:
-    """Files of 0.4.0 (format 4) have no ``log_classifiers``: their type and rotor SVMs take the
-    plain inputs, and they predict as before; a file whose rotor stage does not match is refused."""
-    from propwatch.models.cascade import Cascade
-
-    plain = Cascade(epochs=5, max_per_cut=50, log_classifiers=False, trim_windows=0).fit(synth_campaign)
-    src = save_model(plain, tmp_path / "plain.pwm")
-    meta = read_model_meta(src)
-    meta["format_version"] = 4
-    del meta["params"]["log_classifiers"], meta["params"]["trim_windows"], meta["healthy_trim"]
-    old = load_model(_rewrite(src, tmp_path / "v4.pwm", "model.json", json.dumps(meta).encode()))
-    assert not old.log_classifiers and old.type_model_.n_features == 224
-    a, b = old.predict(synth_campaign[6]), plain.predict(synth_campaign[6])
-    np.testing.assert_array_equal(a.type_probs, b.type_probs)
-    np.testing.assert_array_equal(a.rotor_probs, b.rotor_probs)
-    with zipfile.ZipFile(src) as z, np.load(io.BytesIO(z.read("arrays.npz"))) as npz:
-        arrays = {k: npz[k] for k in npz.files}
-    arrays["rotor/sym_asym/mean"] = arrays["rotor/sym_asym/mean"][:-1]
-    arrays["rotor/sym_asym/scale"] = arrays["rotor/sym_asym/scale"][:-1]
-    arrays["rotor/sym_asym/coef"] = arrays["rotor/sym_asym/coef"][..., :-1]
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    with pytest.raises(ModelError, match=r"inconsistent: its rotor stage takes \[221, 222\] inputs.* give 222"):
-        load_model(_rewrite(src, tmp_path / "v4-rotor.pwm", "arrays.npz", buf.getvalue()))
-
-
-def test_version_5_files_have_no_trim_history(synth_campaign, model_path, tmp_path) -> None:
-    """Files of 0.5.0 (format 5) have no ``trim_windows`` or ``healthy_trim``: they load without a
-    trim history and predict as before; a file whose stages take the history's inputs but whose
-    parameters lack it is refused."""
-    from propwatch.models.cascade import Cascade
-
-    before = Cascade(epochs=5, max_per_cut=50, trim_windows=0).fit(synth_campaign)
-    assert before.trim_history() is None and before.summary_["healthy_trim"] is None
-    src = save_model(before, tmp_path / "v5-src.pwm")
-    meta = read_model_meta(src)
-    meta["format_version"] = 5
-    del meta["params"]["trim_windows"], meta["healthy_trim"]
-    old = load_model(_rewrite(src, tmp_path / "v5.pwm", "model.json", json.dumps(meta).encode()))
-    assert old.trim_windows == 0 and not old.uses_trim_history
-    a, b = old.predict(synth_campaign[6]), before.predict(synth_campaign[6])
-    np.testing.assert_array_equal(a.type_probs, b.type_probs)
-    np.testing.assert_array_equal(a.cut_sum_mm, b.cut_sum_mm)
-    np.testing.assert_array_equal(a.rotor_probs, b.rotor_probs)
-    meta = read_model_meta(model_path)
-    meta["format_version"] = 5
-    del meta["params"]["trim_windows"], meta["healthy_trim"]
+def test_versions_4_to_6_map_their_flags_onto_blocks(synth_campaign, model_path, tmp_path) -> None:
+    """Format 4 added the |trim| inputs, log band energies in the size stage and MLP members;
+    5 log inputs to both SVMs (C 0.03); 6 the trim history. Each loads as the design its flags
+    describe and predicts as the cascade it was written from."""
+    v4_design = Design(
+        "v4", ("bands", "torque_moments", "trim_size"), ("log_bands", "torque_moments", "trim_size"),
+        ("bands", "cross", "torque_moments"), svm_c=0.1, mlp_members=3,
+    )
+    plain = {"abs_trim": True, "log_energies": True, "mlp_members": 3}
+    cases = [
+        (4, v4_design, plain),
+        (5, "portable", {**plain, "log_classifiers": True}),
+        (6, "default", {**plain, "log_classifiers": True, "trim_windows": 50}),
+    ]
+    for version, preset, flags in cases:
+        new = Cascade(preset=preset, epochs=5, max_per_cut=50).fit(synth_campaign)
+        old = load_model(_as_format(save_model(new, tmp_path / f"{version}.pwm"), tmp_path / f"v{version}.pwm", version, flags))
+        assert old.design.inputs("type") == new.design.inputs("type"), version
+        assert (old.design.svm_c, old.trim_windows) == (new.design.svm_c, new.trim_windows)
+        _same_predictions(old, new, synth_campaign[6])
+    # a format-5 file (no trim history) whose stages take the history's inputs is refused
+    flags = {**plain, "log_classifiers": True}
     with pytest.raises(ModelError, match=r"inconsistent: its type stage takes \[448\] inputs.* give 442"):
-        load_model(_rewrite(model_path, tmp_path / "v5-trim.pwm", "model.json", json.dumps(meta).encode()))
+        load_model(_as_format(model_path, tmp_path / "v5-default.pwm", 5, flags))
 
 
 def test_truncated_and_foreign_files(model_path, tmp_path) -> None:

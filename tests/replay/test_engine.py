@@ -4,17 +4,15 @@ import json
 import numpy as np
 import pytest
 from conftest import data_file
+from tone_flights import tone_flight
 
 from propwatch.converters import read_log
-
-from propwatch.errors import InvalidValueError, MissingSignalError, ModelError
+from propwatch.errors import IncompatibleFlightError, InvalidValueError
 from propwatch.flight import Flight
 from propwatch.flightfile import write_flight
 from propwatch.models.features import FeatureConfig
 from propwatch.replay import FakeClock, JsonlSink, Replayer
 from propwatch.replay.clock import Clock
-
-from tone_flights import tone_flight
 
 
 class Recorder:
@@ -39,6 +37,9 @@ class Recorder:
 
     def close(self, summary):
         self.summary = summary
+
+    def abort(self):
+        pass
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +135,7 @@ def test_jsonl_from_a_replay(tiny_model, damaged, tmp_path):
 
 def test_flight_without_the_models_signals(tiny_model, damaged):
     no_torque = Flight(acc=damaged.acc, gyro=damaged.gyro, thrust=damaged.thrust, vehicle=damaged.vehicle)
-    with pytest.raises(MissingSignalError, match="lacks torque") as exc:
+    with pytest.raises(IncompatibleFlightError, match="lacks torque") as exc:
         Replayer(no_torque, tiny_model)
     assert "acc,gyro,torque,thrust" in str(exc.value)
 
@@ -148,14 +149,14 @@ def test_flight_shorter_than_a_window(tiny_model, damaged):
 
 def test_flight_logged_below_the_models_rate(tiny_model):
     slow = tone_flight("none", seed=1, duration=10.0, fs=100.0)
-    with pytest.raises(ModelError, match="100.0 Hz but the model was trained at 222 Hz"):
+    with pytest.raises(IncompatibleFlightError, match="100.0 Hz, too low for features at 222 Hz"):
         Replayer(slow, tiny_model)
 
 
 def test_model_trained_at_another_rate(tiny_model, damaged):
     other = copy.copy(tiny_model)
     other.feature_config = FeatureConfig(fs=500.0)
-    with pytest.raises(ModelError, match="trained at 500 Hz"):
+    with pytest.raises(IncompatibleFlightError, match="too low for features at 500 Hz"):
         Replayer(damaged, other)
 
 
@@ -165,7 +166,7 @@ def test_model_for_another_rotor_count(tiny_model, damaged):
     from propwatch.vehicle import PRESETS
 
     hexa = replace(damaged, vehicle=PRESETS["hexa-x"])
-    with pytest.raises(ModelError, match="4-rotor vehicle"):
+    with pytest.raises(IncompatibleFlightError, match="4-rotor vehicle"):
         Replayer(hexa, tiny_model)
 
 
@@ -183,8 +184,7 @@ def test_a_sink_failing_to_close_leaves_the_other_outputs_discarded(tiny_model, 
 def test_rotors_are_reported_in_the_flights_numbering(tiny_model, damaged):
     from dataclasses import replace
 
-    from propwatch.replay.engine import rotor_map
-    from propwatch.vehicle import PRESETS
+    from propwatch.vehicle import PRESETS, rotor_map
 
     # paper-quad: 1 FR, 2 FL, 3 RL, 4 RR; px4-quad-x: 1 FR, 2 RL, 3 FL, 4 RR
     assert list(rotor_map(PRESETS["paper-quad"], PRESETS["px4-quad-x"]) + 1) == [1, 3, 2, 4]
@@ -204,7 +204,7 @@ def test_model_for_another_geometry_is_refused(tiny_model, damaged):
     from propwatch.vehicle import Vehicle
 
     plus = Vehicle("plus-quad", np.array([[0.2, 0.0], [0.0, -0.2], [-0.2, 0.0], [0.0, 0.2]]), np.array([-1, 1, -1, 1]))
-    with pytest.raises(ModelError, match="does not match"):
+    with pytest.raises(IncompatibleFlightError, match="does not match"):
         Replayer(replace(damaged, vehicle=plus), tiny_model)
 
 

@@ -1,12 +1,11 @@
 import csv
 
 import pytest
+from tone_flights import tone_flight
 
 from propwatch.errors import InputNotFoundError
 from propwatch.flightfile import write_flight
 from propwatch.replay.scan import COLUMNS, ScanRow, scan, write_csv
-
-from tone_flights import tone_flight
 
 
 @pytest.fixture(scope="module")
@@ -26,13 +25,13 @@ def fleet(tmp_path_factory):
 def test_scan_rows_for_good_files_and_reasons_for_bad(fleet, tiny_model_file):
     rows = scan([fleet], model=tiny_model_file, jobs=1)
     names = [r.path.split("/")[-1] for r in rows]
-    assert names == ["a_damaged.mcap", "b_healthy.mcap", "d_truncated.mcap", "e_notes.txt", "c_healthy.mcap"]
+    # e_notes.txt is not a log (convert skips it too); sub/ comes after the files beside it
+    assert names == ["a_damaged.mcap", "b_healthy.mcap", "d_truncated.mcap", "c_healthy.mcap"]
     by = dict(zip(names, rows))
     assert by["a_damaged.mcap"].verdict == "damaged" and by["a_damaged.mcap"].family == "sym_asym"
     assert by["b_healthy.mcap"].verdict == "healthy" and by["c_healthy.mcap"].verdict == "healthy"
     assert all(by[n].ok and by[n].n_windows > 40 for n in ("a_damaged.mcap", "b_healthy.mcap", "c_healthy.mcap"))
-    assert "truncated" in by["d_truncated.mcap"].error
-    assert "e_notes.txt" in by["e_notes.txt"].error and by["e_notes.txt"].verdict is None
+    assert "truncated" in by["d_truncated.mcap"].error and by["d_truncated.mcap"].verdict is None
 
 
 def test_pool_and_dask_cluster_give_the_same_rows(fleet, tiny_model_file):
@@ -45,9 +44,10 @@ def test_pool_and_dask_cluster_give_the_same_rows(fleet, tiny_model_file):
         n_workers=2, threads_per_worker=1, processes=False, protocol="tcp://", host="127.0.0.1", dashboard_address=None
     ) as cluster:
         seen = []
-        clustered = scan([fleet], model=tiny_model_file, cluster=cluster.scheduler_address, progress=seen.append)
+        clustered = scan([fleet], model=tiny_model_file, cluster=cluster.scheduler_address,
+                         progress=lambda step, f: seen.append((step, f)))
     assert clustered == local
-    assert sorted(r.path for r in seen) == sorted(r.path for r in local)
+    assert seen == [("scan", (k + 1) / len(local)) for k in range(len(local))]
 
 
 def test_csv_report(tmp_path):
@@ -62,8 +62,11 @@ def test_csv_report(tmp_path):
 def test_missing_inputs(tmp_path, tiny_model_file):
     with pytest.raises(InputNotFoundError, match="nope"):
         scan([tmp_path / "nope"], model=tiny_model_file)
-    with pytest.raises(InputNotFoundError, match="no files to scan"):
+    with pytest.raises(InputNotFoundError, match="no logs found under"):
         scan([tmp_path], model=tiny_model_file)
     (tmp_path / "f.txt").write_text("x")
+    with pytest.raises(InputNotFoundError, match="no logs found under"):  # a file no reader takes is not a log
+        scan([tmp_path], model=tiny_model_file)
+    (tmp_path / "f.ulg").write_text("x")
     with pytest.raises(InputNotFoundError, match="model file"):
         scan([tmp_path], model=tmp_path / "missing.pwm")

@@ -21,11 +21,12 @@ def test_simulate_writes_one_labelled_flight_file(tmp_path):
 
 
 def test_simulate_campaign_writes_the_papers_flights(tmp_path):
-    r = propwatch("simulate", "-o", tmp_path, "--campaign", "paper", "--duration", "2")
+    r = propwatch("simulate", "-o", tmp_path, "--campaign", "paper", "--duration", "2", "--extra-healthy", "2")
     assert r.returncode == 0, r.stderr
     names = sorted(f.name for f in tmp_path.glob("*.mcap"))
-    assert len(names) == 18
+    assert len(names) == 18 + 2
     assert "f450_paper_p13_asymmetric_0_15_r1_s0.mcap" in names and "f450_paper_p00_none_s0.mcap" in names
+    assert "f450_paper_h01_none_s0.mcap" in names
 
 
 def test_impossible_damage_fails_with_one_error_line_and_no_output(tmp_path):

@@ -17,6 +17,8 @@ class Boom(Exception):
 class FailingSink:
     """Raises on the n-th estimate."""
 
+    needs_samples = False
+
     def __init__(self, n: int) -> None:
         self.n = n
 
@@ -31,6 +33,9 @@ class FailingSink:
         pass
 
     def close(self, summary) -> None:
+        pass
+
+    def abort(self) -> None:
         pass
 
 
