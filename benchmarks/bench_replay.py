@@ -19,7 +19,7 @@ Every figure is printed with a baseline measured in the same run:
                                       [--only latency,drift,memory,scan,acceptance]
 
 The 1-hour flight is simulated once (30 batched 2-minute flights, seeds 0-29, joined end to
-end) and cached under $PROPWATCH_CACHE/bench (default ~/.cache/propwatch/bench).
+end) and cached in the bench/ folder of propwatch's cache (propwatch.models.default.cache_dir).
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from threadpoolctl import threadpool_limits
 from propwatch.flight import Flight, Stream
 from propwatch.flightfile import write_flight
 from propwatch.labels import DamageLabel
+from propwatch.models.default import cache_dir
 from propwatch.replay import FakeClock, RealClock, Replayer
 from propwatch.replay.scan import scan
 from propwatch.sim import FlightSpec, simulate, simulate_batch
@@ -146,7 +147,7 @@ def bench_drift(model) -> None:  # noqa: ANN001
 
 
 def hour_flight(minutes: float) -> Path:
-    cache = Path(os.environ.get("PROPWATCH_CACHE", Path.home() / ".cache" / "propwatch")) / "bench"
+    cache = cache_dir() / "bench"
     path = cache / f"sim_{minutes:g}min_{LABEL.replace(':', '_').replace('@', 'r')}.mcap"
     if path.is_file():
         return path

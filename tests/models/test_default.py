@@ -16,6 +16,11 @@ def test_cache_dir_follows_env(monkeypatch, tmp_path) -> None:
     assert default.default_model_path().parent == tmp_path / "c"
     assert default.default_model_path().suffix == ".pwm"
     monkeypatch.delenv("PROPWATCH_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert default.cache_dir() == tmp_path / "xdg" / "propwatch"
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/path")  # not absolute: ignored, as the XDG spec says
+    assert default.cache_dir() == Path.home() / ".cache" / "propwatch"
+    monkeypatch.delenv("XDG_CACHE_HOME")
     assert default.cache_dir() == Path.home() / ".cache" / "propwatch"
 
 
