@@ -15,13 +15,22 @@ from propwatch.errors import InvalidValueError
 
 class AtomicFile:
     """A new, empty, hidden temporary file ``tmp`` beside ``path``: ``commit()`` renames it to
-    ``path``, ``discard()`` removes it. Writers that take a path (Rerun, a zip) write to ``tmp``."""
+    ``path``, ``discard()`` removes it (and the folders made for it). Writers that take a path
+    (Rerun, a zip) write to ``tmp``."""
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
-        if not self.path.parent.is_dir():
-            raise InvalidValueError(f"cannot write {self.path}: folder {self.path.parent} does not exist")
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        self._made: list[Path] = []  # folders made for the output, deepest first
+        folder = self.path.parent
+        while not folder.exists() and folder.parent != folder:
+            self._made.append(folder)
+            folder = folder.parent
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        except OSError as exc:
+            self._remove_made()
+            raise InvalidValueError(f"cannot write {self.path}: {exc.strerror or exc}") from None
         os.close(fd)
         self.tmp = Path(tmp)
 
@@ -34,7 +43,17 @@ class AtomicFile:
         os.replace(self.tmp, self.path)
 
     def discard(self) -> None:
-        self.tmp.unlink(missing_ok=True)
+        """Remove the temporary file, and the folders made for it if nothing else is in them."""
+        if self.tmp.exists():
+            self.tmp.unlink()
+            self._remove_made()
+
+    def _remove_made(self) -> None:
+        for folder in self._made:
+            try:
+                folder.rmdir()
+            except OSError:  # not empty: something else is in it now
+                return
 
 
 @contextmanager

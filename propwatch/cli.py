@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -58,20 +59,59 @@ def _is_usage_error(exc: Exception) -> bool:
     return any(c.__name__ == "ClickException" and c.__module__.endswith("click.exceptions") for c in type(exc).__mro__)
 
 
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM arrived: raised where the program is, so every temporary output is
+    removed and every worker ended on the way out. Not a KeyboardInterrupt, which typer turns
+    into a silent exit code."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _interrupt(signum: int, _frame: object) -> None:
+    raise Interrupted(signum)
+
+
+def _interrupted_by(exc: BaseException) -> int | None:
+    """The signal behind an exception (click wraps a KeyboardInterrupt in its Abort), if any."""
+    chain: list[BaseException] = []
+    seen: BaseException | None = exc
+    while seen is not None and seen not in chain:
+        chain.append(seen)
+        seen = seen.__cause__ or seen.__context__
+    for e in chain:
+        if isinstance(e, Interrupted):
+            return e.signum
+    if any(isinstance(e, KeyboardInterrupt) or any(c.__name__ == "Abort" for c in type(e).__mro__) for e in chain):
+        return signal.SIGINT
+    return None
+
+
 def run() -> None:
-    """Entry point: user errors print one line and exit 2; internal errors exit 1."""
+    """Entry point: user errors print one line and exit 2; SIGINT and SIGTERM print one line and
+    exit 130 and 143; internal errors exit 1."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, _interrupt)
     try:
-        app(standalone_mode=False)
+        code = app(standalone_mode=False)
+        if isinstance(code, int) and code:  # typer returns exit codes in non-standalone mode
+            sys.exit(code)
     except PropwatchError as exc:
         err_console.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
         sys.exit(2)
     except (typer.Exit, SystemExit) as exc:
         code = getattr(exc, "exit_code", getattr(exc, "code", 0))
         sys.exit(code)
-    except typer.Abort:
-        err_console.print("aborted", markup=False)
-        sys.exit(130)
-    except Exception as exc:  # noqa: BLE001 - the one place that turns bugs into exit code 1
+    except BaseException as exc:  # noqa: BLE001 - the one place that turns bugs into exit code 1
+        signum = _interrupted_by(exc)
+        if signum is not None:
+            for s in (signal.SIGINT, signal.SIGTERM):  # a second signal while exiting changes nothing
+                signal.signal(s, signal.SIG_IGN)
+            err_console.print(f"interrupted ({signal.Signals(signum).name})", markup=False)
+            sys.exit(128 + signum)
+        if not isinstance(exc, Exception):
+            raise
         if _is_usage_error(exc):  # one line, like every other user error
             ctx = getattr(exc, "ctx", None)
             hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
@@ -179,16 +219,13 @@ def replay(
     mcap_out: Annotated[str | None, typer.Option("--mcap-out", help="Write a copy of the flight with the estimates and events.")] = None,
 ) -> None:
     """Replay a flight through the detector at its real rate (or --speed) and print the verdict."""
-    from pathlib import Path
-
+    from propwatch.paths import check_input, check_outputs
     from propwatch.replay import ConsoleSink, JsonlSink, McapSink, Replayer
     from propwatch.replay.clock import parse_speed
 
     pace = parse_speed(speed)
-    if not Path(flight).exists():
-        from propwatch.errors import InputNotFoundError
-
-        raise InputNotFoundError(f"no such file: {flight}")
+    check_input(flight, directory_ok=True, what="flight")
+    check_outputs([jsonl, rrd, mcap_out], [flight, model])
     cascade = _load_model_or_default(model)
     sinks: list = [ConsoleSink(console, live=console.is_terminal)]
     if jsonl:
@@ -199,10 +236,7 @@ def replay(
         from propwatch.viz import RerunSink
 
         sinks.append(RerunSink(path=rrd, live=live))
-    try:
-        Replayer(flight, cascade, speed=pace, sinks=sinks, start=start, end=end).run()
-    except KeyboardInterrupt:  # Ctrl-C during a live replay: outputs already discarded
-        raise typer.Abort() from None
+    Replayer(flight, cascade, speed=pace, sinks=sinks, start=start, end=end).run()
 
 
 # ---- scan ---------------------------------------------------------------------------------
@@ -215,13 +249,17 @@ def scan(
     cluster: Annotated[str | None, typer.Option("--cluster", help="Dask scheduler address (e.g. tcp://host:8786).")] = None,
 ) -> None:
     """Analyse many logs as fast as possible: one row per flight, failed files listed with the reason."""
+    from propwatch.converters.discover import log_paths
+    from propwatch.paths import check_outputs
     from propwatch.replay.scan import rows_table, write_csv
     from propwatch.replay.scan import scan as run_scan
 
+    files = log_paths(paths)
+    check_outputs([csv_out], [*files, model])
     if model is None:
         _load_model_or_default(None)  # says so, and caches the default model for the workers
     with _bars({"scan": "scanning"}) as progress:
-        rows = run_scan(paths, model=model, jobs=jobs, cluster=cluster, progress=progress)
+        rows = run_scan(files, model=model, jobs=jobs, cluster=cluster, progress=progress)
     good = [r for r in rows if r.ok]
     if good:  # piped output is not cut to 80 columns: one report line per flight
         (console if console.is_terminal else Console(width=200)).print(rows_table(rows))
@@ -266,6 +304,7 @@ def convert(
     from propwatch.converters.batch import convert_file, convert_many, load_labels, plan, results_table
     from propwatch.converters.discover import is_ros2_bag
     from propwatch.errors import InvalidValueError
+    from propwatch.paths import check_outputs
 
     if fmt not in FORMATS:
         raise InvalidValueError(f"unknown --format {fmt!r}: choose one of {', '.join(FORMATS)}")
@@ -274,6 +313,7 @@ def convert(
     job_list = plan(inputs, output, load_labels(labels) if labels else None, any_csv=columns is not None)
     if len(job_list) == 1 and not any(Path(i).is_dir() and not is_ros2_bag(Path(i)) for i in inputs):
         job = job_list[0]
+        check_outputs([job.output], [job.source])
         flight = convert_file(job.source, job.output, **{**kwargs, "label": label or job.label})
         console.print(
             f"{job.source} -> {job.output}  ({flight.duration:.1f} s, {', '.join(flight.streams())})", soft_wrap=True
@@ -316,14 +356,13 @@ def simulate(
     from propwatch.errors import InvalidValueError
     from propwatch.flightfile import write_flight
     from propwatch.labels import DamageLabel
+    from propwatch.paths import check_output_folder
     from propwatch.sim import SIM_VEHICLES, flight_file_name, sim_vehicle
     from propwatch.sim import campaign as run_campaign
     from propwatch.sim import simulate as run_simulate
     from propwatch.vehicle import load_vehicle
 
-    out = Path(output)
-    if out.exists() and not out.is_dir():
-        raise InvalidValueError(f"output {out} exists and is not a folder")
+    out = check_output_folder(output)
     custom = vehicle not in SIM_VEHICLES and vehicle.lower().endswith(".toml")
     veh = load_vehicle(vehicle) if custom else vehicle  # unknown names: the simulator says which exist
     name = Path(vehicle).stem if custom else vehicle
@@ -344,12 +383,23 @@ def simulate(
 
 
 # ---- train / calibrate / evaluate ---------------------------------------------------------
-def _read(data: list[str]) -> list:  # noqa: ANN202 - list[Flight] (lazy import)
-    """Every flight under DATA (files, or folders searched recursively), with a progress bar."""
+def _logs(data: list[str], outputs: list[str | None], inputs: tuple[str | None, ...] = ()) -> list:  # noqa: ANN202
+    """The log files under DATA (files, or folders searched recursively), after checking that no
+    output is one of them or of ``inputs``."""
+    from propwatch.converters.discover import log_paths
+    from propwatch.paths import check_outputs
+
+    files = log_paths(data)
+    check_outputs(outputs, [*files, *inputs])
+    return files
+
+
+def _read(files: list) -> list:  # noqa: ANN001, ANN202 - list[Path] -> list[Flight] (lazy import)
+    """Every flight of ``files`` (see ``_logs``), with a progress bar."""
     from propwatch.converters import read_logs
 
     with _bars({"read": "reading flights"}) as progress:
-        return read_logs(data, progress)
+        return read_logs(files, progress)
 
 
 _TRAIN_STEPS = {"features": "features", "train": "training the stages"}
@@ -389,7 +439,7 @@ def train(
 
     config = FeatureConfig(extractor, signals=tuple(s.strip() for s in signals.split(",") if s.strip()), cross=cross)
     cascade = Cascade(config, preset, augment=augment, seed=seed, epochs=epochs)  # validates before reading data
-    flights = _read(data)
+    flights = _read(_logs(data, [output]))
     with _bars(_TRAIN_STEPS) as progress:
         cascade.fit(flights, progress=progress)
     path = save_model(cascade, output)
@@ -405,9 +455,10 @@ def calibrate(
     """Zero a model's trim history on healthy flights of the vehicle it will watch."""
     from propwatch.models.modelfile import load_model, save_model
 
+    files = _logs(data, [output], (model,))
     cascade = load_model(model)
     before = cascade.healthy_trim_.copy()
-    cascade.calibrate(_read(data))
+    cascade.calibrate(_read(files))
     path = save_model(cascade, output)
     cal = cascade.summary_["calibration"]
     fmt = lambda v: ", ".join(f"{x:+.4f}" for x in v)  # noqa: E731
@@ -433,10 +484,11 @@ def evaluate(
     from propwatch.models.modelfile import load_model
     from propwatch.models.tables import evaluation_report
 
+    files = _logs(data, [json_out], (model,))
     cascade = load_model(model)
     if logo is not None:
         parse_group(logo)
-    flights = _read(data)
+    flights = _read(files)
     with _bars({"predict": "predicting", **_TRAIN_STEPS}) as progress:
         rep = run_evaluate(cascade, flights, progress=progress)
         if logo is not None:
@@ -474,6 +526,9 @@ def demo(
     """
     from propwatch.demo import run_demo
     from propwatch.models.default import cache_dir
+    from propwatch.paths import check_outputs
+
+    check_outputs([out])
 
     titles = {
         "simulate": "simulating the training campaign",

@@ -28,6 +28,7 @@ from propwatch.atomic import AtomicFile
 from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.paths import check_outputs
 from propwatch.progress import Progress
 
 if TYPE_CHECKING:
@@ -137,8 +138,7 @@ def run_demo(out: str | os.PathLike[str] = "demo.rrd", progress: Progress | None
     out = Path(out)
     if out.suffix.lower() != ".rrd":
         raise InvalidValueError(f"the demo writes a Rerun recording: {out} should end in .rrd")
-    if not out.parent.is_dir():
-        raise InvalidValueError(f"cannot write {out}: folder {out.parent} does not exist")
+    check_outputs([out])
     if progress and not default_model_path().is_file():
         progress("simulate", 0.0)  # the bar starts now; the campaign reports per finished batch
     model = default_model(progress)

@@ -56,10 +56,11 @@ from mcap.records import (
 from propwatch import __version__
 from propwatch.atomic import atomic_write
 from propwatch.cdr import SCHEMAS, Layout, layout, new_messages
-from propwatch.errors import CorruptFileError, InputNotFoundError, InvalidValueError, UnsupportedFormatError
+from propwatch.errors import CorruptFileError, InvalidValueError, UnsupportedFormatError
 from propwatch.flight import Flight, Source, Stream
 from propwatch.labels import DamageLabel
 from propwatch.mcap_writer import MAGIC, MESSAGE_HEADER, McapBuilder, message_records
+from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 FORMAT_VERSION = 1
@@ -321,12 +322,7 @@ def _open(path: Path, f: BinaryIO) -> _Opened:
 
 
 def _check_path(path: str | Path) -> Path:
-    path = Path(path)
-    if not path.exists():
-        raise InputNotFoundError(f"no such file: {path}")
-    if path.is_dir():
-        raise InvalidValueError(f"{path} is a folder, not a flight file")
-    return path
+    return check_input(path, what="flight file")
 
 
 def read_header(path: str | Path) -> FlightHeader:

@@ -15,10 +15,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from propwatch.converters.common import check_input
+from propwatch.converters.guard import guarded
 from propwatch.errors import UnsupportedFormatError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.paths import check_input
 from propwatch.progress import Progress, notify
 from propwatch.vehicle import Vehicle
 
@@ -68,7 +69,7 @@ def read_log(
     for k in [k for k in kwargs if k not in accepted]:
         log.info("option %s does not apply to %s logs; ignored", k, fmt)
         del kwargs[k]
-    return module.read(path, **kwargs)
+    return guarded(module.read, path, fmt, **kwargs)
 
 
 def read_logs(paths: Iterable[str | os.PathLike[str]], progress: Progress | None = None) -> list[Flight]:

@@ -11,7 +11,7 @@ import csv
 import os
 import time
 from collections.abc import Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,6 +23,8 @@ from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchErr
 from propwatch.flight import Flight
 from propwatch.flightfile import write_flight
 from propwatch.labels import DamageLabel
+from propwatch.paths import check_output_folder, same_file
+from propwatch.pool import process_pool
 from propwatch.progress import Progress, notify
 
 if TYPE_CHECKING:
@@ -75,12 +77,14 @@ def plan(
     )
     if not single_file and out.suffix == ".mcap" and not out.is_dir():
         raise InvalidValueError(f"{len(pairs)} inputs: the output must be a folder, not the file {out}")
+    if not single_file:
+        check_output_folder(out)
     jobs = [Job(src, out if single_file else out / rel, None, name) for src, rel, name in pairs]
     seen: dict[Path, Path] = {}
     for j in jobs:
         if j.output in seen:
             raise InvalidValueError(f"{seen[j.output]} and {j.source} would both be written to {j.output}; convert them separately")
-        if j.output.resolve() == j.source.resolve():
+        if same_file(j.output, j.source):
             raise InvalidValueError(f"{j.source} would overwrite itself; choose another output")
         seen[j.output] = j.source
     if labels:
@@ -190,7 +194,7 @@ def convert_many(
             results[i] = _run(job, kwargs)
             notify(progress, "convert", len(results), len(jobs))
     else:
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+        with process_pool(min(workers, len(jobs))) as pool:
             futures = {pool.submit(_run, job, kwargs): i for i, job in enumerate(jobs)}
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from propwatch.errors import CorruptFileError, InputNotFoundError, InvalidValueError, MissingSignalError
+from propwatch.errors import CorruptFileError, InvalidValueError, MissingSignalError
 from propwatch.flight import Flight, Source, Stream
 from propwatch.labels import DamageLabel
 from propwatch.vehicle import Vehicle, load_vehicle
@@ -25,20 +25,6 @@ MIN_SPECTRAL_RATE_HZ = 212.0
 #: Below this command rate the torque spectrum loses the bands the detector uses.
 MIN_COMMAND_RATE_HZ = 150.0
 DEFAULT_PWM_RANGE = (1000.0, 2000.0)
-
-
-def check_input(path: str | Path, *, directory_ok: bool = False) -> Path:
-    """The path as a Path; raises when it is missing or an empty file."""
-    p = Path(path)
-    if not p.exists():
-        raise InputNotFoundError(f"input not found: {p}")
-    if p.is_dir():
-        if not directory_ok:
-            raise CorruptFileError(f"{p} is a folder, expected a log file")
-        return p
-    if p.stat().st_size == 0:
-        raise CorruptFileError(f"{p} is empty (0 bytes)")
-    return p
 
 
 def resolve_vehicle(vehicle: Vehicle | str | Path | None, default: str) -> Vehicle:

@@ -16,11 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from propwatch.converters.common import build_flight, check_input, resolve_label, resolve_vehicle
+from propwatch.converters.common import build_flight, resolve_label, resolve_vehicle
 from propwatch.converters.table import Table
 from propwatch.errors import CorruptFileError, InvalidValueError, MissingSignalError
 from propwatch.flight import SIGNAL_CHANNELS, Flight
 from propwatch.labels import DamageLabel
+from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 INERTIAL_SUFFIX = "_inertial.csv"

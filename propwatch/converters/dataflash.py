@@ -16,11 +16,12 @@ import numpy as np
 from pymavlink import DFReader
 
 from propwatch.converters import ardupilot
-from propwatch.converters.common import build_flight, check_input, resolve_label, resolve_vehicle
+from propwatch.converters.common import build_flight, resolve_label, resolve_vehicle
 from propwatch.converters.detect import DATAFLASH_MAGIC
 from propwatch.errors import CorruptFileError, UnsupportedFormatError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 log = logging.getLogger(__name__)

@@ -29,7 +29,6 @@ from rosbags.typesys import Stores, get_typestore
 from propwatch.converters import attitude
 from propwatch.converters.common import (
     build_flight,
-    check_input,
     parse_channels,
     parse_pwm_range,
     pwm_to_unit,
@@ -39,6 +38,7 @@ from propwatch.converters.common import (
 from propwatch.errors import CorruptFileError, MissingSignalError, UnsupportedFormatError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 log = logging.getLogger(__name__)

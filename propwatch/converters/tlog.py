@@ -25,7 +25,6 @@ from pymavlink import mavutil
 from propwatch.converters import attitude
 from propwatch.converters.common import (
     build_flight,
-    check_input,
     parse_channels,
     parse_pwm_range,
     pwm_to_unit,
@@ -36,6 +35,7 @@ from propwatch.converters.detect import MAVLINK_STX
 from propwatch.errors import CorruptFileError, MissingSignalError, UnsupportedFormatError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 log = logging.getLogger(__name__)

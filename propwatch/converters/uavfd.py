@@ -19,11 +19,12 @@ import numpy as np
 import scipy.io
 
 from propwatch.converters import ardupilot
-from propwatch.converters.common import build_flight, check_input, resolve_label, resolve_vehicle
+from propwatch.converters.common import build_flight, resolve_label, resolve_vehicle
 from propwatch.converters.table import Table
 from propwatch.errors import CorruptFileError, MissingSignalError, UnsupportedFormatError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 FIRST_MOTOR_CHANNEL = 9  # RCOU C9..C14

@@ -22,7 +22,6 @@ from pyulog.exceptions import ULogException
 
 from propwatch.converters.common import (
     build_flight,
-    check_input,
     parse_pwm_range,
     pwm_to_unit,
     resolve_label,
@@ -31,6 +30,7 @@ from propwatch.converters.common import (
 from propwatch.errors import CorruptFileError, MissingSignalError, UnsupportedFormatError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 log = logging.getLogger(__name__)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import io
 import json
 import zipfile
+import zlib
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -20,12 +21,14 @@ import numpy as np
 
 from propwatch import __version__
 from propwatch.atomic import atomic_write
-from propwatch.errors import InputNotFoundError, InvalidValueError, ModelError
+from propwatch.errors import InvalidValueError, ModelError
+from propwatch.labels import FAMILIES
 from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
 from propwatch.models.linear import LinearProb
 from propwatch.models.mlp import MLPAverage
 from propwatch.models.presets import PRESETS, Design
+from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
@@ -110,8 +113,21 @@ def read_model_meta(path: str | Path) -> dict[str, Any]:
         return _meta(z, Path(path))
 
 
+#: Bounds checked before anything is read: the members' uncompressed sizes and the arrays'.
+MAX_JSON_BYTES = 16 << 20
+MAX_ARRAYS_BYTES = 512 << 20
+MAX_ARRAYS = 4096
+_MEMBERS = ("model.json", "arrays.npz")
+_NPY_HEADERS = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+
+
 def load_model(path: str | Path) -> Cascade:
-    """Read a model file; ModelError for a corrupt file, another format version or unsafe content."""
+    """Read a model file; ModelError for a corrupt file, another format version or unsafe content.
+
+    Nothing is read before its size is known to be bounded (zip members, array headers), and
+    every field is checked (types, finite numbers, rotors of the vehicle), so a hostile file
+    costs no more memory than a real one and never runs code.
+    """
     path = Path(path)
     with _open(path) as z:
         meta = _meta(z, path)
@@ -122,24 +138,35 @@ def load_model(path: str | Path) -> Cascade:
                 params["design"] = _legacy_design(params, config).to_dict()
             cascade = Cascade.from_params(config, params)
             cascade.vehicle = Vehicle.from_dict(meta["vehicle"])
-            cascade.families = tuple(meta["families"])
-            cascade.healthy_trim_ = np.asarray(meta.get("healthy_trim", [0.0, 0.0, 0.0]), dtype=np.float64).reshape(3)
-            cascade.summary_ = meta["summary"]
-            with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
-                arrays = {k: npz[k] for k in npz.files}
-            cascade.estimators_ = {name: MLPAverage.from_arrays(arrays, f"mlp/{name}/") for name in meta["estimators"]}
-            cascade.type_model_ = LinearProb.from_arrays(arrays, "type/")
-            cascade.rotor_models_ = {
-                k: (int(v) if isinstance(v, int) else LinearProb.from_arrays(arrays, v))
-                for k, v in meta["rotor_models"].items()
+            cascade.families = tuple(_families(meta["families"]))
+            cascade.healthy_trim_ = _finite(np.asarray(meta.get("healthy_trim", [0.0, 0.0, 0.0]), dtype=np.float64).reshape(3))
+            cascade.summary_ = meta["summary"] if isinstance(meta["summary"], dict) else {}
+            arrays = _arrays(z.read("arrays.npz"))
+            cascade.estimators_ = {
+                name: MLPAverage.from_arrays(arrays, f"mlp/{name}/") for name in _families(meta["estimators"], damaged=True)
             }
-        except ModelError:
-            raise
-        except (InvalidValueError, KeyError, TypeError, ValueError, zipfile.BadZipFile, OSError) as exc:
+            cascade.type_model_ = LinearProb.from_arrays(arrays, "type/")
+            rotor_models = meta["rotor_models"]
+            if not isinstance(rotor_models, dict):
+                raise TypeError("rotor_models is not a table")
+            cascade.rotor_models_ = {
+                k: (_rotor(v, cascade.vehicle.n_rotors) if isinstance(v, int) else LinearProb.from_arrays(arrays, str(v)))
+                for k, v in zip(_families(list(rotor_models), damaged=True), rotor_models.values())
+            }
+        except ModelError as exc:
+            raise ModelError(f"model file {path}: {exc}") from None
+        except (InvalidValueError, KeyError, TypeError, ValueError, IndexError, RecursionError, zipfile.BadZipFile,
+                OSError, EOFError, zlib.error, NotImplementedError, RuntimeError) as exc:
             raise ModelError(f"model file {path} is incomplete or corrupt ({type(exc).__name__}: {exc})") from None
     n_classes = len(cascade.type_model_.classes)
     if n_classes != len(cascade.families):
         raise ModelError(f"model file {path} is inconsistent: {n_classes} type classes for families {cascade.families}")
+    bad_rotors = [
+        int(r) for m in cascade.rotor_models_.values() if not isinstance(m, int) for r in m.classes
+        if not 1 <= int(r) <= cascade.vehicle.n_rotors
+    ]
+    if bad_rotors:
+        raise ModelError(f"model file {path} names rotors {bad_rotors} of a {cascade.vehicle.n_rotors}-rotor vehicle")
     widths = {
         "type": {cascade.type_model_.n_features},
         "size": {m.n_inputs for m in cascade.estimators_.values()},
@@ -155,13 +182,79 @@ def load_model(path: str | Path) -> Cascade:
     return cascade
 
 
+def _families(names: Any, damaged: bool = False) -> list[str]:
+    known = FAMILIES[1:] if damaged else FAMILIES
+    if not isinstance(names, list) or any(n not in known for n in names) or len(set(names)) != len(names):
+        raise ModelError(f"bad damage families {str(names)[:80]}: expected distinct names of {', '.join(known)}")
+    return names
+
+
+def _rotor(v: int, n_rotors: int) -> int:
+    if not 1 <= v <= n_rotors:
+        raise ModelError(f"rotor {v} of a {n_rotors}-rotor vehicle")
+    return v
+
+
+def _finite(a: np.ndarray) -> np.ndarray:
+    if not np.all(np.isfinite(a)):
+        raise ModelError("non-finite numbers where the model needs finite ones")
+    return a
+
+
+def _arrays(data: bytes) -> dict[str, np.ndarray]:
+    """The arrays of ``arrays.npz``, each header checked against its member's size before the
+    data is read; numeric, finite arrays only."""
+    with zipfile.ZipFile(io.BytesIO(data)) as npz:
+        infos = npz.infolist()
+        if len(infos) > MAX_ARRAYS:
+            raise ModelError(f"{len(infos)} arrays (at most {MAX_ARRAYS})")
+        out = {}
+        for info in infos:
+            _bounded(info, MAX_ARRAYS_BYTES)
+            with npz.open(info) as f:
+                version = np.lib.format.read_magic(f)
+                header = _NPY_HEADERS.get(version)
+                if header is None:
+                    raise ModelError(f"array {info.filename} has .npy format version {version}")
+                shape, _, dtype = header(f)  # the header alone, no data
+                if dtype.hasobject or dtype.kind not in "biuf":
+                    raise ModelError(f"array {info.filename} is not numeric ({dtype})")
+                if int(np.prod(shape, dtype=np.int64)) * dtype.itemsize > info.file_size:
+                    raise ModelError(f"array {info.filename} declares {shape} but its member holds {info.file_size} bytes")
+            with npz.open(info) as f:
+                arr = np.lib.format.read_array(f, allow_pickle=False)
+            if arr.dtype.kind == "f":
+                _finite(arr)
+            out[info.filename.removesuffix(".npy")] = arr
+    return out
+
+
+def _bounded(info: zipfile.ZipInfo, limit: int) -> None:
+    """A zip member that is safe to read: plain or deflated, not encrypted, at most ``limit`` bytes."""
+    if info.flag_bits & 0x1:
+        raise ModelError(f"member {info.filename} is encrypted")
+    if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+        raise ModelError(f"member {info.filename} uses compression method {info.compress_type}")
+    if info.file_size > limit:
+        raise ModelError(f"member {info.filename} inflates to {info.file_size} bytes (at most {limit})")
+
+
 def _open(path: Path) -> zipfile.ZipFile:
-    if not path.is_file():
-        raise InputNotFoundError(f"model file not found: {path}")
+    check_input(path, what="model file")
     try:
-        return zipfile.ZipFile(path)
-    except (zipfile.BadZipFile, OSError) as exc:
+        z = zipfile.ZipFile(path)
+    except (zipfile.BadZipFile, OSError, ValueError) as exc:
         raise ModelError(f"{path} is not a propwatch model file or is truncated ({exc})") from None
+    try:
+        names = sorted(i.filename for i in z.infolist())
+        if names != sorted(_MEMBERS):
+            raise ModelError(f"{path} is not a propwatch model file (members {', '.join(names)[:120]})")
+        for info in z.infolist():
+            _bounded(info, MAX_JSON_BYTES if info.filename == "model.json" else MAX_ARRAYS_BYTES)
+    except ModelError as exc:
+        z.close()
+        raise ModelError(f"{exc}" if str(path) in str(exc) else f"model file {path}: {exc}") from None
+    return z
 
 
 def _meta(z: zipfile.ZipFile, path: Path) -> dict[str, Any]:
@@ -169,8 +262,9 @@ def _meta(z: zipfile.ZipFile, path: Path) -> dict[str, Any]:
         meta = json.loads(z.read("model.json"))
     except KeyError:
         raise ModelError(f"{path} is not a propwatch model file (no model.json)") from None
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        raise ModelError(f"model file {path} is corrupt ({exc})") from None
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError, RecursionError, zlib.error, NotImplementedError,
+            RuntimeError) as exc:
+        raise ModelError(f"model file {path} is corrupt ({type(exc).__name__}: {str(exc)[:200]})") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise ModelError(f"{path} is not a propwatch model file")
     version = meta.get("format_version")

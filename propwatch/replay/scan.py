@@ -13,7 +13,7 @@ import math
 import multiprocessing
 import os
 from collections.abc import Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -24,6 +24,7 @@ from threadpoolctl import threadpool_limits
 from propwatch.atomic import atomic_write
 from propwatch.converters.discover import log_paths
 from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
+from propwatch.pool import process_pool
 from propwatch.progress import Progress, notify
 from propwatch.replay.decision import DecisionConfig, DecisionLayer
 from propwatch.replay.engine import estimates_from_predictions
@@ -179,7 +180,7 @@ def _on_pool(files: list[str], spec: str | None, jobs: int) -> Iterator[tuple[in
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     workers = min(jobs, len(files))
     threads = max(1, (os.cpu_count() or 1) // workers)  # BLAS threads per worker: no oversubscription
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_limit_threads, initargs=(threads,)) as pool:
+    with process_pool(workers, mp_context=ctx, initializer=_limit_threads, initargs=(threads,)) as pool:
         futures = {pool.submit(scan_file, f, spec): i for i, f in enumerate(files)}
         for fut in as_completed(futures):
             yield futures[fut], fut.result()

@@ -21,7 +21,7 @@ from typing import IO, TYPE_CHECKING, Protocol, runtime_checkable
 import numpy as np
 
 from propwatch.atomic import AtomicFile, atomic_write
-from propwatch.errors import CorruptFileError, InvalidValueError, PropwatchError
+from propwatch.errors import CorruptFileError, PropwatchError
 from propwatch.labels import FAMILIES
 from propwatch.replay.events import Estimate, Event, Summary
 
@@ -271,8 +271,6 @@ class McapSink:
         return self.flight_file is None
 
     def open(self, flight: Flight, model: Cascade) -> None:
-        if not self.path.parent.is_dir():
-            raise InvalidValueError(f"cannot write {self.path}: folder {self.path.parent} does not exist")
         self._flight = flight
         self._estimates, self._events = [], []
 

@@ -13,11 +13,12 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
+from propwatch.pool import process_pool
 from propwatch.progress import Progress, notify
 from propwatch.sim.params import sim_vehicle
 from propwatch.sim.simulator import FlightSpec, n_log_samples, simulate_batch
@@ -146,7 +147,7 @@ def campaign(
             results[i] = simulate_batch(veh, batch, duration, wind, lambda _s, f, i=i: batch_done(i, f))
     else:
         ctx = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(max_workers=workers - 1, mp_context=ctx) as pool:
+        with process_pool(workers - 1, mp_context=ctx) as pool:
             futures = {pool.submit(simulate_batch, veh, b, duration, wind): i for i, b in enumerate(batches) if i > 0}
             results[0] = simulate_batch(veh, batches[0], duration, wind, lambda _s, f: batch_done(0, f))
             done = 1

@@ -25,6 +25,7 @@ from propwatch.atomic import AtomicFile
 from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import SIGNAL_CHANNELS, Flight
 from propwatch.labels import FAMILIES
+from propwatch.paths import check_outputs
 from propwatch.viz import entities as ent
 from propwatch.viz.arrow import bar_chart_column
 from propwatch.viz.blueprint import default_blueprint
@@ -87,8 +88,7 @@ class FlightRecording:
         if path is None and not live:
             raise InvalidValueError("a Rerun recording needs a file path or live=True")
         self.path = Path(path) if path is not None else None
-        if self.path is not None and not self.path.parent.is_dir():
-            raise InvalidValueError(f"cannot write {self.path}: folder {self.path.parent} does not exist")
+        check_outputs([self.path])
         self.live = live
         self.name = name
         self.rec: rr.RecordingStream | None = None

@@ -158,7 +158,7 @@ def test_pickled_arrays_are_refused(model_path, tmp_path) -> None:
     buf = io.BytesIO()
     np.savez(buf, **{"type/classes": np.array([object()], dtype=object)})
     bad = _rewrite(model_path, tmp_path / "evil.pwm", "arrays.npz", buf.getvalue())
-    with pytest.raises(ModelError, match="corrupt"):
+    with pytest.raises(ModelError, match=r"array type/classes.npy is not numeric \(object\)"):
         load_model(bad)
 
 

@@ -58,7 +58,10 @@ def test_replay_bad_inputs_give_one_error_line_and_no_output(cli, flight_file, t
     notes = tmp_path / "notes.txt"
     notes.write_text("hello\n")
     one_error(*cli("replay", notes, "--model", tiny_model_file, "--jsonl", jl)[::2], "notes.txt")
-    one_error(*cli("replay", flight_file, "--model", tiny_model_file, "--jsonl", tmp_path / "no" / "r.jsonl")[::2], "does not exist")
+    one_error(*cli("replay", flight_file, "--model", tiny_model_file, "--jsonl", notes / "r.jsonl")[::2], "notes.txt is a file, not a folder")
+    one_error(*cli("replay", flight_file, "--model", tiny_model_file, "--jsonl", tmp_path)[::2], "is a folder")
+    one_error(*cli("replay", flight_file, "--model", tiny_model_file, "--jsonl", flight_file)[::2], "is the input")
+    one_error(*cli("replay", flight_file, "--model", tiny_model_file, "--rrd", tiny_model_file)[::2], "is the input")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.pwm", "no_torque.mcap", "notes.txt", "truncated.mcap"]
 
 

@@ -67,9 +67,14 @@ def test_jsonl_abort_leaves_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_jsonl_into_missing_folder_is_refused(tmp_path):
-    with pytest.raises(InvalidValueError, match="does not exist"):
-        JsonlSink(tmp_path / "nope" / "r.jsonl").open(irregular_flight(2.0), None)
+def test_jsonl_into_a_new_folder_makes_it_and_removes_it_on_abort(tmp_path):
+    sink = JsonlSink(tmp_path / "new" / "deeper" / "r.jsonl")
+    sink.open(irregular_flight(2.0), None)
+    sink.abort()
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InvalidValueError, match="cannot write"):
+        JsonlSink(tmp_path / "file" / "r.jsonl").open(irregular_flight(2.0), None)
 
 
 def test_console_prints_events_and_a_verdict_table(tiny_model):

@@ -71,5 +71,7 @@ def test_demo_refuses_a_non_rrd_output(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_demo_refuses_a_missing_folder(tmp_path):
-    one_error(propwatch("demo", "--out", str(tmp_path / "no" / "demo.rrd")), "does not exist")
+def test_demo_refuses_an_output_it_cannot_write(tmp_path):
+    (tmp_path / "file").write_text("x")
+    one_error(propwatch("demo", "--out", str(tmp_path / "file" / "demo.rrd")), "is a file, not a folder")
+    one_error(propwatch("demo", "--out", str(tmp_path)), "is a folder")

@@ -49,11 +49,11 @@ def test_a_failed_replay_leaves_no_rrd_and_no_temporary_file(tmp_path, tiny_mode
     assert list(tmp_path.iterdir()) == []
 
 
-def test_missing_output_folder_is_one_clear_error(tmp_path, tiny_model):
-    sink = RerunSink(tmp_path / "nope" / "x.rrd")
-    with pytest.raises(InvalidValueError, match="folder .*nope does not exist"):
-        sink.open(tone_flight("none", duration=2.0), tiny_model)
-    assert list(tmp_path.iterdir()) == []
+def test_an_output_under_a_file_is_one_clear_error(tmp_path, tiny_model):
+    (tmp_path / "nope").write_text("x")
+    with pytest.raises(InvalidValueError, match="nope is a file, not a folder"):
+        RerunSink(tmp_path / "nope" / "x.rrd").open(tone_flight("none", duration=2.0), tiny_model)
+    assert [p.name for p in tmp_path.iterdir()] == ["nope"]
 
 
 def test_a_recording_needs_somewhere_to_go():
