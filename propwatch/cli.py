@@ -115,7 +115,9 @@ def run() -> None:
         if _is_usage_error(exc):  # one line, like every other user error
             ctx = getattr(exc, "ctx", None)
             hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
-            err_console.print(f"error: {exc.format_message()}{hint}", markup=False, highlight=False, soft_wrap=True)  # type: ignore[attr-defined]
+            message = exc.format_message()  # type: ignore[attr-defined]
+            if message:  # empty: no command given, and the help is printed already
+                err_console.print(f"error: {message}{hint}", markup=False, highlight=False, soft_wrap=True)
             sys.exit(exc.exit_code)  # type: ignore[attr-defined]
         if _state["debug"]:
             import traceback
@@ -190,15 +192,17 @@ def info(
 
 
 # ---- replay -------------------------------------------------------------------------------
+_DEFAULT_NOTE = "using the default model (trained on simulated F450 flights); pass --model to choose one"
+
+
 def _load_model_or_default(model: str | None):  # noqa: ANN202 - returns a Cascade (lazy import)
-    """The model file named, or the default model (said on stderr)."""
+    """The model file named, or the default model (trained with progress bars on first use)."""
     if model is not None:
         from propwatch.models.modelfile import load_model
 
         return load_model(model)
     from propwatch.models.default import default_model, default_model_path
 
-    console.print("using the default model (trained on simulated F450 flights); pass --model to choose one")
     if default_model_path().is_file():
         return default_model()
     with _bars({"simulate": "simulating the default model's flights (once; cached)", "features": "features",
@@ -236,7 +240,10 @@ def replay(
         from propwatch.viz import RerunSink
 
         sinks.append(RerunSink(path=rrd, live=live))
-    Replayer(flight, cascade, speed=pace, sinks=sinks, start=start, end=end).run()
+    replayer = Replayer(flight, cascade, speed=pace, sinks=sinks, start=start, end=end)  # refuses a flight that does not fit
+    if model is None:
+        console.print(_DEFAULT_NOTE)
+    replayer.run()
 
 
 # ---- scan ---------------------------------------------------------------------------------
@@ -244,7 +251,7 @@ def replay(
 def scan(
     paths: Annotated[list[str], typer.Argument(help="Log files and folders (searched recursively).")],
     model: Annotated[str | None, typer.Option("--model", help="Model file; default: the built-in F450 model.")] = None,
-    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel worker processes.")] = max(1, (os.cpu_count() or 1)),
+    jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, max=256, help="Parallel worker processes.")] = max(1, (os.cpu_count() or 1)),
     csv_out: Annotated[str | None, typer.Option("--csv", help="Write the report as CSV to this file.")] = None,
     cluster: Annotated[str | None, typer.Option("--cluster", help="Dask scheduler address (e.g. tcp://host:8786).")] = None,
 ) -> None:
@@ -257,7 +264,8 @@ def scan(
     files = log_paths(paths)
     check_outputs([csv_out], [*files, model])
     if model is None:
-        _load_model_or_default(None)  # says so, and caches the default model for the workers
+        _load_model_or_default(None)  # caches the default model for the workers
+        console.print(_DEFAULT_NOTE)
     with _bars({"scan": "scanning"}) as progress:
         rows = run_scan(files, model=model, jobs=jobs, cluster=cluster, progress=progress)
     good = [r for r in rows if r.ok]
@@ -287,7 +295,7 @@ def convert(
     labels: Annotated[str | None, typer.Option("--labels", help="CSV table with columns path,label.")] = None,
     start: Annotated[str | None, typer.Option("--start", help="Cut from T seconds or P% of the flight.")] = None,
     end: Annotated[str | None, typer.Option("--end", help="Cut to T seconds or P% of the flight.")] = None,
-    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel conversions.")] = 1,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, max=256, help="Parallel conversions.")] = 1,
     imu_topic: Annotated[str | None, typer.Option("--imu-topic", help="ROS bags: the sensor_msgs/Imu topic.")] = None,
     pwm_range: Annotated[str | None, typer.Option("--pwm-range", help="Motor PWM LOW:HIGH in µs (1000:2000).")] = None,
     motor_channels: Annotated[
@@ -337,17 +345,17 @@ def simulate(
     vehicle: Annotated[str, typer.Option("--vehicle", help="f450, carbon-quad, hexa, or a vehicle TOML file with a params table.")] = "f450",
     damage: Annotated[str, typer.Option("--damage", help="Damage label, e.g. none, asymmetric:0:15@1.")] = "none",
     duration: Annotated[float, typer.Option("--duration", help="Flight length in seconds.")] = 120.0,
-    seed: Annotated[int, typer.Option("--seed", help="Random seed (same seed, same flight).")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, max=2**32 - 1, help="Random seed (same seed, same flight).")] = 0,
     wind: Annotated[bool, typer.Option("--wind", help="Outdoor flight with wind gusts.")] = False,
     campaign: Annotated[
         str | None, typer.Option("--campaign", help="Simulate a whole campaign instead ('paper': its 18 propellers).")
     ] = None,
     rotors: Annotated[str, typer.Option("--rotors", help="Campaign damage on rotor '1' or on 'all' rotors.")] = "1",
     extra_healthy: Annotated[
-        int, typer.Option("--extra-healthy", help="Healthy flights of other seeds a campaign adds to its one (0: the paper's campaign).")
+        int, typer.Option("--extra-healthy", min=0, max=999, help="Healthy flights of other seeds a campaign adds to its one (0: the paper's campaign).")
     ] = 12,
     airframe: Annotated[
-        int, typer.Option("--airframe", help="Seed of the airframe's build trims (centre of mass, motor tilt and tolerances).")
+        int, typer.Option("--airframe", min=0, max=2**31 - 1, help="Seed of the airframe's build trims (centre of mass, motor tilt and tolerances).")
     ] = 0,
 ) -> None:
     """Simulate flights with a damaged propeller and write them as propwatch MCAP files."""
@@ -428,8 +436,8 @@ def train(
             "train on flights of your own vehicle, as their signs depend on its frame.",
         ),
     ] = False,
-    seed: Annotated[int, typer.Option("--seed", help="Random seed (same data and seed, same model).")] = 0,
-    epochs: Annotated[int, typer.Option("--epochs", help="MLP training epochs (the paper: 200).")] = 200,
+    seed: Annotated[int, typer.Option("--seed", min=0, max=2**32 - 1, help="Random seed (same data and seed, same model).")] = 0,
+    epochs: Annotated[int, typer.Option("--epochs", min=1, max=100_000, help="MLP training epochs (the paper: 200).")] = 200,
 ) -> None:
     """Train the detection cascade on labelled flights and write a model file."""
     from propwatch.models.cascade import Cascade
@@ -504,7 +512,7 @@ def evaluate(
 def view(
     file: Annotated[str, typer.Argument(help="A Rerun recording (.rrd) or any flight file propwatch reads.")],
     web: Annotated[bool, typer.Option("--web", help="Serve Rerun's web viewer instead of opening a window.")] = False,
-    port: Annotated[int, typer.Option("--port", help="HTTP port of the web viewer (with --web).")] = 9090,
+    port: Annotated[int, typer.Option("--port", min=1, max=65535, help="HTTP port of the web viewer (with --web).")] = 9090,
 ) -> None:
     """Open a recording, or a flight's raw signals and 3D vehicle, in the Rerun viewer."""
     from propwatch.viz.viewer import view as open_view

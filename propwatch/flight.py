@@ -138,6 +138,8 @@ class Flight:
             s.check(name, self.vehicle.n_rotors if name == "motors" else width)
         if not np.isfinite(self.start_time):
             raise InvalidValueError("flight start time is not finite")
+        if self.label is not None:
+            self.vehicle.check_label(self.label)
 
     def streams(self) -> dict[str, Stream]:
         """The present streams by name, in canonical order."""

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from propwatch.errors import InputNotFoundError, InvalidValueError
+from propwatch.labels import DamageLabel
 
 _TOL = 1e-6
 #: Largest azimuth difference (degrees) at which two vehicles' rotors are the same rotor.
@@ -119,6 +120,31 @@ class Vehicle:
         normalised motor outputs to normalised commands).
         """
         return np.linalg.pinv(self.mixer)
+
+    @cached_property
+    def blade_mm(self) -> float:
+        """A blade's length from hub to tip in mm: the propeller's, from ``params`` when they give
+        it, else the longest the layout fits (propellers do not overlap: half the smallest
+        distance between two rotors)."""
+        if "prop_radius_m" in self.params:
+            return (self.params["prop_radius_m"] - self.params.get("prop_hub_radius_m", 0.0)) * 1000.0
+        d = np.linalg.norm(self.rotor_xy[:, None, :] - self.rotor_xy[None, :, :], axis=2)
+        return float(d[~np.eye(self.n_rotors, dtype=bool)].min()) / 2 * 1000.0
+
+    def check_label(self, label: DamageLabel) -> None:
+        """Refuse a damage label this vehicle cannot carry: a rotor it lacks, or a cut not
+        shorter than its blades."""
+        if not label.damaged:
+            return
+        if label.rotor is not None and not 1 <= label.rotor <= self.n_rotors:
+            raise InvalidValueError(f"damage on rotor {label.rotor}, but vehicle {self.name!r} has rotors 1 to {self.n_rotors}")
+        if label.cut_mm is not None and max(label.cut_mm) >= self.blade_mm:
+            radius = self.params.get("prop_radius_m")
+            how = f"{radius * 1000:.0f} mm radius, {self.params.get('prop_hub_radius_m', 0.0) * 1000:.0f} mm hub" if radius else "the longest the layout fits"
+            raise InvalidValueError(
+                f"cut of {max(label.cut_mm):g} mm is not shorter than the {self.blade_mm:.0f} mm blade of vehicle "
+                f"{self.name!r} ({how})"
+            )
 
     def commands_from_motors(self, motors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Normalised motor outputs (N, n) -> torque commands (N, 3) and thrust (N,)."""

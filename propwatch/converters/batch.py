@@ -19,11 +19,11 @@ from typing import TYPE_CHECKING, Any
 from propwatch.converters import read_log
 from propwatch.converters.common import resolve_label
 from propwatch.converters.discover import is_ros2_bag, log_paths
-from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
+from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import Flight
 from propwatch.flightfile import write_flight
 from propwatch.labels import DamageLabel
-from propwatch.paths import check_output_folder, same_file
+from propwatch.paths import check_input, check_output_folder, same_file
 from propwatch.pool import process_pool
 from propwatch.progress import Progress, notify
 
@@ -77,6 +77,9 @@ def plan(
     )
     if not single_file and out.suffix == ".mcap" and not out.is_dir():
         raise InvalidValueError(f"{len(pairs)} inputs: the output must be a folder, not the file {out}")
+    for src, _, _ in pairs:
+        if same_file(out, src):
+            raise InvalidValueError(f"output {out} is the input {src}: it would be overwritten; choose another output")
     if not single_file:
         check_output_folder(out)
     jobs = [Job(src, out if single_file else out / rel, None, name) for src, rel, name in pairs]
@@ -103,11 +106,12 @@ def load_labels(path: str | Path) -> dict[str, str]:
     Relative paths are taken from the table's folder; a bare file name matches any input of that
     name. Every label is checked here, before any conversion starts.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise InputNotFoundError(f"labels table not found: {p}")
-    with open(p, newline="", encoding="utf-8-sig") as f:
-        rows = list(csv.DictReader(f))
+    p = check_input(path, what="labels table")
+    try:
+        with open(p, newline="", encoding="utf-8-sig") as f:
+            rows = list(csv.DictReader(f))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise InvalidValueError(f"{p} is not a CSV labels table ({type(exc).__name__}: {exc})") from None
     if not rows or not {"path", "label"} <= set(rows[0]):
         raise InvalidValueError(f"{p}: a labels table needs a header with columns 'path' and 'label'")
     out: dict[str, str] = {}

@@ -52,8 +52,8 @@ def parse_pwm_range(pwm_range: str | tuple[float, float] | None) -> tuple[float,
             raise InvalidValueError(f"bad PWM range {pwm_range!r}: expected LOW:HIGH, e.g. 1000:2000") from None
     else:
         lo, hi = (float(x) for x in pwm_range)
-    if not hi > lo:
-        raise InvalidValueError(f"bad PWM range {lo:g}:{hi:g}: high must exceed low")
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo < hi):
+        raise InvalidValueError(f"bad PWM range {lo:g}:{hi:g}: give finite microseconds with 0 <= LOW < HIGH")
     return lo, hi
 
 
@@ -80,8 +80,10 @@ def parse_channels(channels: str | list[int] | tuple[int, ...] | None, n: int, f
             raise InvalidValueError(f"bad motor channels {channels!r}: expected e.g. '1-4' or '5,6,7,8'") from None
     else:
         out = [int(c) for c in channels]
-    if len(out) != n or min(out) < 1:
-        raise InvalidValueError(f"motor channels {out} do not name one channel >= 1 for each of the vehicle's {n} rotors")
+    if len(out) != n or min(out) < 1 or len(set(out)) != len(out):
+        raise InvalidValueError(
+            f"motor channels {out} do not name one distinct channel >= 1 for each of the vehicle's {n} rotors"
+        )
     return out
 
 

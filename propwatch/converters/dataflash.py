@@ -7,8 +7,6 @@ rate is too low for spectral analysis.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import logging
 from pathlib import Path
 
@@ -61,24 +59,18 @@ def _tables(p: Path) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, float]
     rows: dict[str, list[dict[str, float]]] = {m: [] for m in MESSAGES}
     params: dict[str, float] = {}
     messages: list[str] = []
-    out = io.StringIO()
-    try:
-        # pymavlink prints parse problems to stdout; the library must not print.
-        with contextlib.redirect_stdout(out):
-            reader = DFReader.DFReader_binary(str(p), zero_time_base=False) if binary else DFReader.DFReader_text(str(p))
-            while (msg := reader.recv_match(type=list(MESSAGES))) is not None:
-                kind = msg.get_type()
-                if kind == "PARM":
-                    params[msg.Name] = float(msg.Value)
-                elif kind == "MSG":
-                    messages.append(str(msg.Message))
-                else:
-                    rows[kind].append(msg.to_dict())
+    try:  # what pymavlink prints about parse problems becomes the flight's warnings (converters.guard)
+        reader = DFReader.DFReader_binary(str(p), zero_time_base=False) if binary else DFReader.DFReader_text(str(p))
+        while (msg := reader.recv_match(type=list(MESSAGES))) is not None:
+            kind = msg.get_type()
+            if kind == "PARM":
+                params[msg.Name] = float(msg.Value)
+            elif kind == "MSG":
+                messages.append(str(msg.Message))
+            else:
+                rows[kind].append(msg.to_dict())
     except (ValueError, KeyError, IndexError, TypeError, EOFError, UnicodeDecodeError, AttributeError) as exc:
         raise CorruptFileError(f"{p}: cannot parse DataFlash log ({type(exc).__name__}: {exc}); truncated or damaged") from exc
-    finally:
-        for line in out.getvalue().splitlines():
-            log.warning("pymavlink: %s", line)
     tables = {}
     for kind, recs in rows.items():
         if recs:

@@ -12,8 +12,6 @@ a larger step back (a reboot, merged logs) is an error.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import logging
 import struct
 from pathlib import Path
@@ -122,20 +120,15 @@ def read(
 
 def _messages(p: Path) -> dict[str, list[Any]]:
     out: dict[str, list[Any]] = {}
-    buf = io.StringIO()
-    try:
-        with contextlib.redirect_stdout(buf):
-            conn = mavutil.mavlink_connection(str(p), notimestamps=False, dialect="ardupilotmega")
-            try:
-                while (m := conn.recv_match(type=list(IMU_MESSAGES + OTHER_MESSAGES))) is not None:
-                    out.setdefault(m.get_type(), []).append(m)
-            finally:
-                conn.close()
+    try:  # what pymavlink prints about parse problems becomes the flight's warnings (converters.guard)
+        conn = mavutil.mavlink_connection(str(p), notimestamps=False, dialect="ardupilotmega")
+        try:
+            while (m := conn.recv_match(type=list(IMU_MESSAGES + OTHER_MESSAGES))) is not None:
+                out.setdefault(m.get_type(), []).append(m)
+        finally:
+            conn.close()
     except (struct.error, ValueError, IndexError, TypeError, EOFError, AttributeError) as exc:
         raise CorruptFileError(f"{p}: cannot parse MAVLink log ({type(exc).__name__}: {exc}); truncated or damaged") from exc
-    finally:
-        for line in buf.getvalue().splitlines():
-            log.warning("pymavlink: %s", line)
     if not out:
         raise CorruptFileError(f"{p}: no MAVLink messages could be decoded (truncated or damaged)")
     return out

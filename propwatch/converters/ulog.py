@@ -10,8 +10,6 @@ from ``vehicle_attitude`` ``q`` (w, x, y, z; FRD body -> NED). Times are the top
 
 from __future__ import annotations
 
-import contextlib
-import io
 import logging
 from pathlib import Path
 from typing import Any
@@ -141,17 +139,11 @@ def read(
 
 
 def _parse(path: Path) -> ULog:
-    # pyulog prints its diagnostics to stdout; the library must not print, so they go to the log.
-    out = io.StringIO()
+    """pyulog's parse; what it prints about corruption becomes the flight's warnings (converters.guard)."""
     try:
-        with contextlib.redirect_stdout(out):
-            ulog = ULog(str(path), list(TOPICS) + ["vehicle_gps_position", "sensor_gps"])
+        return ULog(str(path), list(TOPICS) + ["vehicle_gps_position", "sensor_gps"])
     except (ULogException, EOFError, ValueError, IndexError, KeyError, UnicodeDecodeError) as exc:
         raise CorruptFileError(f"{path}: cannot parse ULog ({exc}); the file is truncated or damaged") from exc
-    finally:
-        for line in out.getvalue().splitlines():
-            log.warning("pyulog: %s", line)
-    return ulog
 
 
 def _seconds(ts: np.ndarray, start_us: int) -> np.ndarray:

@@ -61,6 +61,10 @@ class FakeClock:
             self._now = float(wall)
 
 
+#: Slowest and fastest paced replay (a slower one would take days; a faster one is ``max``).
+MIN_SPEED, MAX_SPEED = 1e-3, 1e4
+
+
 def parse_speed(text: str | float | None) -> float | None:
     """``"max"`` (or None) -> None (as fast as possible); a positive number -> that factor."""
     if text is None:
@@ -74,8 +78,8 @@ def parse_speed(text: str | float | None) -> float | None:
             raise InvalidValueError(f"speed must be a positive number or 'max', got {text!r}") from None
     else:
         value = float(text)
-    if not value > 0 or value == float("inf"):
-        raise InvalidValueError(f"speed must be a positive number or 'max', got {text!r}")
+    if not MIN_SPEED <= value <= MAX_SPEED:
+        raise InvalidValueError(f"speed must be 'max' or a factor from {MIN_SPEED:g} to {MAX_SPEED:g}, got {text!r}")
     return value
 
 

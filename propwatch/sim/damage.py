@@ -49,6 +49,7 @@ from propwatch.errors import InvalidValueError
 from propwatch.labels import DamageLabel
 from propwatch.sim.airframe import Airframe
 from propwatch.sim.params import SimParams
+from propwatch.vehicle import Vehicle
 
 THRUST_RADIUS_EXPONENT = 2.5
 TORQUE_RADIUS_EXPONENT = 3.5
@@ -77,7 +78,7 @@ class RotorSet:
     blade_pass: np.ndarray  # complex, 2/rev vertical force as a fraction of thrust
 
 
-def check_label(label: DamageLabel, n_rotors: int, p: SimParams) -> None:
+def check_label(label: DamageLabel, vehicle: Vehicle) -> None:
     """Raise InvalidValueError when ``label`` cannot be simulated on this vehicle."""
     if not label.damaged:
         return
@@ -85,14 +86,7 @@ def check_label(label: DamageLabel, n_rotors: int, p: SimParams) -> None:
         raise InvalidValueError(
             f"the simulator needs tip cuts in mm, got {label}: write e.g. 'asymmetric:0:15@1'"
         )
-    if not 1 <= int(label.rotor) <= n_rotors:
-        raise InvalidValueError(f"damage on rotor {label.rotor}, but the vehicle has rotors 1 to {n_rotors}")
-    blade_mm = (p.prop_radius_m - p.prop_hub_radius_m) * 1000
-    if max(label.cut_mm) >= blade_mm:
-        raise InvalidValueError(
-            f"cut of {max(label.cut_mm):g} mm is not shorter than the {blade_mm:.0f} mm blade "
-            f"({p.prop_radius_m * 1000:.0f} mm radius, {p.prop_hub_radius_m * 1000:.0f} mm hub)"
-        )
+    vehicle.check_label(label)
 
 
 def effective_cut(c: float) -> float:
@@ -120,7 +114,6 @@ def rotor_set(
     radius = p.prop_radius_m
     blade = p.prop_radius_m - p.prop_hub_radius_m
     for i, (label, frame, rng) in enumerate(zip(labels, airframes, rngs)):
-        check_label(label, n_rotors, p)
         phase = rng.uniform(0, 2 * np.pi, (3, n_rotors))
         spread = np.exp(rng.normal(0.0, 0.3, n_rotors))
         kt[i] *= 1 + frame.kt_tolerance

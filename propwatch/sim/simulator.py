@@ -171,7 +171,7 @@ def _simulate_batch(
         return []
     n = veh.n_rotors
     for s in specs:
-        check_label(s.label, n, p)
+        check_label(s.label, veh)
     rngs = [_rngs(s.seed) for s in specs]
     frames = [build_airframe(s.airframe, n, p) for s in specs]
     b = len(specs)

@@ -61,8 +61,11 @@ def test_plan_refuses_collisions_missing_inputs_and_self_overwrite(tmp_path):
     with pytest.raises(InputNotFoundError, match="no logs found"):
         plan([tmp_path / "empty"], tmp_path / "out")
     m = _touch(tmp_path / "c.mcap")
-    with pytest.raises(InvalidValueError, match="overwrite itself"):
+    with pytest.raises(InvalidValueError, match="is the input .*c.mcap: it would be overwritten"):
         plan([m], m)
+    (tmp_path / "link.mcap").hardlink_to(m)
+    with pytest.raises(InvalidValueError, match="is the input"):
+        plan([m], tmp_path / "link.mcap")
 
 
 def test_labels_table(tmp_path):

@@ -63,11 +63,14 @@ def test_longitudinal_cut_loses_no_mass_but_flaps_and_lifts_a_little_more():
     [
         ("asymmetric:0:120@1", "not shorter than the 115 mm blade"),
         ("symmetric:116:116@2", "not shorter than"),
-        ("asymmetric:0:15@7", "rotor 7, but the vehicle has rotors 1 to 4"),
+        ("asymmetric:0:15@7", "rotor 7, but vehicle 'paper-quad' has rotors 1 to 4"),
         ("longitudinal:10:10@5", "rotor 5"),
         ("asymmetric:severity=10%@1", "needs tip cuts in mm"),
     ],
 )
 def test_impossible_damage_is_refused(text, message):
+    from propwatch.sim import sim_vehicle
+    from propwatch.sim.damage import check_label
+
     with pytest.raises(InvalidValueError, match=message):
-        _set(text)
+        check_label(DamageLabel.parse(text), sim_vehicle("f450")[0])

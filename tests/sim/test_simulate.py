@@ -58,7 +58,7 @@ def test_hexa_flies_with_damage_on_rotor_6():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"label": "asymmetric:0:15@7"}, "rotor 7, but the vehicle has rotors 1 to 4"),
+        ({"label": "asymmetric:0:15@7"}, "rotor 7, but vehicle 'paper-quad' has rotors 1 to 4"),
         ({"label": "symmetric:130:130@1"}, "not shorter than the 115 mm blade"),
         ({"label": "cut:1:2@1"}, "unknown damage type"),
         ({"vehicle": "x8"}, "unknown simulator vehicle 'x8'"),
