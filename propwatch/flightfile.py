@@ -30,7 +30,6 @@ takes one Python call per message, which is far too slow for the write target (0
 from __future__ import annotations
 
 import json
-import os
 import struct
 import zlib
 from collections.abc import Iterator
@@ -59,7 +58,7 @@ from propwatch.cdr import SCHEMAS, Layout, layout, new_messages
 from propwatch.errors import CorruptFileError, InvalidValueError, UnsupportedFormatError
 from propwatch.flight import Flight, Source, Stream
 from propwatch.labels import DamageLabel
-from propwatch.mcap_writer import MAGIC, MESSAGE_HEADER, McapBuilder, message_records
+from propwatch.mcap_writer import MAGIC, MESSAGE_HEADER, McapBuilder, check_ends, message_records
 from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
@@ -259,11 +258,8 @@ class _Opened:
 def _open(path: Path, f: BinaryIO) -> _Opened:
     if f.read(len(MAGIC)) != MAGIC:
         raise UnsupportedFormatError(f"{path} is not an MCAP file (bad magic bytes)")
+    check_ends(path, f)
     try:
-        f.seek(-len(MAGIC), os.SEEK_END)
-        if f.read(len(MAGIC)) != MAGIC:
-            raise CorruptFileError(f"{path} is a truncated MCAP file (no end magic); was the write interrupted?")
-        f.seek(0)
         reader = make_reader(f)
         summary = reader.get_summary()
         meta = next((m.metadata for m in reader.iter_metadata() if m.name == METADATA_NAME), None)

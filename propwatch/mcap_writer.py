@@ -12,7 +12,8 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Sequence
-from typing import Any
+from pathlib import Path
+from typing import Any, BinaryIO
 
 import numpy as np
 import zstandard
@@ -29,10 +30,23 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from propwatch.errors import CorruptFileError
+
 MAGIC = b"\x89MCAP0\r\n"
 #: Bytes of a Message record before its data: opcode 1 + length 8 + channel 2 + sequence 4 +
 #: log time 8 + publish time 8.
 MESSAGE_HEADER = 31
+
+
+def check_ends(path: Path, f: BinaryIO) -> None:
+    """Refuse an MCAP file cut short (no end magic), the one way every reader reports it."""
+    f.seek(0, 2)
+    if f.tell() < 2 * len(MAGIC):
+        raise CorruptFileError(f"{path} is a truncated MCAP file ({f.tell()} bytes); was the write interrupted?")
+    f.seek(-len(MAGIC), 2)
+    if f.read(len(MAGIC)) != MAGIC:
+        raise CorruptFileError(f"{path} is a truncated MCAP file (no end magic); was the write interrupted?")
+    f.seek(0)
 
 
 def record_bytes(record: Any) -> bytes:

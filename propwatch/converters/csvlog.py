@@ -65,8 +65,13 @@ def read(
         streams["thrust"] = (tc, c[:, 3:])
         topics["torque"] = topics["thrust"] = cont.name
     return build_flight(
-        p, "csv", "propwatch.converters.csvlog", streams, vehicle=veh, label=resolve_label(label), topics=topics
+        p, "csv", "propwatch.converters.csvlog", streams, vehicle=veh, label=resolve_label(label), topics=topics,
+        warnings=_truncation(table, *([ct] if cont is not None else [])),
     )
+
+
+def _truncation(*tables: Table) -> list[str]:
+    return [f"{t.path.name} ends inside a row: truncated (was it cut short?); its last row is dropped" for t in tables if t.truncated]
 
 
 def _pair(path: Path) -> tuple[Path, Path | None]:
@@ -141,4 +146,6 @@ def _generic(path: Path, table: Table, mapping: dict[str, str], veh: Vehicle, la
             raise InvalidValueError("--columns motor channels must be motor_1..motor_n")
         streams["motors"] = (t, table.numbers(*(mapping[k] for k in motor_keys)))
         topics["motors"] = ",".join(mapping[k] for k in motor_keys)
-    return build_flight(path, "csv", "propwatch.converters.csvlog", streams, vehicle=veh, label=label, topics=topics)
+    return build_flight(
+        path, "csv", "propwatch.converters.csvlog", streams, vehicle=veh, label=label, topics=topics, warnings=_truncation(table)
+    )

@@ -48,7 +48,10 @@ def detect(path: Path) -> str:
         (usec,) = struct.unpack(">Q", head[:8])
         if _TLOG_USEC[0] <= usec <= _TLOG_USEC[1]:
             return "tlog"
-    hint = {".ulg": "ulog", ".bag": "rosbag", ".tlog": "tlog", ".bin": "dataflash", ".mat": "uavfd"}.get(path.suffix.lower())
+    hint = {
+        ".ulg": "ulog", ".bag": "rosbag", ".db3": "rosbag", ".mcap": "mcap", ".tlog": "tlog", ".bin": "dataflash",
+        ".mat": "uavfd",
+    }.get(path.suffix.lower())
     text = _text_head(head)
     if text is not None:
         first = text.lstrip("\ufeff").splitlines()[0] if text.strip() else ""
@@ -57,8 +60,8 @@ def detect(path: Path) -> str:
         cols = {c.strip() for c in first.split(",")}
         if {"TimeUS", "GyrX", "AccX"} <= cols or {"TimeUS", "C9"} <= cols or {"TimeUS", "Roll"} <= cols:
             return "uavfd"
-        if path.suffix.lower() == ".csv" or ("," in first and hint is None):
-            return "csv"
+        if hint is None and (path.suffix.lower() == ".csv" or ("," in first and len(cols) >= 3)):
+            return "csv"  # a text file under a binary format's name is that file damaged, never a CSV
     if hint:
         raise CorruptFileError(f"{path} has a {path.suffix} name but its content is not a {hint} log (damaged or mislabelled)")
     raise UnsupportedFormatError(
@@ -83,8 +86,11 @@ def _mcap_kind(path: Path) -> str:
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
+    from propwatch.mcap_writer import check_ends
+
     try:
         with open(path, "rb") as f:
+            check_ends(path, f)
             reader = make_reader(f)
             summary = reader.get_summary()
             if summary is not None:

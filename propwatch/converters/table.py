@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 import numpy as np
@@ -17,11 +18,16 @@ class Table:
         self.path = path
         try:
             with open(path, newline="", encoding="utf-8-sig") as f:
-                rows = list(csv.reader(f))
+                text = f.read()
+            rows = list(csv.reader(io.StringIO(text)))
         except UnicodeDecodeError as exc:
             raise CorruptFileError(f"{path}: not a text CSV file ({exc})") from exc
         except csv.Error as exc:
             raise CorruptFileError(f"{path}: malformed CSV ({exc})") from exc
+        #: The file ends inside a row (a log cut short): that row is dropped.
+        self.truncated = bool(text) and not text.endswith(("\n", "\r")) and len(rows) > 2
+        if self.truncated:
+            rows.pop()
         while rows and not any(c.strip() for c in rows[-1]):
             rows.pop()
         if not rows:

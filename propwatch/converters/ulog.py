@@ -66,6 +66,10 @@ def read(
     warnings: list[str] = []
     if ulog.file_corruption:
         warnings.append("pyulog reported corrupt data in the file; the damaged part was skipped")
+    cut = _cut_at(p)
+    if cut is not None:
+        warnings.append(f"the file ends inside a message at byte {cut} of {p.stat().st_size}: truncated (was the log cut "
+                        "short?); the flight ends at the last whole message")
     data = {d.name: d.data for d in ulog.data_list if d.multi_id == 0}
     if "sensor_combined" not in data:
         raise MissingSignalError(f"{p}: no sensor_combined topic (the IMU); topics present: {', '.join(sorted(data)) or 'none'}")
@@ -136,6 +140,22 @@ def read(
         t0=0.0,
         start_time=_utc_start(ulog, data),
     )
+
+
+def _cut_at(path: Path) -> int | None:
+    """Where the last, incomplete message starts if the file ends inside one, else None.
+
+    pyulog stops silently at a message that runs past the end of the file; every ULog message
+    after the 16-byte header is (uint16 size, uint8 type, payload), so walking the sizes finds it.
+    """
+    data = path.read_bytes()
+    pos, n, last = 16, len(data), 16
+    while pos + 3 <= n:
+        last = pos
+        pos += 3 + (data[pos] | data[pos + 1] << 8)
+    if pos == n:
+        return None
+    return pos if pos < n else last
 
 
 def _parse(path: Path) -> ULog:

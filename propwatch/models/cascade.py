@@ -23,7 +23,7 @@ P(damaged).
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -213,7 +213,10 @@ class Cascade:
                 inputs.stack(self.design.rotor_inputs, sel), ds.rotor[sel]
             )
             notify(progress, "train", done := done + 1, steps)
-            mlp = self._fit_estimator(name, ds.subset(sel), inputs.stack(self.design.size_inputs, sel))
+            mlp = self._fit_estimator(
+                name, ds.subset(sel), inputs.stack(self.design.size_inputs, sel),
+                lambda f, done=done: notify(progress, "train", done + f, steps),
+            )
             if mlp is not None:
                 estimators[name], summary["estimators"][name] = mlp
             notify(progress, "train", done := done + 1, steps)
@@ -299,7 +302,9 @@ class Cascade:
         history = self.trim_history() if history is None else history
         return history.update(self.feature_config.torque_stats(features)[:, :, 0]) - self.healthy_trim_
 
-    def _fit_estimator(self, name: str, ds: Dataset, x: np.ndarray) -> tuple[MLPAverage, dict[str, Any]] | None:
+    def _fit_estimator(
+        self, name: str, ds: Dataset, x: np.ndarray, on_epoch: Callable[[float], None] | None = None
+    ) -> tuple[MLPAverage, dict[str, Any]] | None:
         cols = [ds.cut_sum, ds.cut_diff][: len(ESTIMATES[name])]
         y = np.column_stack(cols)
         ok = np.all(np.isfinite(y), axis=1)
@@ -314,7 +319,8 @@ class Cascade:
         idx = np.concatenate([rng.permutation(np.flatnonzero(key == k))[: self.max_per_cut] for k in np.unique(key)])
         seeds = tuple(self.seed + k for k in range(self.design.mlp_members))
         trained = train_mlps(
-            x[idx], y[idx], seeds, self.hidden, self.epochs, val_fraction=self.val_fraction, batch_size=128
+            x[idx], y[idx], seeds, self.hidden, self.epochs, val_fraction=self.val_fraction, batch_size=128,
+            on_epoch=on_epoch,
         )
         members, infos = zip(*trained)
         info = dict(infos[0])  # the first member's, plus every member's validation MSE

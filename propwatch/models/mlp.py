@@ -6,6 +6,7 @@ torch is imported inside :func:`train_mlps` only.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -119,6 +120,7 @@ def train_mlps(
     val_fraction: float = 0.3,
     batch_size: int = 128,
     threads: int = 1,
+    on_epoch: Callable[[float], None] | None = None,
 ) -> list[tuple[MLP, dict[str, float]]]:
     """Fit one MLP per seed by MSE with Adadelta, each keeping the weights of its best validation epoch.
 
@@ -128,7 +130,7 @@ def train_mlps(
     member's gradient is its own): the step is dominated by torch's per-call overhead, so three
     members train in about the time of one. Returns per seed the model and a summary
     (train/validation MSE in mm^2, best epoch, sample counts). Single-threaded by default so
-    runs are reproducible and share the machine.
+    runs are reproducible and share the machine. ``on_epoch`` gets the share of epochs done.
     """
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64).reshape(x.shape[0], -1)
@@ -170,9 +172,7 @@ def train_mlps(
     # Torch's per-call overhead, not arithmetic, is most of a step, so: every weight and bias is
     # a leaf viewing one flat tensor and its gradient a view of that tensor's gradient, and
     # Adadelta steps the flat tensor (one update instead of one per tensor; the same numbers),
-    # and each mini-batch is one index_select over all members' rows. Together with the batched
-    # members: the simulated paper campaign's six MLPs (3 per family) train in 74 s, where six
-    # separate nn.Sequential fits took 227 s, with the same weights to float32 rounding.
+    # and each mini-batch is one index_select over all members' rows.
     n_members = len(seeds)
     shapes = [shape for i in range(len(sizes) - 1) for shape in ((n_members, sizes[i], sizes[i + 1]), (n_members, 1, sizes[i + 1]))]
     flat = torch.cat(
@@ -219,6 +219,8 @@ def train_mlps(
                 best_val[m], best_epoch[m] = v[m], epoch + 1
                 for b, p in zip(best, params):
                     b[m] = p[m]
+        if on_epoch is not None:
+            on_epoch((epoch + 1) / epochs)
     out = []
     for m, ((tr, va), (x_mean, x_scale, y_scale)) in enumerate(zip(splits, scales)):
         layers = [b[m].numpy().astype(np.float64) for b in best]

@@ -75,7 +75,7 @@ def parse_speed(text: str | float | None) -> float | None:
         try:
             value = float(text)
         except ValueError:
-            raise InvalidValueError(f"speed must be a positive number or 'max', got {text!r}") from None
+            raise InvalidValueError(f"speed must be 'max' or a factor from {MIN_SPEED:g} to {MAX_SPEED:g}, got {text!r}") from None
     else:
         value = float(text)
     if not MIN_SPEED <= value <= MAX_SPEED:

@@ -114,8 +114,9 @@ def test_bad_csv_files(tmp_path, signals):
     (tmp_path / "nan_inertial.csv").write_text("\n".join(lines) + "\n")
     with pytest.raises(CorruptFileError, match="empty"):
         read(tmp_path / "empty_inertial.csv")
-    with pytest.raises(CorruptFileError, match="fields, the header has 7"):
-        read(tmp_path / "cut_inertial.csv")
+    cut = read(tmp_path / "cut_inertial.csv")  # a log cut short converts, says so, and drops the partial row
+    assert any("ends inside a row: truncated" in w for w in cut.warnings)
+    assert len(cut.acc) == text[: len(text) // 2].count("\n") - 1
     with pytest.raises(CorruptFileError, match="no data rows"):
         read(tmp_path / "header_inertial.csv")
     with pytest.raises(CorruptFileError, match="line 101, column 'accelerometer_m_s2_2'"):

@@ -52,7 +52,7 @@ def test_parse_speed(text, value):
     assert parse_speed(text) == value
 
 
-@pytest.mark.parametrize("text", ["0", "-1", "fast", "inf", "nan"])
+@pytest.mark.parametrize("text", ["0", "-1", "fast", "inf", "nan", "1e-300", "1e300"])
 def test_parse_speed_rejects_bad_values(text):
-    with pytest.raises(InvalidValueError, match="speed must be a positive number or 'max'"):
+    with pytest.raises(InvalidValueError, match="speed must be 'max' or a factor from 0.001 to 10000"):
         parse_speed(text)
