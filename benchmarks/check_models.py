@@ -23,11 +23,7 @@ from __future__ import annotations
 
 import argparse
 import copy
-import datetime
 import json
-import os
-import platform
-import subprocess
 import sys
 import time
 from dataclasses import replace
@@ -35,7 +31,6 @@ from pathlib import Path
 
 import numpy as np
 
-from propwatch import __version__
 from propwatch.converters import read_log
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
@@ -46,6 +41,9 @@ from propwatch.models.evaluate import evaluate, leave_one_group_out
 from propwatch.models.features import FeatureConfig
 from propwatch.replay.scan import analyse_flight
 from propwatch.sim import campaign, simulate
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import results_md  # noqa: E402
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 ULOG = DATA / "ulog" / "f450_prop13_asym_0_15mm.ulg"
@@ -241,23 +239,10 @@ def real_logs(out: dict) -> None:
 
 
 # ---- docs/results.md ------------------------------------------------------------------------------
-def _stamp(args: argparse.Namespace, seconds: float) -> list[str]:
-    root = Path(__file__).resolve().parents[1]
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True,
-                               text=True).stdout.strip()
-    except OSError:
-        commit, dirty = "unknown", ""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return [
-        f"Written by `python benchmarks/check_models.py {' '.join(sys.argv[1:])}` on "
-        f"{datetime.date.today().isoformat()}: propwatch {__version__}, commit {commit or 'unknown'}"
-        f"{' with uncommitted changes' if dirty else ''}; training seed 0, test seed {args.test_seed}, "
-        f"{args.duration:g} s flights; {platform.machine()}, {cores} cores, load {load:.1f} at the end, "
-        f"{seconds / 60:.0f} min in all.",
-    ]
+def _stamp(args: argparse.Namespace, seconds: float) -> str:
+    return results_md.stamp(
+        f"training seed 0, test seed {args.test_seed}, {args.duration:g} s flights, {seconds / 60:.0f} min in all"
+    )
 
 
 def _p(v: float | None) -> str:
@@ -268,12 +253,12 @@ def _mm(v: float | None) -> str:
     return "-" if v is None else f"{v:.2f} mm"
 
 
-def write_results(out: dict, path: Path, stamp: list[str]) -> None:
-    lines = ["# Measured results", "", "Generated: do not edit by hand. " + stamp[0], ""]
+def write_results(out: dict, path: Path, stamp: str) -> None:
+    lines = ["## Detection (check_models.py)", "", stamp, ""]
     sim = out.get("simulated")
     if sim:
         lines += [
-            "## Simulated F450 paper campaign", "",
+            "### Simulated F450 paper campaign", "",
             "Trained on the paper's 18 propellers flown on every rotor (seed 0), evaluated on the campaign of the",
             "test seed, same airframe. Type: share of windows given the right damage family; rotor: share of",
             "damaged windows given the right rotor (and of flights, by their mean rotor probabilities); cut sum:",
@@ -292,7 +277,7 @@ def write_results(out: dict, path: Path, stamp: list[str]) -> None:
             d = sim["default"]["type_accuracy"] - sim["reference"]["type_accuracy"]
             lines += ["", f"Fast minus reference extractor, type accuracy: {100 * d:+.2f} percentage points."]
         lines += [
-            "", "### Another airframe", "",
+            "", "#### Another airframe", "",
             "The same models on the campaign of another simulated airframe (its own centre of mass, motor tilt",
             "and tolerances), as trained and calibrated (`propwatch calibrate`) on one healthy flight of it.", "",
             "| model | | type, cuts ≥ 10 mm | rotor | cut sum | healthy |", "|---|---|---|---|---|---|",
@@ -305,14 +290,14 @@ def write_results(out: dict, path: Path, stamp: list[str]) -> None:
                                  f"| {_mm(o['mae_sum_mm'])} | {_p(o['healthy_right'])} |")
         if "default" in sim:
             d = sim["default"]
-            lines += ["", "### Per propeller (default preset, rotor 1)", "",
+            lines += ["", "#### Per propeller (default preset, rotor 1)", "",
                       "| propeller | none | sym/asym | longitudinal | mean cut sum | mean cut diff |", "|---|---|---|---|---|---|"]
             for r in d["per_propeller"]:
                 fr = r["fractions"]
                 lines.append(f"| {r['label']} | {_p(fr['none'])} | {_p(fr['sym_asym'])} | {_p(fr['longitudinal'])} | "
                              f"{_mm(r['mean_sum'])} | {_mm(r['mean_diff'])} |")
             g = d["logo_20_20"]
-            lines += ["", "### Leave one group out", "",
+            lines += ["", "#### Leave one group out", "",
                       f"Trained without the symmetric 20-20 mm propeller, its flights estimate tips of {g['d1']:.2f} / "
                       f"{g['d2']:.2f} mm (errors {g['error_d1']:+.2f} / {g['error_d2']:+.2f} mm)."]
         if "cross" in sim and "real_ulog_rotor_probs" in sim["cross"]:
@@ -322,7 +307,7 @@ def write_results(out: dict, path: Path, stamp: list[str]) -> None:
     if "readme_path" in out:
         r = out["readme_path"]
         lines += [
-            "", "## The README's path", "",
+            "", "### The README's path", "",
             f"`propwatch simulate --campaign paper --rotors all` ({r['training_healthy_flights']} healthy flights) and "
             f"`propwatch train` (default preset), evaluated on the same campaign of the test seed: type "
             f"{_p(r['type_accuracy'])} ({_p(r['type_accuracy_cuts_ge_10mm'])} on cuts ≥ 10 mm), rotor "
@@ -333,7 +318,7 @@ def write_results(out: dict, path: Path, stamp: list[str]) -> None:
     if "symmetry_vs_rotation" in out:
         s = out["symmetry_vs_rotation"]
         lines += [
-            "", "## Symmetry against rotation augmentation", "",
+            "", "### Symmetry against rotation augmentation", "",
             "Distance between a rotor-2 flight's mean features and the augmented copy of the same seed's rotor-1",
             "flight (smaller is better):", "",
             "| | symmetry | rotation |", "|---|---|---|",
@@ -344,7 +329,7 @@ def write_results(out: dict, path: Path, stamp: list[str]) -> None:
             f"| {s['rotation_torque_yaw_mean']:+.4f} |",
         ]
     if "real_csv" in out:
-        lines += ["", "## Real logs", "",
+        lines += ["", "### Real logs", "",
                   "Carbon-quad CSVs (acc and gyro; trained on the first 60 % of each flight, tested on the rest):", ""]
         for tag, r in out["real_csv"].items():
             lines.append(f"- {'with the cross block' if tag == 'cross' else 'default preset'}: {_p(r['type_accuracy'])} of "
@@ -354,8 +339,7 @@ def write_results(out: dict, path: Path, stamp: list[str]) -> None:
         lines += ["", f"The built-in model on the real F450 ULog (asymmetric 0/15 mm on rotor 1): {d['verdict']}, rotor "
                       f"{d['rotor']}, {d['family']}, cut sum {d['cut_sum_mm']:.1f} mm (std {d['cut_sum_std']:.1f}), difference "
                       f"{d['cut_diff_mm']:.1f} mm (std {d['cut_diff_std']:.1f}), first detected at {d['first_detected_s']:.1f} s."]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    print(f"wrote {path}")
+    results_md.write_section(path, "check_models", "\n".join(lines))
 
 
 def main() -> None:

@@ -3,15 +3,14 @@
 Runs ``propwatch info`` and ``convert`` on mutated logs and ``replay --model`` on mutated model
 files (tests/fuzzing.py), each in this process with a time limit, and counts per format: runs,
 accepted (exit 0), refused with one error line (exit 2), and failures (a crash, a hang, a
-changed input, a stray file). Peak memory is this process's, after all runs, against a clean
-run of every seed.
-Usage: python benchmarks/fuzz.py [--runs 1000] [--seed 0]
+changed input, a stray file). Memory: each run's traced peak (Python and numpy allocations)
+against the same command's on the clean file.
+Usage: python benchmarks/fuzz.py [--runs 1000] [--seed 0] [--write docs/results.md]
 """
 
 from __future__ import annotations
 
 import argparse
-import resource
 import sys
 import tempfile
 import time
@@ -19,31 +18,34 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import fuzzing  # noqa: E402
+import results_md  # noqa: E402
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000, help="at least this many command runs")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--write", type=Path, help="write the counts into this results file (docs/results.md)")
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="propwatch-fuzz-"))
     seeds = fuzzing.write_seeds(root / "seeds")
     model = next(s.path for s in seeds if s.fmt == "model")
     work = root / "work"
     work.mkdir()
-    for s in seeds:  # clean runs first: the memory they need is the baseline
-        fuzzing.fuzz_one(s, "clean", s.path.read_bytes(), work, model)
-    clean_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    per_case = 2  # commands a log case runs
-    flips = max(1, args.runs // (per_case * len(seeds)) - 9)
+    clean = {}
+    for s in seeds:  # each command's memory on the clean file is the baseline
+        for o in fuzzing.fuzz_one(s, "clean", s.path.read_bytes(), work, model, measure=True):
+            clean[(s.path, o.command)] = max(o.peak_bytes, 1)
+    flips = max(1, -(-args.runs // (2 * len(seeds))) - 9)  # two commands a case, nine fixed mutations
     counts: dict[str, Counter] = defaultdict(Counter)
-    failures = []
+    failures, ratios = [], []
     t0 = time.perf_counter()
     for seed, mutation, content in fuzzing.cases(seeds, flips=flips, seed=args.seed):
         try:
-            outcomes = fuzzing.fuzz_one(seed, mutation, content, work, model)
+            outcomes = fuzzing.fuzz_one(seed, mutation, content, work, model, measure=True)
         except (AssertionError, TimeoutError) as exc:
             counts[seed.fmt]["failed"] += 1
             failures.append(f"{seed.fmt} / {mutation}: {exc}")
@@ -52,20 +54,34 @@ def main() -> None:
             c = counts[o.fmt]
             c["runs"] += 1
             c["accepted" if o.code == 0 and o.ok else "refused" if o.ok else "failed"] += 1
+            ratio = o.peak_bytes / clean[(seed.path, o.command)]
+            ratios.append((ratio, o))
+            c["over 2x memory"] += ratio > 2.0
             if not o.ok:
                 failures.append(f"{o.fmt} / {o.mutation} / {o.command}: exit {o.code}: {o.stderr.strip()[-300:]}")
     seconds = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    print(f"{'format':10s} {'runs':>6s} {'accepted':>9s} {'refused':>8s} {'failed':>7s}")
+    total = sum(counts.values(), Counter())
+    rows = ["| format | runs | accepted | refused (one error line) | failed | over 2x memory |", "|---|---|---|---|---|---|"]
     for fmt, c in sorted(counts.items()):
-        print(f"{fmt:10s} {c['runs']:6d} {c['accepted']:9d} {c['refused']:8d} {c['failed']:7d}")
-    total = sum((c for c in counts.values()), Counter())
-    print(f"{'all':10s} {total['runs']:6d} {total['accepted']:9d} {total['refused']:8d} {total['failed']:7d}  "
-          f"({seconds:.0f} s, {len(seeds)} seed files)")
-    print(f"peak memory {peak / 1024:.0f} MB after every run, {clean_rss / 1024:.0f} MB after the clean runs: "
-          f"ratio {peak / clean_rss:.2f}")
+        rows.append(f"| {fmt} | {c['runs']} | {c['accepted']} | {c['refused']} | {c['failed']} | {c['over 2x memory']} |")
+    rows.append(f"| all | {total['runs']} | {total['accepted']} | {total['refused']} | {total['failed']} | {total['over 2x memory']} |")
+    worst, case = max(ratios, key=lambda r: r[0])
+    summary = (f"{total['runs']} runs on {sum(c['runs'] for c in counts.values()) // 2} mutated files of {len(seeds)} seeds "
+               f"in {seconds:.0f} s; largest memory peak against the clean file's: {worst:.2f}x "
+               f"({case.fmt}, {case.mutation}, {case.command}).")
+    print("\n".join(rows))
+    print(summary)
     for f in failures[:40]:
         print("FAILED", f)
+    if args.write:
+        results_md.write_section(args.write, "fuzz", "\n".join([
+            "## Bad input (fuzz.py)", "", results_md.stamp(), "",
+            "`propwatch info` and `convert` on mutated logs of every format, `replay --model` on mutated model files "
+            "(empty, truncated at 1/10/50/90 %, random byte flips, garbage after the magic, another format's content, "
+            "huge length fields; model files also bombs, deep JSON, bad fields and arrays). Failed: a crash, a hang, "
+            "more than one error line, a changed input or a stray file. Memory: each run's traced peak against the "
+            "same command on the clean file.", "", *rows, "", summary,
+        ]))
     sys.exit(1 if failures else 0)
 
 

@@ -91,8 +91,15 @@ def _interrupted_by(exc: BaseException) -> int | None:
 def run() -> None:
     """Entry point: user errors print one line and exit 2; SIGINT and SIGTERM print one line and
     exit 130 and 143; internal errors exit 1."""
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, _interrupt)
+    previous = {signum: signal.signal(signum, _interrupt) for signum in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        _run()
+    finally:  # run in-process (tests, notebooks): leave the caller's handlers as they were
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _run() -> None:
     try:
         code = app(standalone_mode=False)
         if isinstance(code, int) and code:  # typer returns exit codes in non-standalone mode

@@ -18,6 +18,7 @@ import random
 import signal
 import sys
 import time
+import tracemalloc
 import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -53,6 +54,7 @@ class Outcome:
     error_lines: int
     traceback: bool
     stderr: str
+    peak_bytes: int = 0  # Python-traced memory peak of the run (with ``measure``)
 
     @property
     def ok(self) -> bool:
@@ -187,8 +189,9 @@ def cases(seeds: list[Seed], flips: int, seed: int = 0) -> Iterator[tuple[Seed, 
                 yield s, name, content
 
 
-def run(args: list[str], timeout: float) -> tuple[int, str, str, float]:
-    """``propwatch ARGS`` in this process: (exit code, stdout, stderr, seconds)."""
+def run(args: list[str], timeout: float, measure: bool = False) -> tuple[int, str, str, float, int]:
+    """``propwatch ARGS`` in this process: (exit code, stdout, stderr, seconds, traced memory
+    peak in bytes with ``measure``, numpy's arrays included, else 0)."""
     from propwatch import cli
 
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -202,25 +205,32 @@ def run(args: list[str], timeout: float) -> tuple[int, str, str, float]:
     previous = signal.signal(signal.SIGALRM, too_long)
     signal.setitimer(signal.ITIMER_REAL, timeout)
     t0 = time.perf_counter()
+    if measure:
+        tracemalloc.start()
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             cli.run()
     except SystemExit as exc:
         code = int(exc.code or 0) if not isinstance(exc.code, str) else 1
     finally:
+        peak = tracemalloc.get_traced_memory()[1] if measure else 0
+        if measure:
+            tracemalloc.stop()
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
         for s, h in handlers.items():
             signal.signal(s, h)
         sys.argv = old_argv
-    return code, out.getvalue(), err.getvalue(), time.perf_counter() - t0
+    return code, out.getvalue(), err.getvalue(), time.perf_counter() - t0, peak
 
 
 def digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def fuzz_one(s: Seed, mutation: str, content: bytes, work: Path, model: Path, timeout: float = 60.0) -> list[Outcome]:
+def fuzz_one(
+    s: Seed, mutation: str, content: bytes, work: Path, model: Path, timeout: float = 60.0, measure: bool = False
+) -> list[Outcome]:
     """Write one mutated file into an empty ``work`` folder and run the commands on it; checks
     that the input is unchanged and nothing else is left in ``work`` (raises AssertionError)."""
     for p in work.iterdir():
@@ -236,10 +246,10 @@ def fuzz_one(s: Seed, mutation: str, content: bytes, work: Path, model: Path, ti
                     ("convert", ["convert", str(target), "-o", str(work / "out.mcap")], work / "out.mcap")]
     outcomes = []
     for name, args, output in commands:
-        code, _, err, seconds = run(args, timeout)
+        code, _, err, seconds, peak = run(args, timeout, measure)
         lines = [line for line in err.splitlines() if line.strip()]
         outcomes.append(Outcome(s.fmt, mutation, name, code, seconds, sum(line.startswith("error:") for line in lines),
-                                "Traceback" in err or "internal error" in err, err[-2000:]))
+                                "Traceback" in err or "internal error" in err, err[-2000:], peak))
         assert digest(target) == before, f"{name} changed its input ({s.fmt}, {mutation})"
         left = sorted(p.name for p in work.iterdir() if p != target and not (code == 0 and p == output))
         assert not left, f"{name} left {left} ({s.fmt}, {mutation}, exit {code})"
