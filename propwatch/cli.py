@@ -174,13 +174,24 @@ def _print(items: list) -> None:  # noqa: ANN001 - lines (str) and rich tables
 # ---- info ---------------------------------------------------------------------------------
 @app.command()
 def info(
-    file: Annotated[str, typer.Argument(help="A propwatch flight file (.mcap) or any log propwatch converts.")],
+    file: Annotated[str, typer.Argument(help="A propwatch flight file (.mcap), any log propwatch converts, or a model (.pwm).")],
     as_json: Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")] = False,
 ) -> None:
-    """Show a flight's duration, streams (samples, rate), vehicle, label, source and warnings."""
+    """Show a flight's duration, streams (samples, rate), vehicle, label, source and warnings (or a model's rate, bands and signals)."""
     import json
+    import zipfile
 
     from propwatch.flightfile import load_any
+
+    if file.lower().endswith(".pwm") or (zipfile.is_zipfile(file) if os.path.isfile(file) else False):
+        from propwatch.models.modelfile import load_model, read_model_meta
+        from propwatch.models.tables import model_description
+
+        if as_json:
+            print(json.dumps(read_model_meta(file), indent=2, default=str))
+            return
+        _print(model_description(load_model(file), file))
+        return
 
     d = load_any(file).describe()
     if as_json:
@@ -445,16 +456,33 @@ def train(
     ] = False,
     seed: Annotated[int, typer.Option("--seed", min=0, max=2**32 - 1, help="Random seed (same data and seed, same model).")] = 0,
     epochs: Annotated[int, typer.Option("--epochs", min=1, max=100_000, help="MLP training epochs (the paper: 200).")] = 200,
+    rate: Annotated[
+        str, typer.Option("--rate", help="The model's rate in Hz, or auto: the slowest training flight's, rounded down.")
+    ] = "auto",
+    bands: Annotated[
+        str | None, typer.Option("--bands", help="Bands LOW:HIGH:WIDTH in Hz (default: 5 Hz from 1 Hz up to what the rate supports).")
+    ] = None,
 ) -> None:
     """Train the detection cascade on labelled flights and write a model file."""
+    from propwatch.errors import InvalidValueError
     from propwatch.models.cascade import Cascade
-    from propwatch.models.features import FeatureConfig
+    from propwatch.models.features import FeatureConfig, parse_bands, slowest_rate
     from propwatch.models.modelfile import save_model
     from propwatch.models.tables import training_summary
 
-    config = FeatureConfig(extractor, signals=tuple(s.strip() for s in signals.split(",") if s.strip()), cross=cross)
-    cascade = Cascade(config, preset, augment=augment, seed=seed, epochs=epochs)  # validates before reading data
+    try:
+        fs = None if rate.strip().lower() == "auto" else float(rate)
+    except ValueError:
+        raise InvalidValueError(f"--rate must be auto or a number of Hz, got {rate!r}") from None
+    kw = {"extractor": extractor, "signals": tuple(s.strip() for s in signals.split(",") if s.strip()), "cross": cross}
+
+    def config_at(hz: float) -> FeatureConfig:
+        return FeatureConfig.at_rate(hz, bands=parse_bands(bands, hz) if bands else None, **kw)
+
+    Cascade(config_at(fs or 222.0), preset, augment=augment, seed=seed, epochs=epochs)  # validates before reading data
     flights = _read(_logs(data, [output]))
+    config = config_at(fs or slowest_rate(flights, kw["signals"]))
+    cascade = Cascade(config, preset, augment=augment, seed=seed, epochs=epochs)
     with _bars(_TRAIN_STEPS) as progress:
         cascade.fit(flights, progress=progress)
     path = save_model(cascade, output)

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
@@ -49,8 +49,47 @@ from propwatch.flight import SIGNAL_CHANNELS, SIGNALS, Flight
 from propwatch.models.blas import single_thread
 
 EXTRACTORS = ("fast", "reference")
-#: The published code's band edges: [1, 6), [6, 11) ... [101, 106) Hz.
-DEFAULT_BANDS: tuple[tuple[float, float], ...] = tuple((1.0 + 5 * i, 6.0 + 5 * i) for i in range(21))
+#: The paper's vehicle's log rate and its window and stride there (samples); a model at another
+#: rate keeps the window and stride in seconds.
+PAPER_RATE_HZ, PAPER_WINDOW, PAPER_STRIDE = 222.0, 256, 32
+#: The paper's bands: 5 Hz wide from 1 Hz, up to one band width (the filters' transition) below
+#: Nyquist. At 222 Hz that is the published code's [1, 6), [6, 11) ... [101, 106) Hz.
+BAND_LOW_HZ, BAND_WIDTH_HZ = 1.0, 5.0
+
+
+def bands_for(fs: float, low: float = BAND_LOW_HZ, high: float | None = None, width: float = BAND_WIDTH_HZ) -> tuple[tuple[float, float], ...]:
+    """Bands of ``width`` Hz from ``low`` up to ``high`` (default: one band width below ``fs / 2``)."""
+    if not (width > 0 and low > 0 and np.isfinite(fs) and fs > 0):
+        raise InvalidValueError(f"bad bands: low {low:g} Hz and width {width:g} Hz must be positive")
+    top = fs / 2 - width if high is None else float(high)
+    n = int(np.floor((top - low) / width + 1e-9))
+    if n < 1:
+        raise InvalidValueError(
+            f"no {width:g} Hz band from {low:g} Hz fits below {top:g} Hz at {fs:g} Hz (Nyquist {fs / 2:g} Hz): "
+            "the rate is too low for these bands"
+        )
+    return tuple((low + k * width, low + (k + 1) * width) for k in range(n))
+
+
+def parse_bands(text: str, fs: float) -> tuple[tuple[float, float], ...]:
+    """``LO:HI:WIDTH`` (Hz) -> bands of WIDTH from LO up to HI."""
+    try:
+        lo, hi, width = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise InvalidValueError(f"bad bands {text!r}: expected LOW:HIGH:WIDTH in Hz, e.g. 1:106:5") from None
+    return bands_for(fs, lo, hi, width)
+
+
+DEFAULT_BANDS: tuple[tuple[float, float], ...] = bands_for(PAPER_RATE_HZ)
+
+
+def slowest_rate(flights: Sequence[Flight], signals: Sequence[str]) -> float:
+    """The slowest rate (Hz, rounded down to a whole Hz) at which any of ``flights`` logs any of
+    ``signals``: the rate ``propwatch train --rate auto`` trains at."""
+    rates = [getattr(f, s).rate_hz for f in flights for s in signals if getattr(f, s) is not None]
+    if not rates:
+        raise InvalidValueError(f"no flight logs {', '.join(signals)}")
+    return float(math.floor(min(rates) * (1 + 1e-9)))
 TORQUE_STATS = ("mean", "m2", "m3", "m4")
 #: Channel pairs of the optional ``cross`` block: in each band, the correlation of the two
 #: channels' band-passed (demeaned) windows. A propeller's 1/rev force is the same on opposite
@@ -72,8 +111,9 @@ CROSS_PAIRS: tuple[tuple[str, str], ...] = (
 _NORM_EPS = 0.001
 #: Added under the square root of a correlation's energies: a band with no energy correlates 0.
 _CROSS_EPS = 1e-30
-#: A flight logged below this fraction of ``fs`` is refused rather than upsampled.
-MIN_RATE_FRACTION = 0.9
+#: A flight logged below this fraction of ``fs`` is refused rather than upsampled (the margin
+#: is for jitter and dropped samples in a log at the model's rate).
+MIN_RATE_FRACTION = 0.98
 #: Windows a thread of the fast extractor takes at a time: its products (about 3 MB) stay in
 #: cache between the two matrix products.
 CHUNK_WINDOWS = 256
@@ -185,6 +225,23 @@ class FeatureConfig:
         """(t_end (W,), windows (W, window, C)) of a flight resampled at ``fs``."""
         matrix, t = self.signal_matrix(flight)
         return window_times(t, self.window, self.stride), sliding_windows(matrix, self.window, self.stride)
+
+    @classmethod
+    def at_rate(cls, fs: float, bands: tuple[tuple[float, float], ...] | None = None, **kw: Any) -> FeatureConfig:
+        """A config at ``fs`` Hz: the paper's window and stride in seconds and, unless given, its
+        5 Hz bands up to what ``fs`` supports (at 222 Hz exactly the paper's features)."""
+        if not (np.isfinite(fs) and fs > 0):
+            raise InvalidValueError(f"the feature rate must be a positive number of Hz, got {fs}")
+        window = int(round(PAPER_WINDOW * fs / PAPER_RATE_HZ))
+        stride = max(1, int(round(PAPER_STRIDE * fs / PAPER_RATE_HZ)))
+        return cls(fs=float(fs), window=window, stride=stride, bands=bands or bands_for(fs), **kw)
+
+    @property
+    def rate_summary(self) -> str:
+        """The rate, window and bands in one line (what ``propwatch info`` prints of a model)."""
+        return (f"{self.fs:g} Hz, windows of {self.window} samples ({self.window / self.fs:.2f} s) every {self.stride} "
+                f"({self.stride / self.fs * 1e3:.0f} ms), {self.n_bands} bands of "
+                f"{self.bands[0][1] - self.bands[0][0]:g} Hz from {self.bands[0][0]:g} to {self.bands[-1][1]:g} Hz")
 
     def check_streams(self, rates_hz: Mapping[str, float], name: str) -> None:
         """Refuse a flight whose streams (name -> rate in Hz) lack a signal of this config or log

@@ -27,7 +27,8 @@ def training_summary(cascade: Cascade) -> list[str | Table]:
     extras = " with the cross block" if cfg.cross else ""
     out: list[str | Table] = [
         f"trained on {s['flights']} flights, {s['windows']} windows (preset {cascade.design.name}, "
-        f"{cfg.extractor} features{extras}, {','.join(cfg.signals)}, augment {cascade.augment})"
+        f"{cfg.extractor} features{extras}, {','.join(cfg.signals)}, augment {cascade.augment})",
+        f"features at {cfg.rate_summary}",
     ]
     table = Table("stage", "samples", "detail")
     table.add_row("damage type", str(s["type_samples"]), ", ".join(s["families"]))
@@ -46,6 +47,27 @@ def training_summary(cascade: Cascade) -> list[str | Table]:
             "run `propwatch calibrate` on a healthy flight of it"
         )
     return out
+
+
+def model_description(cascade: Cascade, path: str) -> list[str | Table]:
+    """What ``propwatch info MODEL`` prints: what the model needs and what it was trained on."""
+    cfg, s = cascade.feature_config, cascade.summary_
+    table = Table(show_header=False)
+    rows = [
+        ("preset", cascade.design.name),
+        ("signals", ",".join(cfg.signals) + (" (with the cross block)" if cfg.cross else "")),
+        ("features", f"{cfg.n_features} per window, {cfg.extractor} extractor"),
+        ("rate and bands", cfg.rate_summary),
+        ("vehicle", f"{cascade.vehicle.name} ({cascade.vehicle.n_rotors} rotors)"),
+        ("families", ", ".join(cascade.families)),
+        ("trim history", f"{cascade.trim_windows} windows" if cascade.uses_trim_history else "none"),
+        ("trained on", f"{s.get('flights', '?')} flights, {s.get('windows', '?')} windows"),
+    ]
+    if "calibration" in s:
+        rows.append(("calibrated on", f"{s['calibration'].get('flights', '?')} flights"))
+    for k, v in rows:
+        table.add_row(k, str(v))
+    return [f"model {path}", table]
 
 
 def evaluation_report(rep: dict[str, Any]) -> list[str | Table]:
