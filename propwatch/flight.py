@@ -63,6 +63,19 @@ class Stream:
             return 0.0
         return float((len(self) - 1) / (self.t[-1] - self.t[0]))
 
+    @property
+    def nominal_rate_hz(self) -> float:
+        """The rate the stream was logged at, which dropped samples and jitter do not lower: each
+        interval counts as the whole number of median intervals nearest to it (at least one), and
+        the rate is those counts over the duration (0 for fewer than two samples)."""
+        if len(self) < 2 or self.t[-1] <= self.t[0]:
+            return 0.0
+        d = np.diff(self.t)
+        median = float(np.median(d))
+        if median <= 0:
+            return self.rate_hz
+        return float(np.maximum(np.rint(d / median), 1.0).sum() / (self.t[-1] - self.t[0]))
+
     def check(self, name: str, width: int | None) -> None:
         if self.t.ndim != 1 or self.values.ndim != 2 or self.values.shape[0] != self.t.shape[0]:
             raise InvalidValueError(

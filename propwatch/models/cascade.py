@@ -340,7 +340,7 @@ class Cascade:
     def check_flight(self, flight: Flight, name: str | None = None) -> np.ndarray:
         """:meth:`check_streams` for a Flight."""
         return self.check_streams(
-            flight.vehicle, {k: s.rate_hz for k, s in flight.streams().items()}, name or flight.source.path or "(in memory)"
+            flight.vehicle, {k: s.nominal_rate_hz for k, s in flight.streams().items()}, name or flight.source.path or "(in memory)"
         )
 
     def check_streams(self, vehicle: Vehicle, rates_hz: Mapping[str, float], name: str) -> np.ndarray:

@@ -84,12 +84,12 @@ DEFAULT_BANDS: tuple[tuple[float, float], ...] = bands_for(PAPER_RATE_HZ)
 
 
 def slowest_rate(flights: Sequence[Flight], signals: Sequence[str]) -> float:
-    """The slowest rate (Hz, rounded down to a whole Hz) at which any of ``flights`` logs any of
+    """The slowest nominal rate (Hz, rounded down to a whole Hz) at which any of ``flights`` logs any of
     ``signals``: the rate ``propwatch train --rate auto`` trains at."""
-    rates = [getattr(f, s).rate_hz for f in flights for s in signals if getattr(f, s) is not None]
+    rates = [getattr(f, s).nominal_rate_hz for f in flights for s in signals if getattr(f, s) is not None]
     if not rates:
         raise InvalidValueError(f"no flight logs {', '.join(signals)}")
-    return float(math.floor(min(rates) * (1 + 1e-9)))
+    return float(math.floor(min(rates) * (1 + 1e-6)))  # a float grid at 180 Hz is 179.99999 Hz
 TORQUE_STATS = ("mean", "m2", "m3", "m4")
 #: Channel pairs of the optional ``cross`` block: in each band, the correlation of the two
 #: channels' band-passed (demeaned) windows. A propeller's 1/rev force is the same on opposite
@@ -244,7 +244,7 @@ class FeatureConfig:
                 f"{self.bands[0][1] - self.bands[0][0]:g} Hz from {self.bands[0][0]:g} to {self.bands[-1][1]:g} Hz")
 
     def check_streams(self, rates_hz: Mapping[str, float], name: str) -> None:
-        """Refuse a flight whose streams (name -> rate in Hz) lack a signal of this config or log
+        """Refuse a flight whose streams (name -> nominal rate in Hz) lack a signal of this config or log
         one too slowly for features at ``fs``."""
         missing = [s for s in self.signals if s not in rates_hz]
         if missing:
@@ -262,7 +262,7 @@ class FeatureConfig:
     def signal_matrix(self, flight: Flight) -> tuple[np.ndarray, np.ndarray]:
         """The flight's (N, C) signals resampled at ``fs`` and their times (N,)."""
         name = flight.source.path or "(in memory)"
-        self.check_streams({k: s.rate_hz for k, s in flight.streams().items()}, name)
+        self.check_streams({k: s.nominal_rate_hz for k, s in flight.streams().items()}, name)
         # only the streams the features use are resampled (and they alone set the time grid)
         unused = {n: None for n in ("torque", "thrust", "motors", "attitude") if n not in self.signals}
         grid = replace(flight, **unused).resample(self.fs)

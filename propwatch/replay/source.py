@@ -103,7 +103,7 @@ class SourceInfo:
 
     flight: Flight  # the whole flight, or (when streaming a file) only its first block
     streams: tuple[str, ...]
-    rates_hz: dict[str, float]  # mean rate of each stream
+    rates_hz: dict[str, float]  # nominal rate of each stream (Stream.nominal_rate_hz)
     t_start: float
     t_end: float
 
@@ -167,7 +167,7 @@ class FlightSource:
         return SourceInfo(
             flight=flight,
             streams=tuple(streams),
-            rates_hz={n: s.rate_hz for n, s in streams.items()},
+            rates_hz={n: s.nominal_rate_hz for n, s in streams.items()},
             t_start=flight.t_start,
             t_end=flight.t_end,
         )
@@ -178,7 +178,7 @@ class FlightSource:
 
         header, first = next(iter_blocks(path))
         flight = header.flight(first)
-        rates = {n: s.rate_hz for n, s in first.items()}
+        rates = {n: s.nominal_rate_hz for n, s in first.items()}
         return SourceInfo(flight, tuple(header.streams), rates, header.t_start, header.t_end)
 
     def blocks(self) -> Iterator[dict[str, Stream]]:

@@ -82,3 +82,65 @@ def test_rate_and_band_options_are_checked(capsys, monkeypatch, slow_flights, tm
         lines = [x for x in err.splitlines() if x.strip()]
         assert code == 2 and len(lines) == 1 and fragment in lines[0], (args, err)
         assert not out.exists()
+
+
+def _logged(fine, idx):
+    """What a logger keeps of a ten-times-faster ``fine`` flight: its samples at indices ``idx``."""
+    import dataclasses
+
+    import numpy as np
+
+    from propwatch.flight import Stream
+
+    idx = np.unique(np.clip(idx, 0, len(fine.acc) - 1))
+    return dataclasses.replace(fine, **{n: Stream(getattr(fine, n).t[idx], getattr(fine, n).values[idx])
+                                        for n in ("acc", "gyro", "torque", "thrust")})
+
+
+def test_jittered_flights_at_another_rate_are_read_at_their_nominal_rate_and_replay_like_batch() -> None:
+    """A 180 Hz log with timing jitter (10 % of a period) and 5 % of its samples dropped keeps a
+    nominal rate of 180 Hz (its mean rate is lower), so a 180 Hz model takes it; the resampler
+    interpolates it onto the model's grid, the damage is still found, and a replay equals batch."""
+    import numpy as np
+
+    from propwatch.models.cascade import Cascade
+    from propwatch.replay import FakeClock, Replayer
+
+    train = [tone_flight(lab, seed=i, duration=10.0, fs=180.0)
+             for i, lab in enumerate(("none", "none", "asymmetric:0:15@1", "asymmetric:0:10@2", "symmetric:20:20@3"))]
+    model = Cascade(FeatureConfig.at_rate(slowest_rate(train, ("acc", "gyro"))), epochs=3, max_per_cut=100).fit(train)
+    assert model.feature_config.fs == 180.0
+    fine = tone_flight("asymmetric:0:15@1", seed=50, duration=12.0, fs=1800.0)
+    rng = np.random.default_rng(0)
+    base = np.arange(0, len(fine.acc), 10)
+    keep = np.sort(rng.choice(base.size, int(base.size * 0.95), replace=False))
+    jittered = _logged(fine, base[keep] + rng.integers(-1, 2, keep.size))
+    assert jittered.acc.rate_hz < 172.0 and abs(jittered.acc.nominal_rate_hz - 180.0) < 0.5  # drops lower the mean
+    p = model.predict(jittered)
+    assert np.mean(p.family == 1) > 0.8 and np.mean(model.predict(_logged(fine, base)).family == 1) > 0.95
+
+    class Keep:
+        needs_samples = False
+
+        def __init__(self):
+            self.estimates = []
+
+        def open(self, flight, model):
+            pass
+
+        def estimate(self, e):
+            self.estimates.append(e)
+
+        def event(self, e):
+            pass
+
+        def close(self, summary):
+            pass
+
+        def abort(self):
+            pass
+
+    keep_sink = Keep()
+    Replayer(jittered, model, clock=FakeClock(), speed="max", sinks=[keep_sink]).run()
+    assert len(keep_sink.estimates) == len(p)
+    np.testing.assert_allclose([list(e.type_probs.values()) for e in keep_sink.estimates], p.type_probs, atol=1e-6)
