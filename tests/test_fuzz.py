@@ -2,7 +2,7 @@
 
 Each run must exit 0 or 2 with at most one ``error:`` line and no traceback, leave its input as
 it was and leave no file behind but a complete output (see tests/fuzzing.py). A few mutations a
-format keep this within a couple of minutes; ``python benchmarks/fuzz.py --runs N`` runs more.
+format keep this within a couple of minutes; ``python benchmarks/fuzz.py --files N`` runs more.
 """
 
 from __future__ import annotations

@@ -152,3 +152,21 @@ def guarded(read: Callable[..., Flight], path: str | Path, fmt: str, **kwargs: A
             raise CorruptFileError(f"{path} is a corrupt or truncated {fmt} log ({type(exc).__name__}: {text})") from None
     extra = fold(notes)
     return replace(flight, warnings=(*flight.warnings, *extra)) if extra else flight
+
+
+def isolated(parse: Callable[..., Any], path: Path, what: str, *args: Any) -> Any:
+    """``parse(*args)`` in a forked child process, for parsers in C that crash the interpreter on
+    some corrupt files (scipy's MATLAB reader segfaults on some): a child that dies is a
+    CorruptFileError naming ``path``, and this process goes on. Where there is no fork, in-process."""
+    import multiprocessing
+    from concurrent.futures.process import BrokenProcessPool
+
+    from propwatch.pool import process_pool
+
+    if "fork" not in multiprocessing.get_all_start_methods() or multiprocessing.current_process().daemon:
+        return parse(*args)
+    try:
+        with process_pool(1, mp_context=multiprocessing.get_context("fork")) as pool:
+            return pool.submit(parse, *args).result()
+    except BrokenProcessPool:
+        raise CorruptFileError(f"{path}: the {what} reader crashed on it: the file is corrupt") from None

@@ -20,6 +20,7 @@ import scipy.io
 
 from propwatch.converters import ardupilot
 from propwatch.converters.common import build_flight, resolve_label, resolve_vehicle
+from propwatch.converters.guard import isolated
 from propwatch.converters.table import Table
 from propwatch.errors import CorruptFileError, MissingSignalError, UnsupportedFormatError
 from propwatch.flight import Flight
@@ -73,7 +74,7 @@ def read(
 
 def _mat_tables(p: Path) -> dict[str, dict[str, np.ndarray]]:
     try:
-        mat = scipy.io.loadmat(str(p))
+        mat = isolated(scipy.io.loadmat, p, "MATLAB", str(p))
     except (ValueError, TypeError, OSError, EOFError, IndexError, KeyError, NotImplementedError) as exc:
         raise CorruptFileError(f"{p}: cannot read MATLAB file ({exc}); truncated or damaged") from exc
     tables: dict[str, dict[str, np.ndarray]] = {}
