@@ -40,19 +40,23 @@ def main() -> None:
     for s in seeds:  # the clean runs' memory is the baseline
         fuzzing.fuzz_one(s, "clean", s.path.read_bytes(), work, model)
     clean_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    flips = max(1, -(-args.files // len(seeds)) - 9)  # nine fixed mutations a seed besides the flips
+    flips = max(1, -(-args.files // len(seeds)) - 8)  # eight fixed mutations a seed besides the flips
     counts: dict[str, Counter] = defaultdict(Counter)
     failures = []
     t0 = time.perf_counter()
-    n_cases = 0
+    n_cases, grew = 0, []
     for seed, mutation, content in fuzzing.cases(seeds, flips=flips, seed=args.seed):
         n_cases += 1
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         try:
             outcomes = fuzzing.fuzz_one(seed, mutation, content, work, model)
         except (AssertionError, TimeoutError) as exc:
             counts[seed.fmt]["failed"] += 1
             failures.append(f"{seed.fmt} / {mutation}: {exc}")
             continue
+        after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        if after - before > 20 * 1024:  # this file raised the peak by over 20 MB
+            grew.append((after - before, f"{seed.fmt} / {mutation}"))
         for o in outcomes:
             c = counts[o.fmt]
             c["runs"] += 1
@@ -69,8 +73,14 @@ def main() -> None:
     summary = (f"{total['runs']} runs on {n_cases} mutated files of {len(seeds)} seed files in {seconds:.0f} s; "
                f"peak resident memory {peak / 1024:.0f} MB after them, {clean_rss / 1024:.0f} MB after the clean runs "
                f"(ratio {peak / clean_rss:.2f}).")
+    if grew:
+        size, case = max(grew)
+        summary += f" The files that raised the peak most: {case} (+{size / 1024:.0f} MB)" + (
+            f", {len(grew) - 1} others by over 20 MB." if len(grew) > 1 else ".")
     print("\n".join(rows))
     print(summary)
+    for size, case in sorted(grew, reverse=True)[:10]:
+        print(f"  raised the peak by {size / 1024:.0f} MB: {case}")
     for f in failures[:40]:
         print("FAILED", f)
     if args.write:

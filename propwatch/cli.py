@@ -375,6 +375,9 @@ def simulate(
     airframe: Annotated[
         int, typer.Option("--airframe", min=0, max=2**31 - 1, help="Seed of the airframe's build trims (centre of mass, motor tilt and tolerances).")
     ] = 0,
+    log_rate: Annotated[
+        float, typer.Option("--log-rate", help="IMU log rate in Hz (20 to 1998; means over each logging interval, as PX4's).")
+    ] = 222.0,
 ) -> None:
     """Simulate flights with a damaged propeller and write them as propwatch MCAP files."""
     from pathlib import Path
@@ -386,6 +389,7 @@ def simulate(
     from propwatch.sim import SIM_VEHICLES, flight_file_name, sim_vehicle
     from propwatch.sim import campaign as run_campaign
     from propwatch.sim import simulate as run_simulate
+    from propwatch.sim.simulator import check_log_rate
     from propwatch.vehicle import load_vehicle
 
     out = check_output_folder(output)
@@ -395,13 +399,15 @@ def simulate(
     if campaign is not None and damage != "none":
         raise InvalidValueError("give either --damage or --campaign, not both")
     label = DamageLabel.parse(damage)
-    sim_vehicle(veh)  # check the vehicle before the progress bar starts
+    sim_vehicle(veh)  # check the vehicle and the rate before the progress bar starts
+    check_log_rate(log_rate)
     with _bars({"simulate": "simulating"}) as progress:
         if campaign is None:
-            flights = [run_simulate(veh, label, duration, seed, wind, progress=progress, airframe=airframe)]
+            flights = [run_simulate(veh, label, duration, seed, wind, progress=progress, airframe=airframe, log_rate=log_rate)]
         else:
             flights = run_campaign(
-                campaign, rotors, veh, duration, seed, wind, progress=progress, airframe=airframe, extra_healthy=extra_healthy
+                campaign, rotors, veh, duration, seed, wind, progress=progress, airframe=airframe,
+                extra_healthy=extra_healthy, log_rate=log_rate,
             )
     for flight in flights:
         path = write_flight(flight, out / flight_file_name(flight, name, seed, airframe))

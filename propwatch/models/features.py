@@ -84,12 +84,12 @@ DEFAULT_BANDS: tuple[tuple[float, float], ...] = bands_for(PAPER_RATE_HZ)
 
 
 def slowest_rate(flights: Sequence[Flight], signals: Sequence[str]) -> float:
-    """The slowest nominal rate (Hz, rounded down to a whole Hz) at which any of ``flights`` logs any of
+    """The slowest nominal rate (Hz, rounded down to a whole Hz within 0.1 %) at which any of ``flights`` logs any of
     ``signals``: the rate ``propwatch train --rate auto`` trains at."""
     rates = [getattr(f, s).nominal_rate_hz for f in flights for s in signals if getattr(f, s) is not None]
     if not rates:
         raise InvalidValueError(f"no flight logs {', '.join(signals)}")
-    return float(math.floor(min(rates) * (1 + 1e-6)))  # a float grid at 180 Hz is 179.99999 Hz
+    return float(math.floor(min(rates) * (1 + 1e-3)))  # within 0.1 %: a float grid at 180 Hz is 179.9999 Hz
 TORQUE_STATS = ("mean", "m2", "m3", "m4")
 #: Channel pairs of the optional ``cross`` block: in each band, the correlation of the two
 #: channels' band-passed (demeaned) windows. A propeller's 1/rev force is the same on opposite

@@ -14,6 +14,7 @@ from propwatch.labels import DamageLabel
 from propwatch.progress import Progress
 from propwatch.sim.campaign import PAPER_PROPELLERS, campaign, flight_file_name, paper_label
 from propwatch.sim.params import SIM_VEHICLES, SimParams, sim_vehicle
+from propwatch.sim.sensors import LOG_HZ
 from propwatch.sim.simulator import SIM_VERSION, FlightSpec, simulate_batch
 from propwatch.vehicle import Vehicle
 
@@ -26,13 +27,15 @@ def simulate(
     wind: bool = False,
     progress: Progress | None = None,
     airframe: int = 0,
+    log_rate: float = LOG_HZ,
 ) -> Flight:
-    """One simulated flight; ``label`` a DamageLabel or its text (``asymmetric:0:15@1``), None for healthy."""
+    """One simulated flight; ``label`` a DamageLabel or its text (``asymmetric:0:15@1``), None for
+    healthy; the IMU logged at ``log_rate`` Hz."""
     if label is None:
         label = DamageLabel.none()
     elif isinstance(label, str):
         label = DamageLabel.parse(label)
-    return simulate_batch(vehicle, [FlightSpec(label, int(seed), {}, int(airframe))], duration, wind, progress)[0]
+    return simulate_batch(vehicle, [FlightSpec(label, int(seed), {}, int(airframe))], duration, wind, progress, log_rate)[0]
 
 
 __all__ = [

@@ -21,7 +21,8 @@ from propwatch.labels import DamageLabel
 from propwatch.pool import process_pool
 from propwatch.progress import Progress, notify
 from propwatch.sim.params import sim_vehicle
-from propwatch.sim.simulator import FlightSpec, n_log_samples, simulate_batch
+from propwatch.sim.sensors import LOG_HZ
+from propwatch.sim.simulator import FlightSpec, check_log_rate, n_log_samples, simulate_batch
 from propwatch.vehicle import Vehicle
 
 #: (propeller number, damage type, cut1 mm, cut2 mm) of the paper's 18 propellers.
@@ -114,6 +115,7 @@ def campaign(
     workers: int | None = None,
     airframe: int = 0,
     extra_healthy: int = EXTRA_HEALTHY,
+    log_rate: float = LOG_HZ,
 ) -> list[Flight]:
     """Simulate a whole campaign, batched; flights in table order (rotor by rotor for ``all``),
     then the ``extra_healthy`` healthy flights.
@@ -127,6 +129,7 @@ def campaign(
     """
     veh, _ = sim_vehicle(vehicle)
     n_log_samples(duration)  # validate before starting workers
+    check_log_rate(log_rate)
     specs = campaign_specs(name, str(rotors), veh.n_rotors, seed, airframe, extra_healthy)
     batches = partition(specs)
     if workers is None:
@@ -144,12 +147,12 @@ def campaign(
     results: list[list[Flight] | None] = [None] * len(batches)
     if workers == 1:
         for i, batch in enumerate(batches):
-            results[i] = simulate_batch(veh, batch, duration, wind, lambda _s, f, i=i: batch_done(i, f))
+            results[i] = simulate_batch(veh, batch, duration, wind, lambda _s, f, i=i: batch_done(i, f), log_rate)
     else:
         ctx = multiprocessing.get_context("fork")
         with process_pool(workers - 1, mp_context=ctx) as pool:
-            futures = {pool.submit(simulate_batch, veh, b, duration, wind): i for i, b in enumerate(batches) if i > 0}
-            results[0] = simulate_batch(veh, batches[0], duration, wind, lambda _s, f: batch_done(0, f))
+            futures = {pool.submit(simulate_batch, veh, b, duration, wind, None, log_rate): i for i, b in enumerate(batches) if i > 0}
+            results[0] = simulate_batch(veh, batches[0], duration, wind, lambda _s, f: batch_done(0, f), log_rate)
             done = 1
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()
@@ -161,11 +164,13 @@ def campaign(
 def flight_file_name(flight: Flight, vehicle: str, seed: int, airframe: int = 0) -> str:
     """The file name ``propwatch simulate`` gives a simulated flight: ``f450_asymmetric_0_15_r1_s1``,
     a campaign's ``f450_paper_p13_asymmetric_0_15_r1_s0`` and ``f450_paper_h03_none_s0`` (its
-    extra healthy flights), with ``_aN`` for airframe N, then ``.mcap``."""
+    extra healthy flights), with ``_aN`` for airframe N and ``_100hz`` for another log rate than
+    222 Hz, then ``.mcap``."""
     label = str(flight.label or DamageLabel.none()).replace("@", "_r").replace(":", "_").replace(".", "p")
     meta = flight.metadata
     if "propeller" in meta:
         label = f"{meta['campaign']}_p{int(meta['propeller']):02d}_{label}"
     elif "extra_healthy" in meta:
         label = f"{meta['campaign']}_h{int(meta['extra_healthy']):02d}_{label}"
-    return f"{vehicle}_{label}_s{seed}{f'_a{airframe}' if airframe else ''}.mcap"
+    rate = float(meta.get("simulator", {}).get("log_hz", LOG_HZ))
+    return f"{vehicle}_{label}_s{seed}{f'_a{airframe}' if airframe else ''}{f'_{rate:g}hz' if rate != LOG_HZ else ''}.mcap"

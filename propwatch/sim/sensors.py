@@ -178,6 +178,36 @@ def sensor_noise(rng: np.random.Generator, n: int, p: SimParams) -> np.ndarray:
     return rng.standard_normal((n, 6)) * scale
 
 
+class IntervalMeans:
+    """Means of a signal at the internal rate over the logging intervals of a logger at any
+    ``rate_hz`` (at most the internal rate), fed chunk after chunk: interval ``k`` is internal
+    samples [round(k * PHYS_HZ / rate), round((k + 1) * PHYS_HZ / rate)). Running sums carry
+    the intervals that straddle chunks."""
+
+    def __init__(self, rate_hz: float, n_phys: int, width: int) -> None:
+        self.edges = np.rint(np.arange(int(n_phys * rate_hz / PHYS_HZ) + 1) * (PHYS_HZ / rate_hz)).astype(np.int64)
+        self.out = np.empty((self.edges.size - 1, width))
+        self._sum = np.zeros(width)  # sum of the samples before the chunk being fed
+        self._at = 0  # internal samples fed
+        self._sums: list[np.ndarray] = []  # running sum at each edge reached so far
+        self._next = 0  # the next edge to reach
+
+    def feed(self, x: np.ndarray) -> None:
+        lo, hi = self._at, self._at + x.shape[0]
+        running = np.concatenate([self._sum[None], self._sum + np.cumsum(x, axis=0)])  # sums at lo .. hi
+        k1 = int(np.searchsorted(self.edges, hi, side="right"))
+        for k in range(self._next, k1):
+            self._sums.append(running[self.edges[k] - lo])
+        self._next = k1
+        self._sum, self._at = running[-1], hi
+
+    def means(self) -> np.ndarray:
+        """(intervals, width): each logging interval's mean."""
+        sums = np.array(self._sums)
+        n = min(self.out.shape[0], sums.shape[0] - 1)
+        return (sums[1 : n + 1] - sums[:n]) / np.diff(self.edges[: n + 1])[:, None]
+
+
 def px4_average(x: np.ndarray) -> np.ndarray:
     """Means over consecutive groups of PHYS_PER_LOG samples along axis 0 (the sensor_combined record)."""
     m = x.shape[0] // PHYS_PER_LOG

@@ -38,6 +38,8 @@ from propwatch.vehicle import Vehicle
 log = logging.getLogger(__name__)
 
 CTRL_DIV = 3
+#: The slowest log rate simulated (the detector needs 5 Hz bands from 1 Hz below Nyquist).
+MIN_LOG_HZ = 20.0
 CTRL_HZ = PHYS_HZ / CTRL_DIV  # 666 Hz
 CMD_DIV = 2
 CMD_HZ = CTRL_HZ / CMD_DIV  # 333 Hz
@@ -147,14 +149,25 @@ def simulate_batch(
     duration: float,
     wind: bool = False,
     progress: Progress | None = None,
+    log_rate: float = LOG_HZ,
 ) -> list[Flight]:
     """Simulate ``specs`` together (one vectorised loop) and return one Flight each.
 
-    ``progress`` is called now and then with the fraction done (0 to 1). BLAS runs
+    The IMU is logged at ``log_rate`` Hz (at most the internal 1998 Hz) as the mean over each
+    logging interval, as PX4's ``sensor_combined`` is: vibration above the log's Nyquist frequency
+    aliases into it. ``progress`` is called now and then with the fraction done (0 to 1). BLAS runs
     single-threaded here: the matrices are tiny and threads only add contention.
     """
+    check_log_rate(log_rate)
     with threadpool_limits(limits=1, user_api="blas"):
-        return _simulate_batch(vehicle, specs, duration, wind, progress)
+        return _simulate_batch(vehicle, specs, duration, wind, progress, float(log_rate))
+
+
+def check_log_rate(log_rate: float) -> None:
+    if not (isinstance(log_rate, (int, float)) and math.isfinite(log_rate) and MIN_LOG_HZ <= log_rate <= PHYS_HZ):
+        raise InvalidValueError(
+            f"the simulator logs at {MIN_LOG_HZ:g} to {PHYS_HZ:g} Hz (its internal rate), got {log_rate!r}"
+        )
 
 
 def _simulate_batch(
@@ -163,6 +176,7 @@ def _simulate_batch(
     duration: float,
     wind: bool,
     progress: Progress | None,
+    log_rate: float,
 ) -> list[Flight]:
     veh, p = sim_vehicle(vehicle)
     sim_name = vehicle if isinstance(vehicle, str) else veh.name
@@ -258,7 +272,9 @@ def _simulate_batch(
     records = _Records(rec_sf, rec_w, rec_wr, rec_psi, rec_torque, rec_thrust, rec_u, rec_q)
     flights = []
     for i, spec in enumerate(specs):
-        flights.append(_flight(veh, p, sim_name, spec, i, records, vib, env, bb[i], rotors.kt[i], n_log, duration, wind))
+        flights.append(
+            _flight(veh, p, sim_name, spec, i, records, vib, env, bb[i], rotors.kt[i], n_log, duration, wind, log_rate)
+        )
         bb[i] = None  # free as we go
         if progress is not None:
             progress("simulate", 0.85 + 0.15 * (i + 1) / b)
@@ -299,14 +315,17 @@ def _flight(
     n_log: int,
     duration: float,
     wind: bool,
+    log_rate: float,
 ) -> Flight:
     """Bring flight ``i`` to the internal rate, add vibration, broadband ``bb`` (at hover) and
-    sensor noise, and log it as PX4 does."""
+    sensor noise, and log it as PX4 does (at 222 Hz, means of 9 internal samples; at another
+    ``log_rate``, means over its logging intervals)."""
     n_phys = n_log * PHYS_PER_LOG
     noise = sensors.sensor_noise(_rngs(spec.seed)["noise"], n_phys, p)
     one = vib.select(i)
     acc = np.empty((n_log, 3))
     gyro = np.empty((n_log, 3))
+    other = None if log_rate == LOG_HZ else sensors.IntervalMeans(log_rate, n_phys, 6)
     step = _CHUNK_LOG * PHYS_PER_LOG // CTRL_DIV  # controller steps per chunk
     k_total = rec.wr.shape[0]
     for k0 in range(0, k_total, step):
@@ -325,10 +344,18 @@ def _flight(
         a += band[:, :3] * scale + noise[j0:j1, :3]
         g = _to_phys(rec.w[k0:ke, i].astype(np.float64))[:m] + vib_gyro
         g += band[:, 3:] * scale + noise[j0:j1, 3:]
+        if other is not None:
+            other.feed(np.column_stack([a, g]))
+            continue
         l0 = j0 // PHYS_PER_LOG
         acc[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(a)
         gyro[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(g)
-    t_log = (np.arange(n_log) + 1) / LOG_HZ
+    if other is not None:
+        imu = other.means()
+        acc, gyro = imu[:, :3], imu[:, 3:]
+        t_log = (np.arange(imu.shape[0]) + 1) / log_rate  # each interval's end (its edges are on the internal grid)
+    else:
+        t_log = (np.arange(n_log) + 1) / LOG_HZ
     n_cmd = rec.thrust.shape[0]
     t_cmd = np.arange(n_cmd) * (CMD_DIV / CTRL_HZ)
     meta = {
@@ -341,7 +368,7 @@ def _flight(
             "wind": bool(wind),
             "internal_hz": PHYS_HZ,
             "controller_hz": CTRL_HZ,
-            "log_hz": LOG_HZ,
+            "log_hz": log_rate,
             "command_hz": CMD_HZ,
             "phases_s": [0.0, duration / 3, 2 * duration / 3, float(duration)],
         },
