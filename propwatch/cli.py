@@ -261,6 +261,9 @@ def replay(
     replayer = Replayer(flight, cascade, speed=pace, sinks=sinks, start=start, end=end)  # refuses a flight that does not fit
     if model is None:
         console.print(_DEFAULT_NOTE)
+    note = replayer.flight.vehicle.aliasing_note(cascade.feature_config.fs) or cascade.vehicle.aliasing_note(cascade.feature_config.fs)
+    if note:
+        console.print(f"note: {note}", markup=False, highlight=False, soft_wrap=True)
     replayer.run()
 
 

@@ -131,6 +131,24 @@ class Vehicle:
         d = np.linalg.norm(self.rotor_xy[:, None, :] - self.rotor_xy[None, :, :], axis=2)
         return float(d[~np.eye(self.n_rotors, dtype=bool)].min()) / 2 * 1000.0
 
+    @cached_property
+    def hover_rotor_hz(self) -> float | None:
+        """The rotors' speed in hover (rev/s: the 1/rev frequency) from the vehicle's mass and
+        thrust coefficient (``params`` ``mass_kg``, ``kt`` in N/(rad/s)^2), None without them."""
+        m, kt = self.params.get("mass_kg"), self.params.get("kt")
+        if not m or not kt or m <= 0 or kt <= 0:
+            return None
+        return math.sqrt(m * 9.80665 / (self.n_rotors * kt)) / (2 * math.pi)
+
+    def aliasing_note(self, fs: float) -> str | None:
+        """What to know when this vehicle's 1/rev lies above the Nyquist frequency of ``fs`` Hz."""
+        f = self.hover_rotor_hz
+        if f is None or f < fs / 2:
+            return None
+        return (f"the rotors' 1/rev ({f:.0f} Hz in hover) lies above the Nyquist frequency of {fs:g} Hz "
+                f"({fs / 2:g} Hz): it is seen aliased (near {abs(fs * round(f / fs) - f):.0f} Hz), and detection rests on "
+                "what remains (the aliased lines, the trims, the control response)")
+
     def check_label(self, label: DamageLabel) -> None:
         """Refuse a damage label this vehicle cannot carry: a rotor it lacks, or a cut not
         shorter than its blades."""

@@ -46,6 +46,9 @@ def training_summary(cascade: Cascade) -> list[str | Table]:
             "the trim history is measured from these flights' healthy trim: before watching another airframe, "
             "run `propwatch calibrate` on a healthy flight of it"
         )
+    note = cascade.vehicle.aliasing_note(cfg.fs)
+    if note:
+        out.append(f"note: {note}")
     return out
 
 
@@ -65,6 +68,9 @@ def model_description(cascade: Cascade, path: str) -> list[str | Table]:
     ]
     if "calibration" in s:
         rows.append(("calibrated on", f"{s['calibration'].get('flights', '?')} flights"))
+    note = cascade.vehicle.aliasing_note(cfg.fs)
+    if note:
+        rows.append(("note", note))
     for k, v in rows:
         table.add_row(k, str(v))
     return [f"model {path}", table]

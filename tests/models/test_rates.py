@@ -144,3 +144,23 @@ def test_jittered_flights_at_another_rate_are_read_at_their_nominal_rate_and_rep
     Replayer(jittered, model, clock=FakeClock(), speed="max", sinks=[keep_sink]).run()
     assert len(keep_sink.estimates) == len(p)
     np.testing.assert_allclose([list(e.type_probs.values()) for e in keep_sink.estimates], p.type_probs, atol=1e-6)
+
+
+def test_a_model_below_the_rotors_nyquist_says_it_rests_on_aliases(capsys, monkeypatch, tmp_path) -> None:
+    """Simulated F450 flights logged at 100 Hz (1/rev near 83 Hz, above the 50 Hz Nyquist): the
+    model trains at 100 Hz and says, in train's summary, info and a replay, that it sees the
+    rotor lines aliased."""
+    from propwatch.sim import campaign
+
+    for i, f in enumerate(campaign("paper", rotors="1", duration=8.0, seed=0, extra_healthy=1, log_rate=100.0)):
+        write_flight(f, tmp_path / "data" / f"f{i:02d}.mcap")
+    model = tmp_path / "m.pwm"
+    code, out, err = _cli(capsys, monkeypatch, "train", tmp_path / "data", "-o", model, "--epochs", "1")
+    assert code == 0, err
+    text = " ".join(out.split())
+    assert "features at 100 Hz" in text and "lies above the Nyquist frequency of 100 Hz (50 Hz): it is seen aliased" in text
+    code, out, _ = _cli(capsys, monkeypatch, "info", model)
+    assert code == 0 and "seen aliased" in " ".join(out.split())
+    flight = next((tmp_path / "data").glob("*.mcap"))
+    code, out, err = _cli(capsys, monkeypatch, "replay", flight, "--model", model, "--speed", "max")
+    assert code == 0 and "seen aliased" in " ".join(out.split()), err
