@@ -8,15 +8,17 @@
    flight of it.
 2. The README's path: ``simulate --campaign paper`` (with its extra healthy flights) and
    ``train``; how many healthy flights of another seed a replay would call damaged.
-3. Leave-one-group-out of the paper's 20-20 propeller (number 4, symmetric): each tip's estimate.
-4. Symmetry against rotation augmentation: distance of a rotor-2 flight's features to the
+3. Other vehicles and log rates: a hexa campaign logged at 180 Hz and F450 campaigns at 100 Hz
+   and 1 kHz, each trained at its flights' rate.
+4. Leave-one-group-out of the paper's 20-20 propeller (number 4, symmetric): each tip's estimate.
+5. Symmetry against rotation augmentation: distance of a rotor-2 flight's features to the
    symmetry- and rotation-augmented copies of the same damage flown on rotor 1.
-5. Real logs: the carbon-quad CSVs (acc+gyro; train on the first 60 % of each flight, test on
+6. Real logs: the carbon-quad CSVs (acc+gyro; train on the first 60 % of each flight, test on
    the rest), and what a simulator-trained cross model and the built-in model say for the real
    F450 ULog (asymmetric 0/15 mm on rotor 1).
 
 Usage: python benchmarks/check_models.py [--duration 120] [--test-seed 1] [--skip-reference]
-       [--only sim|readme|symmetry|real] [--json out.json] [--write docs/results.md]
+       [--only sim|readme|rates|symmetry|real] [--json out.json] [--write docs/results.md]
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from propwatch.models.augment import augment, healthy_trim
 from propwatch.models.cascade import Cascade
 from propwatch.models.dataset import flight_name
 from propwatch.models.evaluate import evaluate, leave_one_group_out
-from propwatch.models.features import FeatureConfig
+from propwatch.models.features import FeatureConfig, slowest_rate
 from propwatch.replay.scan import analyse_flight
 from propwatch.sim import campaign, simulate
 
@@ -169,6 +171,27 @@ def readme_path(duration: float, out: dict, test_seed: int) -> None:
           f"{res['healthy_declared']} of {res['healthy_flights']} healthy test flights not called healthy", flush=True)
 
 
+#: Other vehicles and log rates: (key, simulated vehicle, log rate in Hz).
+RATES = (("hexa_180", "hexa", 180.0), ("f450_100", "f450", 100.0), ("f450_1000", "f450", 1000.0))
+
+
+def other_rates(duration: float, out: dict, test_seed: int) -> None:
+    """Campaigns of other vehicles and log rates, trained at their flights' rate (``train --rate
+    auto``) on seed 0 and tested on the test seed, default preset, all signals."""
+    out["rates"] = {}
+    for key, vehicle, rate in RATES:
+        t = time.perf_counter()
+        train = campaign("paper", rotors="all", vehicle=vehicle, duration=duration, seed=0, extra_healthy=0, log_rate=rate)
+        test = campaign("paper", rotors="all", vehicle=vehicle, duration=duration, seed=test_seed, extra_healthy=0, log_rate=rate)
+        cfg = FeatureConfig.at_rate(slowest_rate(train, FeatureConfig().signals))
+        c = Cascade(cfg).fit(train)
+        res = {"vehicle": vehicle, "rate_hz": cfg.fs, "bands": cfg.n_bands, "features": cfg.n_features,
+               "aliased": c.vehicle.aliasing_note(cfg.fs) is not None, "seconds": time.perf_counter() - t,
+               **summary(evaluate(c, test))}
+        out["rates"][key] = res
+        print(f"[{vehicle} logged at {rate:g} Hz: model at {cfg.fs:g} Hz, {cfg.n_bands} bands] {headline(res)}", flush=True)
+
+
 def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
     """Mean over seeds of the distance between a rotor-2 flight and each augmented copy of the
     rotor-1 flight of the same seed and airframe with the same damage (feature means,
@@ -253,8 +276,10 @@ def _mm(v: float | None) -> str:
     return "-" if v is None else f"{v:.2f} mm"
 
 
-def write_results(out: dict, path: Path, stamp: str) -> None:
-    lines = ["## Detection (check_models.py)", "", stamp, ""]
+def write_results(out: dict, path: Path, stamp: str, only: str | None) -> None:
+    """Write the results as section ``check_models`` of ``path`` (``check_models_ONLY`` for a
+    partial run, so a partial run never replaces the full one's numbers)."""
+    lines = [f"## Detection (check_models.py{' --only ' + only if only else ''})", "", stamp, ""]
     sim = out.get("simulated")
     if sim:
         lines += [
@@ -315,6 +340,19 @@ def write_results(out: dict, path: Path, stamp: str) -> None:
             f"{r['healthy_declared']} of {r['healthy_flights']} healthy test flights not called healthy by the replay's "
             "decision layer.",
         ]
+    if "rates" in out:
+        lines += [
+            "", "### Other vehicles and log rates", "",
+            "Campaigns of the paper's 18 propellers flown on every rotor, logged at another rate, trained at the "
+            "flights' own rate (`train --rate auto`) on seed 0 and tested on the test seed (default preset, all "
+            "signals). Where the 1/rev lies above the log's Nyquist frequency, the rotor lines are seen aliased.", "",
+            "| vehicle | model rate | bands | 1/rev aliased | type | type, cuts ≥ 10 mm | rotor | cut sum | healthy |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in out["rates"].values():
+            lines.append(f"| {r['vehicle']} | {r['rate_hz']:g} Hz | {r['bands']} | {'yes' if r['aliased'] else 'no'} | "
+                         f"{_p(r['type_accuracy'])} | {_p(r['type_accuracy_cuts_ge_10mm'])} | {_p(r['rotor_accuracy'])} | "
+                         f"{_mm(r['mae_sum_mm'])} | {_p(r['healthy_right'])} |")
     if "symmetry_vs_rotation" in out:
         s = out["symmetry_vs_rotation"]
         lines += [
@@ -339,7 +377,7 @@ def write_results(out: dict, path: Path, stamp: str) -> None:
         lines += ["", f"The built-in model on the real F450 ULog (asymmetric 0/15 mm on rotor 1): {d['verdict']}, rotor "
                       f"{d['rotor']}, {d['family']}, cut sum {d['cut_sum_mm']:.1f} mm (std {d['cut_sum_std']:.1f}), difference "
                       f"{d['cut_diff_mm']:.1f} mm (std {d['cut_diff_std']:.1f}), first detected at {d['first_detected_s']:.1f} s."]
-    results_md.write_section(path, "check_models", "\n".join(lines))
+    results_md.write_section(path, "check_models" + (f"_{only}" if only else ""), "\n".join(lines))
 
 
 def main() -> None:
@@ -347,7 +385,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=120.0)
     ap.add_argument("--test-seed", type=int, default=1, help="seed of the test campaigns (training uses seed 0)")
     ap.add_argument("--skip-reference", action="store_true")
-    ap.add_argument("--only", choices=("sim", "readme", "symmetry", "real"))
+    ap.add_argument("--only", choices=("sim", "readme", "rates", "symmetry", "real"))
     ap.add_argument("--json", type=Path)
     ap.add_argument("--write", type=Path, help="write the results as Markdown (docs/results.md)")
     args = ap.parse_args()
@@ -361,10 +399,12 @@ def main() -> None:
         simulated(args.duration, out, args.skip_reference, args.test_seed)
     if args.only in (None, "readme"):
         readme_path(min(args.duration, 60.0), out, args.test_seed)
+    if args.only in (None, "rates"):
+        other_rates(min(args.duration, 60.0), out, args.test_seed)
     if args.json:
         args.json.write_text(json.dumps(out, indent=1, default=str))
     if args.write:
-        write_results(out, args.write, _stamp(args, time.perf_counter() - t0))
+        write_results(out, args.write, _stamp(args, time.perf_counter() - t0), args.only)
 
 
 if __name__ == "__main__":

@@ -3,16 +3,17 @@
 Runs ``propwatch info`` and ``convert`` on mutated logs and ``replay --model`` on mutated model
 files (tests/fuzzing.py), each in this process with a time limit, and counts per format: runs,
 accepted (exit 0), refused with one error line (exit 2), and failures (a crash, a hang, a
-changed input, a stray file). Memory: this process's peak resident memory after every mutated
-run against its peak after the clean runs of every seed (no mutated run needed twice as much as
-the largest clean one).
+changed input, a stray file). Memory: ``--memory N`` mutated files, spread over every format
+and kind of mutation, are run again each in a fresh process, whose peak resident memory is set
+against the same command's on the clean file.
 Usage: python benchmarks/fuzz.py [--files 1000] [--seed 0] [--write docs/results.md]
 """
 
 from __future__ import annotations
 
 import argparse
-import resource
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -26,10 +27,47 @@ import fuzzing  # noqa: E402
 import results_md  # noqa: E402
 
 
+def child_peak_mb(args: list[str], cwd: Path) -> float:
+    """Peak resident memory (MB) of ``propwatch ARGS`` run in a fresh process."""
+    proc = subprocess.Popen([sys.executable, "-m", "propwatch", *args], cwd=cwd, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    _, _, usage = os.wait4(proc.pid, 0)
+    proc.returncode = 0
+    return usage.ru_maxrss / 1024
+
+
+def commands(seed: fuzzing.Seed, target: Path, work: Path, model: Path) -> dict[str, list[str]]:
+    if seed.fmt == "model":
+        return {"replay": ["replay", str(model.parent / "flight.mcap"), "--model", str(target), "--speed", "max"]}
+    return {"info": ["info", str(target)], "convert": ["convert", str(target), "-o", str(work / "out.mcap")]}
+
+
+def memory(seeds: list[fuzzing.Seed], chosen: list[tuple[fuzzing.Seed, str, bytes]], model: Path, work: Path) -> tuple[list[str], float]:
+    """Each chosen mutated file's peak memory per command against the clean file's: (lines over 2x, largest ratio)."""
+    clean: dict[tuple[Path, str], float] = {}
+    for s in seeds:
+        for name, args in commands(s, s.path, work, model).items():
+            clean[(s.path, name)] = child_peak_mb(args, work)
+            (work / "out.mcap").unlink(missing_ok=True)
+    over, worst = [], 0.0
+    for s, mutation, content in chosen:
+        target = work / s.path.name
+        target.write_bytes(content)
+        for name, args in commands(s, target, work, model).items():
+            ratio = child_peak_mb(args, work) / clean[(s.path, name)]
+            worst = max(worst, ratio)
+            if ratio > 2.0:
+                over.append(f"{s.fmt} / {mutation} / {name}: {ratio:.2f}x the clean file's")
+            (work / "out.mcap").unlink(missing_ok=True)
+        target.unlink()
+    return over, worst
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--files", type=int, default=1000, help="at least this many mutated files")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--memory", type=int, default=150, help="mutated files whose memory is measured in a fresh process")
     ap.add_argument("--write", type=Path, help="write the counts into this results file (docs/results.md)")
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="propwatch-fuzz-"))
@@ -37,26 +75,18 @@ def main() -> None:
     model = next(s.path for s in seeds if s.fmt == "model")
     work = root / "work"
     work.mkdir()
-    for s in seeds:  # the clean runs' memory is the baseline
-        fuzzing.fuzz_one(s, "clean", s.path.read_bytes(), work, model)
-    clean_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     flips = max(1, -(-args.files // len(seeds)) - 8)  # eight fixed mutations a seed besides the flips
     counts: dict[str, Counter] = defaultdict(Counter)
     failures = []
     t0 = time.perf_counter()
-    n_cases, grew = 0, []
-    for seed, mutation, content in fuzzing.cases(seeds, flips=flips, seed=args.seed):
-        n_cases += 1
-        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    all_cases = list(fuzzing.cases(seeds, flips=flips, seed=args.seed))
+    for seed, mutation, content in all_cases:
         try:
             outcomes = fuzzing.fuzz_one(seed, mutation, content, work, model)
         except (AssertionError, TimeoutError) as exc:
             counts[seed.fmt]["failed"] += 1
             failures.append(f"{seed.fmt} / {mutation}: {exc}")
             continue
-        after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        if after - before > 20 * 1024:  # this file raised the peak by over 20 MB
-            grew.append((after - before, f"{seed.fmt} / {mutation}"))
         for o in outcomes:
             c = counts[o.fmt]
             c["runs"] += 1
@@ -69,18 +99,14 @@ def main() -> None:
     for fmt, c in sorted(counts.items()):
         rows.append(f"| {fmt} | {c['runs']} | {c['accepted']} | {c['refused']} | {c['failed']} |")
     rows.append(f"| all | {total['runs']} | {total['accepted']} | {total['refused']} | {total['failed']} |")
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    summary = (f"{total['runs']} runs on {n_cases} mutated files of {len(seeds)} seed files in {seconds:.0f} s; "
-               f"peak resident memory {peak / 1024:.0f} MB after them, {clean_rss / 1024:.0f} MB after the clean runs "
-               f"(ratio {peak / clean_rss:.2f}).")
-    if grew:
-        size, case = max(grew)
-        summary += f" The files that raised the peak most: {case} (+{size / 1024:.0f} MB)" + (
-            f", {len(grew) - 1} others by over 20 MB." if len(grew) > 1 else ".")
+    step = max(1, len(all_cases) // max(args.memory, 1))
+    over, worst = memory(seeds, all_cases[::step][: args.memory], model, work)
+    summary = (f"{total['runs']} runs on {len(all_cases)} mutated files of {len(seeds)} seed files in {seconds:.0f} s. "
+               f"Memory, {len(all_cases[::step][: args.memory])} of the files each in a fresh process: the largest peak "
+               f"was {worst:.2f}x the clean file's with the same command; {len(over)} over 2x.")
+    failures += over
     print("\n".join(rows))
     print(summary)
-    for size, case in sorted(grew, reverse=True)[:10]:
-        print(f"  raised the peak by {size / 1024:.0f} MB: {case}")
     for f in failures[:40]:
         print("FAILED", f)
     if args.write:
