@@ -452,7 +452,7 @@ def train(
             "portable (default without the trim history: for other airframes) or paper (exactly the paper's).",
         ),
     ] = "default",
-    signals: Annotated[str, typer.Option("--signals", help="Comma-separated subset of acc,gyro,torque,thrust.")] = "acc,gyro,torque,thrust",
+    signals: Annotated[str, typer.Option("--signals", help="Comma-separated subset of acc,gyro,torque,thrust, or single IMU axes (gyro,acc_z,torque,thrust).")] = "acc,gyro,torque,thrust",
     extractor: Annotated[str, typer.Option("--extractor", help="Feature extractor: fast or reference.")] = "fast",
     augment: Annotated[str, typer.Option("--augment", help="Copy damage to other rotors: symmetry, rotation or none.")] = "symmetry",
     cross: Annotated[
@@ -490,7 +490,7 @@ def train(
 
     Cascade(config_at(fs or 222.0), preset, augment=augment, seed=seed, epochs=epochs)  # validates before reading data
     flights = _read(_logs(data, [output]))
-    config = config_at(fs or slowest_rate(flights, kw["signals"]))
+    config = config_at(fs or slowest_rate(flights, FeatureConfig(signals=kw["signals"]).streams))
     cascade = Cascade(config, preset, augment=augment, seed=seed, epochs=epochs)
     with _bars(_TRAIN_STEPS) as progress:
         cascade.fit(flights, progress=progress)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from propwatch.errors import InvalidValueError
+from propwatch.flight import SIGNAL_CHANNELS
 from propwatch.labels import DamageLabel
 from propwatch.vehicle import Vehicle, rot_z
 
@@ -41,16 +42,26 @@ def rotor_transform(vehicle: Vehicle, src: int, dst: int, method: str) -> tuple[
 
 
 def transform_signals(matrix: np.ndarray, signals: tuple[str, ...], r: np.ndarray, axial_sign: float) -> np.ndarray:
-    """Apply (R, axial sign) to an (N, C) signal matrix whose columns follow ``signals``."""
+    """Apply (R, axial sign) to an (N, C) signal matrix whose columns follow ``signals`` (groups,
+    or single IMU axes such as ``acc_z``). A vector with only some of its axes is transformed when
+    R maps those axes onto themselves (the z-preserving symmetries carry z onto z); otherwise the
+    symmetry would need an axis the flight lacks, and it is refused."""
     out = np.array(matrix, dtype=np.float64, copy=True)
-    col = 0
-    for s in signals:
-        if s in _POLAR or s in _AXIAL:
-            scale = axial_sign if s in _AXIAL else 1.0
-            out[:, col : col + 3] = scale * (matrix[:, col : col + 3] @ r.T)
-            col += 3
-        else:  # thrust
-            col += 1
+    channels = [c for s in signals for c in SIGNAL_CHANNELS.get(s, (s,))]
+    for group in (*_POLAR, *_AXIAL):
+        axes = [k for k, c in enumerate(SIGNAL_CHANNELS[group]) if c in channels]
+        if not axes:
+            continue
+        cols = [channels.index(SIGNAL_CHANNELS[group][k]) for k in axes]
+        others = [k for k in range(3) if k not in axes]
+        if others and np.any(np.abs(r[np.ix_(axes, others)]) > 1e-9):
+            names = ", ".join(SIGNAL_CHANNELS[group][k] for k in axes)
+            raise InvalidValueError(
+                f"augmentation needs all of {group}'s axes to move {names} to another rotor; train on all three, "
+                "on the axes a symmetry keeps (z), or with --augment none"
+            )
+        scale = axial_sign if group in _AXIAL else 1.0
+        out[:, cols] = scale * (matrix[:, cols] @ r[np.ix_(axes, axes)].T)
     return out
 
 

@@ -83,6 +83,30 @@ def parse_bands(text: str, fs: float) -> tuple[tuple[float, float], ...]:
 DEFAULT_BANDS: tuple[tuple[float, float], ...] = bands_for(PAPER_RATE_HZ)
 
 
+#: Channels a signal set may name one by one: the IMU's axes (a partial IMU, such as a Crazyflie's
+#: gyro and acc z). The torque statistics need all three torque commands, thrust is one channel.
+AXIS_CHANNELS = (*SIGNAL_CHANNELS["acc"], *SIGNAL_CHANNELS["gyro"])
+
+
+def _signal_items(items: Sequence[str]) -> tuple[str, ...]:
+    """Signals and IMU axes (``acc,gyro`` or ``gyro,acc_z,torque,thrust``) in canonical order, a
+    group named whole when all its channels are in."""
+    given = tuple(str(i).strip() for i in items)
+    known = {*SIGNALS, *AXIS_CHANNELS}
+    bad = [i for i in given if i not in known]
+    chans = [c for i in given for c in SIGNAL_CHANNELS.get(i, (i,))]
+    if bad or not given or len(set(chans)) != len(chans):
+        raise InvalidValueError(
+            f"bad signal set {','.join(given) or '(empty)'}: use signals of {','.join(SIGNALS)} or IMU axes "
+            f"({','.join(AXIS_CHANNELS)}), each once"
+        )
+    out = []
+    for g in SIGNALS:
+        mine = [c for c in SIGNAL_CHANNELS[g] if c in chans]
+        out += [g] if len(mine) == len(SIGNAL_CHANNELS[g]) else mine
+    return tuple(out)
+
+
 def slowest_rate(flights: Sequence[Flight], signals: Sequence[str]) -> float:
     """The slowest nominal rate (Hz, rounded down to a whole Hz within 0.1 %) at which any of ``flights`` logs any of
     ``signals``: the rate ``propwatch train --rate auto`` trains at."""
@@ -135,13 +159,7 @@ class FeatureConfig:
     def __post_init__(self) -> None:
         if self.extractor not in EXTRACTORS:
             raise InvalidValueError(f"unknown extractor {self.extractor!r}: use one of {', '.join(EXTRACTORS)}")
-        sig = tuple(self.signals)
-        bad = [s for s in sig if s not in SIGNALS]
-        if bad or not sig or len(set(sig)) != len(sig):
-            raise InvalidValueError(
-                f"bad signal set {','.join(sig) or '(empty)'}: use a subset of {','.join(SIGNALS)}"
-            )
-        object.__setattr__(self, "signals", tuple(s for s in SIGNALS if s in sig))
+        object.__setattr__(self, "signals", _signal_items(self.signals))
         bands = tuple((float(lo), float(hi)) for lo, hi in self.bands)
         if not bands or any(not 0 < lo < hi < self.fs / 2 for lo, hi in bands):
             raise InvalidValueError(f"bands must satisfy 0 < low < high < fs/2 = {self.fs / 2:g} Hz")
@@ -159,7 +177,22 @@ class FeatureConfig:
     @property
     def channels(self) -> tuple[str, ...]:
         """Channel names in canonical order (acc_x ... thrust) for the chosen signals."""
-        return tuple(c for s in self.signals for c in SIGNAL_CHANNELS[s])
+        return tuple(c for s in self.signals for c in SIGNAL_CHANNELS.get(s, (s,)))
+
+    @property
+    def streams(self) -> tuple[str, ...]:
+        """The flight streams the signals come from (``acc`` for ``acc_z``), in canonical order."""
+        return tuple(g for g in SIGNALS if any(c in SIGNAL_CHANNELS[g] for c in self.channels))
+
+    @cached_property
+    def stream_columns(self) -> np.ndarray | None:
+        """Columns of the channels among all the streams' channels; None when they are all of them."""
+        every = [c for g in self.streams for c in SIGNAL_CHANNELS[g]]
+        if list(self.channels) == every:
+            return None
+        cols = np.array([every.index(c) for c in self.channels])
+        cols.setflags(write=False)
+        return cols
 
     @property
     def n_bands(self) -> int:
@@ -246,13 +279,13 @@ class FeatureConfig:
     def check_streams(self, rates_hz: Mapping[str, float], name: str) -> None:
         """Refuse a flight whose streams (name -> nominal rate in Hz) lack a signal of this config or log
         one too slowly for features at ``fs``."""
-        missing = [s for s in self.signals if s not in rates_hz]
+        missing = [s for s in self.streams if s not in rates_hz]
         if missing:
             raise IncompatibleFlightError(
                 f"flight {name} lacks {', '.join(missing)} (has {', '.join(rates_hz) or 'no signals'}); "
                 f"these features need {','.join(self.signals)}"
             )
-        rate = min(rates_hz[s] for s in self.signals)
+        rate = min(rates_hz[s] for s in self.streams)
         if rate < MIN_RATE_FRACTION * self.fs:
             raise IncompatibleFlightError(
                 f"flight {name} logs its signals at {rate:.1f} Hz, too low for features at {self.fs:g} Hz "
@@ -264,15 +297,20 @@ class FeatureConfig:
         name = flight.source.path or "(in memory)"
         self.check_streams({k: s.nominal_rate_hz for k, s in flight.streams().items()}, name)
         # only the streams the features use are resampled (and they alone set the time grid)
-        unused = {n: None for n in ("torque", "thrust", "motors", "attitude") if n not in self.signals}
+        unused = {n: None for n in ("torque", "thrust", "motors", "attitude") if n not in self.streams}
         grid = replace(flight, **unused).resample(self.fs)
-        matrix = grid.signal_matrix(self.signals)
+        matrix = self.columns_of(grid.signal_matrix(self.streams))
         if matrix.shape[0] < self.window:
             raise InvalidValueError(
                 f"flight {name} is {matrix.shape[0] / self.fs:.2f} s long; a window needs "
                 f"{self.window / self.fs:.2f} s"
             )
         return matrix, grid.acc.t
+
+    def columns_of(self, matrix: np.ndarray) -> np.ndarray:
+        """The config's channels of an (N, all channels of ``streams``) matrix."""
+        cols = self.stream_columns
+        return matrix if cols is None else matrix[:, cols]
 
     def extract(self, windows: np.ndarray) -> np.ndarray:
         """Features (W, n_features) float64 of windows (W, window, C) with this config's extractor."""

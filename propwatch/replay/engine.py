@@ -104,7 +104,8 @@ class Replayer:
                 opened.append(s)
             pacer: Pacer | None = None
             index = 0
-            for t, x in self.source.grid(cfg.signals, cfg.fs):
+            for t, x in self.source.grid(cfg.streams, cfg.fs):
+                x = cfg.columns_of(x)
                 if pacer is None:
                     pacer = Pacer(self.clock, self.speed, float(t[0]))
                 for t_end, window in buffer.push(t, x):

@@ -113,7 +113,7 @@ class FlightRecording:
         ``trim_history``: the model has one (its estimates carry it), shown beside the torque statistics."""
         self._config = config
         self._trim_history = trim_history and config is not None
-        spectra = config.signals if config is not None else ()
+        spectra = config.streams if config is not None else ()
         blueprint = default_blueprint(tuple(flight.streams()), spectra, estimates=config is not None, trim_history=self._trim_history)
         rec = rr.RecordingStream(ent.APPLICATION_ID, recording_id=uuid.uuid4())
         rec.set_log_time_enabled(False)  # one timeline: flight seconds
@@ -283,7 +283,7 @@ class FlightRecording:
             rec.log(ent.torque_stat_entity(s), rr.SeriesLines(names=list(SIGNAL_CHANNELS["torque"])), static=True)
         if self._trim_history:
             rec.log(ent.TRIM_HISTORY, rr.SeriesLines(names=list(SIGNAL_CHANNELS["torque"])), static=True)
-        for signal in config.signals:
+        for signal in config.streams:
             channels = [c for c in config.channels if c in SIGNAL_CHANNELS[signal]]
             abscissas, width = band_layout(config.bands, len(channels))
             for k, (c, x) in enumerate(zip(channels, abscissas)):
