@@ -85,7 +85,9 @@ class Stream:
             raise InvalidValueError(f"stream {name!r}: expected {width} columns, got {self.values.shape[1]}")
         if len(self) == 0:
             raise InvalidValueError(f"stream {name!r} is empty")
-        if not np.all(np.isfinite(self.t)) or not np.all(np.isfinite(self.values)):
+        finite = np.isfinite(self.values)
+        logged = finite.any(axis=0)  # a column of NaN only is an axis the log lacks (a partial IMU)
+        if not np.all(np.isfinite(self.t)) or not logged.any() or not np.all(finite[:, logged]):
             raise InvalidValueError(f"stream {name!r} has non-finite values")
         if len(self) > 1 and np.any(np.diff(self.t) <= 0):
             i = int(np.argmax(np.diff(self.t) <= 0))
@@ -93,6 +95,11 @@ class Stream:
                 f"stream {name!r}: timestamps not increasing at sample {i + 1} "
                 f"({self.t[i]:.6f} s then {self.t[i + 1]:.6f} s)"
             )
+
+    @property
+    def logged(self) -> np.ndarray:
+        """(k,) True for each column the log has (a column of NaN only is an axis it lacks)."""
+        return np.isfinite(self.values).any(axis=0) if len(self) else np.ones(self.values.shape[1], dtype=bool)
 
     def slice(self, start: float, end: float) -> Stream:
         i, j = np.searchsorted(self.t, [start, end], side="left")
@@ -227,6 +234,14 @@ class Flight:
             raise InvalidValueError("signal_matrix needs streams on one grid: call resample(fs) first")
         return np.concatenate([s.values for s in streams], axis=1).astype(np.float64, copy=False)
 
+    @property
+    def absent_channels(self) -> tuple[str, ...]:
+        """Channels of the present signal streams that the log lacks (``acc_x`` of a partial IMU)."""
+        return tuple(
+            c for name in SIGNALS if (s := getattr(self, name)) is not None
+            for c, ok in zip(SIGNAL_CHANNELS[name], s.logged) if not ok
+        )
+
     def describe(self) -> dict[str, Any]:
         """A JSON-ready summary: duration, streams with counts and rates, vehicle, label, source."""
         return {
@@ -236,6 +251,8 @@ class Flight:
                 name: {
                     "samples": len(s),
                     "columns": int(s.values.shape[1]),
+                    **({"absent": [c for c, ok in zip(SIGNAL_CHANNELS[name], s.logged) if not ok]}
+                       if name in SIGNAL_CHANNELS and not s.logged.all() else {}),
                     "rate_hz": round(s.rate_hz, 3),
                     "t_start_s": round(float(s.t[0]), 6),
                     "t_end_s": round(float(s.t[-1]), 6),

@@ -41,12 +41,20 @@ def test_slice_cuts_every_stream_by_time():
         f.slice(1.0, 1.0)
 
 
+def test_an_axis_the_log_lacks_is_a_column_of_nan() -> None:
+    t = np.arange(3.0)
+    partial = Stream(t, np.array([[np.nan, np.nan, -9.8]] * 3))
+    f = Flight(acc=partial, gyro=Stream(t, np.zeros((3, 3))))
+    assert f.absent_channels == ("acc_x", "acc_y") and f.describe()["streams"]["acc"]["absent"] == ["acc_x", "acc_y"]
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
         ({"acc": Stream(np.array([0.0, 1.0, 0.5]), np.zeros((3, 3)))}, "not increasing"),
         ({"acc": Stream(np.arange(3.0), np.zeros((3, 2)))}, "expected 3 columns"),
-        ({"acc": Stream(np.arange(3.0), np.array([[0, 0, np.nan]] * 3))}, "non-finite"),
+        ({"acc": Stream(np.arange(3.0), np.array([[0, 0, np.nan], [0, 0, 1.0], [0, 0, 2.0]]))}, "non-finite"),
+        ({"acc": Stream(np.arange(3.0), np.full((3, 3), np.nan))}, "non-finite"),  # no axis at all
         ({"acc": Stream(np.arange(3.0), np.zeros((4, 3)))}, "timestamps for values"),
         ({"motors": Stream(np.arange(3.0), np.zeros((3, 6)))}, "expected 4 columns"),
     ],

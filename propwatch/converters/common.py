@@ -14,16 +14,16 @@ from typing import Any
 import numpy as np
 
 from propwatch.errors import CorruptFileError, InvalidValueError, MissingSignalError
-from propwatch.flight import Flight, Source, Stream
+from propwatch.flight import SIGNAL_CHANNELS, Flight, Source, Stream
 from propwatch.labels import DamageLabel
 from propwatch.vehicle import Vehicle, load_vehicle
 
 log = logging.getLogger(__name__)
 
-#: Below this IMU rate the detector's top band (101-106 Hz) lies above the Nyquist frequency.
-MIN_SPECTRAL_RATE_HZ = 212.0
-#: Below this command rate the torque spectrum loses the bands the detector uses.
-MIN_COMMAND_RATE_HZ = 150.0
+#: Below this IMU rate fewer than four of the detector's 5 Hz bands fit below the Nyquist frequency.
+MIN_SPECTRAL_RATE_HZ = 52.0
+#: The built-in model's rate (the paper's F450); a slower log needs a model trained at its rate.
+BUILT_IN_RATE_HZ = 222.0
 DEFAULT_PWM_RANGE = (1000.0, 2000.0)
 
 
@@ -99,7 +99,8 @@ def timed(
     values = np.asarray(values, dtype=np.float64)
     if values.ndim == 1:
         values = values[:, None]
-    ok = np.isfinite(t) & np.all(np.isfinite(values), axis=1)
+    logged = np.isfinite(values).any(axis=0) if values.shape[0] else np.ones(values.shape[1], dtype=bool)
+    ok = np.isfinite(t) & np.all(np.isfinite(values[:, logged]), axis=1)  # columns of NaN only: axes not logged
     dropped = int(t.shape[0] - np.count_nonzero(ok))
     t, values = t[ok], values[ok]
     reordered = 0
@@ -190,16 +191,24 @@ def build_flight(
         warnings.append("no command stream (torque/thrust/motor outputs) found: IMU only")
     origin = min(t[0] for t, _ in checked.values()) if t0 is None else t0
     built = {name: Stream(t - origin, v) for name, (t, v) in checked.items()}
-    acc_rate = built["acc"].rate_hz
+    absent = [c for name in ("acc", "gyro") for c, ok in zip(SIGNAL_CHANNELS[name], built[name].logged) if not ok]
+    if absent:
+        warnings.append(f"a partial IMU: the log has no {', '.join(absent)} (train on the axes it has, e.g. --signals gyro,acc_z)")
+    acc_rate = built["acc"].nominal_rate_hz
     if acc_rate < MIN_SPECTRAL_RATE_HZ:
         warnings.append(
             f"IMU logged at {acc_rate:.1f} Hz: too low for spectral analysis "
-            f"(the detector's bands reach 106 Hz and need at least {MIN_SPECTRAL_RATE_HZ:.0f} Hz; it was trained at 222 Hz)"
+            f"(fewer than four 5 Hz bands fit below its {acc_rate / 2:.1f} Hz Nyquist frequency)"
         )
-    if "torque" in built and built["torque"].rate_hz < MIN_COMMAND_RATE_HZ:
+    elif acc_rate < 0.98 * BUILT_IN_RATE_HZ:
         warnings.append(
-            f"torque commands logged at {built['torque'].rate_hz:.1f} Hz (IMU {acc_rate:.1f} Hz): "
-            "too low for the torque bands; log them at the IMU rate"
+            f"IMU logged at {acc_rate:.1f} Hz, below the built-in F450 model's {BUILT_IN_RATE_HZ:g} Hz: "
+            "train a model at this rate (propwatch train --rate auto)"
+        )
+    if "torque" in built and built["torque"].nominal_rate_hz < 0.9 * acc_rate:
+        warnings.append(
+            f"torque commands logged at {built['torque'].nominal_rate_hz:.1f} Hz (IMU {acc_rate:.1f} Hz): "
+            "too low for the torque bands above half their rate; log them at the IMU rate"
         )
     for w in warnings:
         log.info("%s: %s", path, w)

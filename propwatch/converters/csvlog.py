@@ -118,10 +118,11 @@ def parse_columns(columns: str | dict[str, str]) -> dict[str, str]:
     unknown = sorted(set(mapping) - set(_CANONICAL) - {k for k in mapping if k.startswith("motor_")})
     if unknown:
         raise InvalidValueError(f"unknown channels in --columns: {', '.join(unknown)} (use {', '.join(_CANONICAL)}, motor_1..n)")
-    needed = ["t", *SIGNAL_CHANNELS["acc"], *SIGNAL_CHANNELS["gyro"]]
-    missing = [k for k in needed if k not in mapping]
-    if missing:
-        raise InvalidValueError(f"--columns must map {', '.join(missing)}")
+    if "t" not in mapping:
+        raise InvalidValueError("--columns must map t (the time column)")
+    for imu in ("acc", "gyro"):
+        if not any(c in mapping for c in SIGNAL_CHANNELS[imu]):
+            raise InvalidValueError(f"--columns must map at least one {imu} axis ({', '.join(SIGNAL_CHANNELS[imu])})")
     return mapping
 
 
@@ -136,10 +137,12 @@ def _generic(path: Path, table: Table, mapping: dict[str, str], veh: Vehicle, la
         present = [c for c in chans if c in mapping]
         if not present:
             continue
-        if len(present) != len(chans):
+        if len(present) != len(chans) and name not in ("acc", "gyro"):
             raise InvalidValueError(f"--columns maps only {', '.join(present)} of {name}: map all of {', '.join(chans)}")
-        streams[name] = (t, table.numbers(*(mapping[c] for c in chans)))
-        topics[name] = ",".join(mapping[c] for c in chans)
+        values = np.full((t.shape[0], len(chans)), np.nan)  # an IMU axis the CSV lacks stays NaN (not logged)
+        values[:, [chans.index(c) for c in present]] = table.numbers(*(mapping[c] for c in present))
+        streams[name] = (t, values)
+        topics[name] = ",".join(mapping[c] for c in present)
     motor_keys = sorted((k for k in mapping if k.startswith("motor_")), key=lambda k: int(k[6:]) if k[6:].isdigit() else -1)
     if motor_keys:
         if [k[6:] for k in motor_keys] != [str(i) for i in range(1, len(motor_keys) + 1)]:

@@ -340,15 +340,19 @@ class Cascade:
     def check_flight(self, flight: Flight, name: str | None = None) -> np.ndarray:
         """:meth:`check_streams` for a Flight."""
         return self.check_streams(
-            flight.vehicle, {k: s.nominal_rate_hz for k, s in flight.streams().items()}, name or flight.source.path or "(in memory)"
+            flight.vehicle, {k: s.nominal_rate_hz for k, s in flight.streams().items()},
+            name or flight.source.path or "(in memory)", flight.absent_channels,
         )
 
-    def check_streams(self, vehicle: Vehicle, rates_hz: Mapping[str, float], name: str) -> np.ndarray:
+    def check_streams(
+        self, vehicle: Vehicle, rates_hz: Mapping[str, float], name: str, absent: Sequence[str] = ()
+    ) -> np.ndarray:
         """The model's rotors in ``vehicle``'s numbering (see :func:`~propwatch.vehicle.rotor_map`),
         after checking that a flight of ``vehicle`` with these streams (name -> rate in Hz) can
-        feed the model: IncompatibleFlightError naming what does not fit."""
+        feed the model (``absent``: channels the log lacks): IncompatibleFlightError naming what
+        does not fit."""
         self._check_fitted()
-        self.feature_config.check_streams(rates_hz, name)
+        self.feature_config.check_streams(rates_hz, name, absent)
         return self._rotor_perm(vehicle, name)
 
     def _rotor_perm(self, vehicle: Vehicle, name: str) -> np.ndarray:

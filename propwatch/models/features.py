@@ -276,7 +276,7 @@ class FeatureConfig:
                 f"({self.stride / self.fs * 1e3:.0f} ms), {self.n_bands} bands of "
                 f"{self.bands[0][1] - self.bands[0][0]:g} Hz from {self.bands[0][0]:g} to {self.bands[-1][1]:g} Hz")
 
-    def check_streams(self, rates_hz: Mapping[str, float], name: str) -> None:
+    def check_streams(self, rates_hz: Mapping[str, float], name: str, absent: Sequence[str] = ()) -> None:
         """Refuse a flight whose streams (name -> nominal rate in Hz) lack a signal of this config or log
         one too slowly for features at ``fs``."""
         missing = [s for s in self.streams if s not in rates_hz]
@@ -284,6 +284,12 @@ class FeatureConfig:
             raise IncompatibleFlightError(
                 f"flight {name} lacks {', '.join(missing)} (has {', '.join(rates_hz) or 'no signals'}); "
                 f"these features need {','.join(self.signals)}"
+            )
+        lacking = [c for c in self.channels if c in absent]
+        if lacking:
+            raise IncompatibleFlightError(
+                f"flight {name} does not log {', '.join(lacking)} (a partial IMU); these features need "
+                f"{','.join(self.signals)}: train on the axes it has (--signals)"
             )
         rate = min(rates_hz[s] for s in self.streams)
         if rate < MIN_RATE_FRACTION * self.fs:
@@ -295,7 +301,7 @@ class FeatureConfig:
     def signal_matrix(self, flight: Flight) -> tuple[np.ndarray, np.ndarray]:
         """The flight's (N, C) signals resampled at ``fs`` and their times (N,)."""
         name = flight.source.path or "(in memory)"
-        self.check_streams({k: s.nominal_rate_hz for k, s in flight.streams().items()}, name)
+        self.check_streams({k: s.nominal_rate_hz for k, s in flight.streams().items()}, name, flight.absent_channels)
         # only the streams the features use are resampled (and they alone set the time grid)
         unused = {n: None for n in ("torque", "thrust", "motors", "attitude") if n not in self.streams}
         grid = replace(flight, **unused).resample(self.fs)

@@ -72,7 +72,7 @@ class Replayer:
         info = self.source.info
         name = self.flight.source.path or (str(self.source.path) if self.source.path else "(in memory)")
         rates = {s: info.rates_hz[s] for s in info.streams}
-        self.model.check_streams(self.flight.vehicle, rates, name)
+        self.model.check_streams(self.flight.vehicle, rates, name, self.flight.absent_channels)
         lo = max(self.source.start, info.t_start)
         hi = min(self.source.end, info.t_end)
         n = int(math.floor(max(hi - lo, 0.0) * cfg.fs)) + 1 if hi > lo else 0

@@ -93,8 +93,12 @@ def test_generic_csv_with_column_mapping(tmp_path, signals):
     assert flight.acc.rate_hz == pytest.approx(222.4, abs=0.5)
     with pytest.raises(MissingSignalError, match="not the paper's inertial CSV layout"):
         read(path)  # without --columns
-    with pytest.raises(InvalidValueError, match="must map gyro_z"):
-        read(path, columns="t=time_us:us,acc_x=ax,acc_y=ay,acc_z=az,gyro_x=gx,gyro_y=gy")
+    partial = read(path, columns="t=time_us:us,acc_z=az,gyro_x=gx,gyro_y=gy,gyro_z=gz")  # a partial IMU
+    assert partial.absent_channels == ("acc_x", "acc_y") and np.all(np.isnan(partial.acc.values[:, :2]))
+    np.testing.assert_array_equal(partial.acc.values[:, 2], signals.acc[:, 2])
+    assert any("a partial IMU: the log has no acc_x, acc_y" in w for w in partial.warnings)
+    with pytest.raises(InvalidValueError, match="must map at least one gyro axis"):
+        read(path, columns="t=time_us:us,acc_x=ax,acc_y=ay,acc_z=az")
     with pytest.raises(InvalidValueError, match="only torque_roll"):
         read(path, columns=columns.split(",torque_pitch")[0])
     with pytest.raises(MissingSignalError, match="no column 'gyro_q'"):

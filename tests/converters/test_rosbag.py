@@ -69,7 +69,7 @@ def test_real_mavros_bag_motor_pwm_through_the_mixer():
     np.testing.assert_allclose(flight.thrust.values, 0.19)
     np.testing.assert_allclose(flight.torque.values, 0.0, atol=1e-12)
     assert any("mixer pseudo-inverse" in w for w in flight.warnings)
-    assert any("too low for spectral analysis" in w for w in flight.warnings)
+    assert any("below the built-in F450 model's 222 Hz: train a model at this rate" in w for w in flight.warnings)  # 89 Hz
     # FLU -> FRD: at rest the accelerometer reads -g on z in FRD
     assert -10.5 < flight.acc.values[:50, 2].mean() < -9.0
     # attitude: FRD body -> NED world is a unit quaternion

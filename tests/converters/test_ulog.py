@@ -70,7 +70,7 @@ def test_old_topic_set_takes_torque_and_thrust_from_actuator_controls():
     flight = read_log(data_file("ulog/px4_cubeorange_small.ulg"))
     assert flight.source.topics["torque"] == flight.source.topics["thrust"] == "actuator_controls_0"
     assert abs(flight.acc.rate_hz - 200.0) < 1.0
-    assert any("too low for spectral analysis" in w for w in flight.warnings)
+    assert any("below the built-in F450 model's 222 Hz" in w for w in flight.warnings)
 
 
 def _rewrite(tmp_path, keep):

@@ -56,3 +56,32 @@ def test_a_cascade_on_gyro_and_acc_z_finds_the_damage() -> None:
     assert model.type_model_.n_features == len(model.input_names("type"))
     p = model.predict(tone_flight("asymmetric:0:15@3", seed=60, duration=10.0))
     assert np.mean(p.family == 1) > 0.8 and np.mean(p.rotor[p.family == 1] == 3) > 0.5
+
+
+def _without_acc_xy(flight):
+    import dataclasses
+
+    from propwatch.flight import Stream
+
+    values = flight.acc.values.copy()
+    values[:, :2] = np.nan  # a log with acc z only, as a Crazyflie's controller log
+    return dataclasses.replace(flight, acc=Stream(flight.acc.t, values))
+
+
+def test_a_partial_imu_feeds_a_model_of_its_axes_and_is_refused_by_others(tmp_path) -> None:
+    from propwatch.errors import IncompatibleFlightError
+    from propwatch.flightfile import read_flight, write_flight
+    from propwatch.replay import FakeClock, Replayer
+
+    labels = ("none", "none", "asymmetric:0:15@1", "asymmetric:0:10@2", "symmetric:20:20@3")
+    train = [_without_acc_xy(tone_flight(lab, seed=i, duration=10.0)) for i, lab in enumerate(labels)]
+    model = Cascade(FeatureConfig(signals=CRAZYFLIE), epochs=3, max_per_cut=100).fit(train)
+    stored = read_flight(write_flight(_without_acc_xy(tone_flight("asymmetric:0:15@3", seed=61, duration=10.0)), tmp_path / "p.mcap"))
+    assert stored.absent_channels == ("acc_x", "acc_y")
+    p = model.predict(stored)
+    assert np.all(np.isfinite(p.features)) and np.mean(p.family == 1) > 0.8
+    assert Replayer(tmp_path / "p.mcap", model, clock=FakeClock(), speed="max").run().verdict == "damaged"
+    full = Cascade(epochs=3, max_per_cut=100).fit([tone_flight(lab, seed=i, duration=10.0) for i, lab in enumerate(labels)])
+    for call in (lambda: full.predict(stored), lambda: Replayer(tmp_path / "p.mcap", full)):
+        with pytest.raises(IncompatibleFlightError, match="does not log acc_x, acc_y"):
+            call()
