@@ -171,25 +171,38 @@ def readme_path(duration: float, out: dict, test_seed: int) -> None:
           f"{res['healthy_declared']} of {res['healthy_flights']} healthy test flights not called healthy", flush=True)
 
 
-#: Other vehicles and log rates: (key, simulated vehicle, log rate in Hz).
-RATES = (("hexa_180", "hexa", 180.0), ("f450_100", "f450", 100.0), ("f450_1000", "f450", 1000.0))
+#: Other vehicles, log rates and signals: (key, simulated vehicle, log rate in Hz, signals).
+_ALL = ("acc", "gyro", "torque", "thrust")
+RATES = (
+    ("hexa_180", "hexa", 180.0, _ALL),
+    ("f450_100", "f450", 100.0, _ALL),
+    ("f450_100_partial", "f450", 100.0, ("gyro", "acc_z", "torque", "thrust")),
+    ("f450_1000", "f450", 1000.0, _ALL),
+)
 
 
 def other_rates(duration: float, out: dict, test_seed: int) -> None:
     """Campaigns of other vehicles and log rates, trained at their flights' rate (``train --rate
     auto``) on seed 0 and tested on the test seed, default preset, all signals."""
     out["rates"] = {}
-    for key, vehicle, rate in RATES:
+    flights: dict[tuple[str, float], tuple[list, list]] = {}
+    for key, vehicle, rate, signals in RATES:
         t = time.perf_counter()
-        train = campaign("paper", rotors="all", vehicle=vehicle, duration=duration, seed=0, extra_healthy=0, log_rate=rate)
-        test = campaign("paper", rotors="all", vehicle=vehicle, duration=duration, seed=test_seed, extra_healthy=0, log_rate=rate)
-        cfg = FeatureConfig.at_rate(slowest_rate(train, FeatureConfig().signals))
+        if (vehicle, rate) not in flights:
+            flights[(vehicle, rate)] = tuple(  # type: ignore[assignment]
+                campaign("paper", rotors="all", vehicle=vehicle, duration=duration, seed=s, extra_healthy=0, log_rate=rate)
+                for s in (0, test_seed)
+            )
+        train, test = flights[(vehicle, rate)]
+        cfg = FeatureConfig.at_rate(slowest_rate(train, FeatureConfig(signals=signals).streams), signals=signals)
         c = Cascade(cfg).fit(train)
-        res = {"vehicle": vehicle, "rate_hz": cfg.fs, "bands": cfg.n_bands, "features": cfg.n_features,
+        res = {"vehicle": vehicle, "signals": ",".join(cfg.signals), "rate_hz": cfg.fs, "bands": cfg.n_bands,
+               "features": cfg.n_features,
                "aliased": c.vehicle.aliasing_note(cfg.fs) is not None, "seconds": time.perf_counter() - t,
                **summary(evaluate(c, test))}
         out["rates"][key] = res
-        print(f"[{vehicle} logged at {rate:g} Hz: model at {cfg.fs:g} Hz, {cfg.n_bands} bands] {headline(res)}", flush=True)
+        print(f"[{vehicle} logged at {rate:g} Hz, {res['signals']}: model at {cfg.fs:g} Hz, {cfg.n_bands} bands] "
+              f"{headline(res)}", flush=True)
 
 
 def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
@@ -346,11 +359,11 @@ def write_results(out: dict, path: Path, stamp: str, only: str | None) -> None:
             "Campaigns of the paper's 18 propellers flown on every rotor, logged at another rate, trained at the "
             "flights' own rate (`train --rate auto`) on seed 0 and tested on the test seed (default preset, all "
             "signals). Where the 1/rev lies above the log's Nyquist frequency, the rotor lines are seen aliased.", "",
-            "| vehicle | model rate | bands | 1/rev aliased | type | type, cuts ≥ 10 mm | rotor | cut sum | healthy |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| vehicle | signals | model rate | bands | 1/rev aliased | type | type, cuts ≥ 10 mm | rotor | cut sum | healthy |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in out["rates"].values():
-            lines.append(f"| {r['vehicle']} | {r['rate_hz']:g} Hz | {r['bands']} | {'yes' if r['aliased'] else 'no'} | "
+            lines.append(f"| {r['vehicle']} | {r['signals']} | {r['rate_hz']:g} Hz | {r['bands']} | {'yes' if r['aliased'] else 'no'} | "
                          f"{_p(r['type_accuracy'])} | {_p(r['type_accuracy_cuts_ge_10mm'])} | {_p(r['rotor_accuracy'])} | "
                          f"{_mm(r['mae_sum_mm'])} | {_p(r['healthy_right'])} |")
     if "symmetry_vs_rotation" in out:
