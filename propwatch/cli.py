@@ -318,6 +318,9 @@ def convert(
     end: Annotated[str | None, typer.Option("--end", help="Cut to T seconds or P% of the flight.")] = None,
     jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, max=256, help="Parallel conversions.")] = 1,
     imu_topic: Annotated[str | None, typer.Option("--imu-topic", help="ROS bags: the sensor_msgs/Imu topic.")] = None,
+    imu: Annotated[
+        str | None, typer.Option("--imu", help="PX4 ULog: fifo (high-rate IMU logging) or combined; default the highest-rate one logged.")
+    ] = None,
     pwm_range: Annotated[str | None, typer.Option("--pwm-range", help="Motor PWM LOW:HIGH in µs (1000:2000).")] = None,
     motor_channels: Annotated[
         str | None, typer.Option("--motor-channels", help="Output channels of rotors 1..n, e.g. 1-4 or 9-14.")
@@ -337,7 +340,7 @@ def convert(
 
     if fmt not in FORMATS:
         raise InvalidValueError(f"unknown --format {fmt!r}: choose one of {', '.join(FORMATS)}")
-    options = {"imu_topic": imu_topic, "pwm_range": pwm_range, "motor_channels": motor_channels, "columns": columns}
+    options = {"imu_topic": imu_topic, "imu": imu, "pwm_range": pwm_range, "motor_channels": motor_channels, "columns": columns}
     kwargs = {"format": fmt, "vehicle": vehicle, "label": label, "start": start, "end": end, "options": options}
     job_list = plan(inputs, output, load_labels(labels) if labels else None, any_csv=columns is not None)
     if len(job_list) == 1 and not any(Path(i).is_dir() and not is_ros2_bag(Path(i)) for i in inputs):

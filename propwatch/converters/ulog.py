@@ -1,6 +1,10 @@
 """PX4 ULog (.ulg) with pyulog.
 
-acc and gyro from ``sensor_combined``; torque from ``vehicle_torque_setpoint`` ``xyz[0..2]``
+acc and gyro from the highest-rate IMU the log has: ``sensor_gyro_fifo`` and ``sensor_accel_fifo``
+(PX4's high-rate IMU logging: each message holds up to 32 raw samples ``dt`` µs apart,
+``timestamp_sample`` the last one's time, values times ``scale``; the first instance of each)
+when logged, else ``sensor_combined``; ``imu="combined"`` or ``"fifo"`` picks one, and the flight
+records which (``metadata["imu"]``). Torque from ``vehicle_torque_setpoint`` ``xyz[0..2]``
 (PX4 >= 1.13; the paper's published features use it) else ``actuator_controls_0``
 ``control[0..2]``; thrust from minus ``vehicle_thrust_setpoint`` ``xyz[2]`` else ``control[3]``;
 motor outputs from ``actuator_motors`` (normalised) else ``actuator_outputs`` (PWM); attitude
@@ -25,7 +29,7 @@ from propwatch.converters.common import (
     resolve_label,
     resolve_vehicle,
 )
-from propwatch.errors import CorruptFileError, MissingSignalError, UnsupportedFormatError
+from propwatch.errors import CorruptFileError, InvalidValueError, MissingSignalError, UnsupportedFormatError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
 from propwatch.paths import check_input
@@ -34,8 +38,12 @@ from propwatch.vehicle import Vehicle
 log = logging.getLogger(__name__)
 
 MAGIC = b"ULog\x01\x12\x35"
+#: IMU sources by name: the topics of acc and gyro.
+IMUS = {"fifo": ("sensor_accel_fifo", "sensor_gyro_fifo"), "combined": ("sensor_combined", "sensor_combined")}
 TOPICS = (
     "sensor_combined",
+    "sensor_accel_fifo",
+    "sensor_gyro_fifo",
     "vehicle_torque_setpoint",
     "vehicle_thrust_setpoint",
     "actuator_controls_0",
@@ -55,9 +63,10 @@ def read(
     vehicle: Vehicle | str | None = None,
     label: DamageLabel | str | None = None,
     pwm_range: str | tuple[float, float] | None = None,
+    imu: str | None = None,
 ) -> Flight:
     """Read a PX4 ULog into a Flight (vehicle default: ``px4-quad-x`` when motors are logged,
-    else ``paper-quad``)."""
+    else ``paper-quad``; ``imu``: ``fifo`` or ``combined``, default the highest-rate one logged)."""
     p = check_input(path)
     with open(p, "rb") as f:
         if f.read(len(MAGIC)) != MAGIC:
@@ -71,16 +80,8 @@ def read(
         warnings.append(f"the file ends inside a message at byte {cut} of {p.stat().st_size}: truncated (was the log cut "
                         "short?); the flight ends at the last whole message")
     data = {d.name: d.data for d in ulog.data_list if d.multi_id == 0}
-    if "sensor_combined" not in data:
-        raise MissingSignalError(f"{p}: no sensor_combined topic (the IMU); topics present: {', '.join(sorted(data)) or 'none'}")
-    sc = data["sensor_combined"]
     start = int(ulog.start_timestamp)
-    t_imu = _seconds(sc["timestamp"], start)
-    streams: dict[str, tuple[np.ndarray, np.ndarray]] = {
-        "acc": (t_imu, _cols(sc, "accelerometer_m_s2", 3, f"{p}: sensor_combined")),
-        "gyro": (t_imu, _cols(sc, "gyro_rad", 3, f"{p}: sensor_combined")),
-    }
-    topics = {"acc": "sensor_combined", "gyro": "sensor_combined"}
+    streams, topics, source = _imu(data, imu, start, p)
     if "vehicle_torque_setpoint" in data:
         d = data["vehicle_torque_setpoint"]
         streams["torque"] = (_seconds(d["timestamp"], start), _cols(d, "xyz", 3, f"{p}: vehicle_torque_setpoint"))
@@ -126,7 +127,7 @@ def read(
             "bit, so PX4 logged the torque commands at its default 50 Hz"
         )
     info = {k: v for k, v in ulog.msg_info_dict.items() if k in ("sys_name", "ver_hw", "ver_sw", "ver_sw_release", "sys_mcu")}
-    metadata: dict[str, Any] = {"parameters": params, "log_info": info}
+    metadata: dict[str, Any] = {"parameters": params, "log_info": info, "imu": source}
     return build_flight(
         p,
         "ulog",
@@ -164,6 +165,57 @@ def _parse(path: Path) -> ULog:
         return ULog(str(path), list(TOPICS) + ["vehicle_gps_position", "sensor_gps"])
     except (ULogException, EOFError, ValueError, IndexError, KeyError, UnicodeDecodeError) as exc:
         raise CorruptFileError(f"{path}: cannot parse ULog ({exc}); the file is truncated or damaged") from exc
+
+
+def _imu(data: dict[str, Any], imu: str | None, start: int, p: Path) -> tuple[dict, dict, str]:
+    """(acc and gyro streams, their topics, the IMU's name) of the IMU asked for, else of the
+    highest-rate one logged."""
+    have = [name for name, (acc, gyro) in IMUS.items() if acc in data and gyro in data]
+    if imu is not None and imu not in IMUS:
+        raise InvalidValueError(f"unknown IMU {imu!r}: use one of {', '.join(IMUS)}")
+    if imu is not None and imu not in have:
+        raise MissingSignalError(
+            f"{p}: no {imu} IMU ({' and '.join(sorted(set(IMUS[imu])))}); the log has {', '.join(have) or 'no IMU'}"
+        )
+    if not have:
+        raise MissingSignalError(f"{p}: no sensor_combined topic (the IMU); topics present: {', '.join(sorted(data)) or 'none'}")
+    streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    topics: dict[str, str] = {}
+    source, best = "", 0.0
+    for name in [imu] if imu else have:
+        acc_topic, gyro_topic = IMUS[name]
+        if name == "fifo":
+            found = {"acc": _fifo(data[acc_topic], start, f"{p}: {acc_topic}"), "gyro": _fifo(data[gyro_topic], start, f"{p}: {gyro_topic}")}
+        else:
+            sc = data["sensor_combined"]
+            t = _seconds(sc["timestamp"], start)
+            found = {"acc": (t, _cols(sc, "accelerometer_m_s2", 3, f"{p}: sensor_combined")),
+                     "gyro": (t, _cols(sc, "gyro_rad", 3, f"{p}: sensor_combined"))}
+        rate = min(_rate(t) for t, _ in found.values())
+        if not streams or rate > best:
+            streams, topics, source, best = found, {"acc": acc_topic, "gyro": gyro_topic}, name, rate
+    return streams, topics, source
+
+
+def _rate(t: np.ndarray) -> float:
+    return (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else 0.0
+
+
+def _fifo(d: dict[str, np.ndarray], start_us: int, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """Samples (t, (N, 3)) of a ``sensor_*_fifo`` topic: message i holds ``samples[i]`` raw
+    samples ``dt[i]`` µs apart, the last at ``timestamp_sample[i]``, each value times ``scale[i]``."""
+    try:
+        count = np.clip(d["samples"].astype(np.int64), 0, 32)
+        stamp, dt, scale = d["timestamp_sample"].astype(np.int64), d["dt"].astype(np.float64), d["scale"].astype(np.float64)
+        width = max((int(k.split("[")[1][:-1]) + 1 for k in d if k.startswith("x[")), default=0)
+        axes = [np.column_stack([d[f"{a}[{i}]"] for i in range(width)]).astype(np.float64) for a in "xyz"]
+    except KeyError as exc:
+        raise MissingSignalError(f"{what} lacks field {exc}") from None
+    slot = np.arange(width)
+    keep = slot[None, :] < count[:, None]  # (messages, 32): the valid samples of each message
+    t_us = stamp[:, None] - (count[:, None] - 1 - slot[None, :]) * dt[:, None]
+    values = np.stack([a * scale[:, None] for a in axes], axis=2)  # (messages, 32, 3)
+    return _seconds(t_us[keep], start_us), values[keep]
 
 
 def _seconds(ts: np.ndarray, start_us: int) -> np.ndarray:

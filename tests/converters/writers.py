@@ -234,3 +234,34 @@ def write_uavfd_csv(folder: Path, flight: str, tables: dict[str, tuple[list[str]
         np.savetxt(p, data, delimiter=",", header=",".join(cols), comments="", fmt="%.9g")
         paths.append(p)
     return paths
+
+
+#: ULog field types and their numpy equivalents.
+_ULOG_TYPES = {"uint64_t": "<u8", "int64_t": "<i8", "uint32_t": "<u4", "int32_t": "<i4", "uint16_t": "<u2",
+               "int16_t": "<i2", "uint8_t": "u1", "int8_t": "i1", "float": "<f4", "double": "<f8", "bool": "u1"}
+
+
+def write_ulog(path: Path, topics: dict[str, tuple[list[tuple[str, str]], dict[str, np.ndarray]]]) -> Path:
+    """A ULog file (PX4's format: header, format and subscription messages, then data) with the
+    given topics: name -> (fields as (ULog type such as ``int16_t[32]``, name), columns by field
+    name, every topic's first field ``timestamp``)."""
+    def msg(kind: bytes, payload: bytes) -> bytes:
+        return struct.pack("<HB", len(payload), kind[0]) + payload
+
+    out = bytearray(b"ULog\x01\x12\x35" + b"\x01" + struct.pack("<Q", 0))
+    out += msg(b"B", bytes(40))  # flag bits: no compat or incompat flags, nothing appended
+    rows = []
+    for name, (fields, _) in topics.items():  # the definitions section: every format first
+        out += msg(b"F", (f"{name}:" + "".join(f"{t} {n};" for t, n in fields)).encode())
+    for msg_id, (name, (fields, columns)) in enumerate(topics.items()):  # then the subscriptions and data
+        out += msg(b"A", struct.pack("<BH", 0, msg_id) + name.encode())
+        dtype = np.dtype([(n, _ULOG_TYPES[t.split("[")[0]], (int(t.split("[")[1][:-1]),)) if "[" in t
+                          else (n, _ULOG_TYPES[t]) for t, n in fields])
+        data = np.zeros(len(columns["timestamp"]), dtype=dtype)
+        for n in dtype.names:
+            data[n] = columns[n]
+        rows += [(int(r["timestamp"]), msg_id, r.tobytes()) for r in data]
+    for _, msg_id, raw in sorted(rows, key=lambda r: r[0]):
+        out += msg(b"D", struct.pack("<H", msg_id) + raw)
+    path.write_bytes(bytes(out))
+    return path
