@@ -400,6 +400,16 @@ def simulate(
             help="IMU log rate in Hz (20 to 1998; default the vehicle's usual rate: 100 for crazyflie, 222 for the others).",
         ),
     ] = None,
+    payload: Annotated[
+        float, typer.Option("--payload", help="Payload in kg, carried at the centre of mass (default none).")
+    ] = 0.0,
+    com_offset: Annotated[
+        str,
+        typer.Option(
+            "--com-offset",
+            help="The loaded centre of mass off the rotors' centre: X,Y in metres, x forward, y right (default 0,0).",
+        ),
+    ] = "0,0",
 ) -> None:
     """Simulate flights with a damaged propeller and write them as propwatch MCAP files."""
     from pathlib import Path
@@ -411,6 +421,7 @@ def simulate(
     from propwatch.sim import SIM_VEHICLES, flight_file_name, sim_vehicle
     from propwatch.sim import campaign as run_campaign
     from propwatch.sim import simulate as run_simulate
+    from propwatch.sim.payload import loaded_params, parse_com_offset
     from propwatch.sim.simulator import resolve_log_rate
     from propwatch.vehicle import load_vehicle
 
@@ -421,15 +432,22 @@ def simulate(
     if campaign is not None and damage != "none":
         raise InvalidValueError("give either --damage or --campaign, not both")
     label = DamageLabel.parse(damage)
-    sim_vehicle(veh)  # check the vehicle and the rate before the progress bar starts
+    offset = parse_com_offset(com_offset)
+    # check the vehicle, the rate and the load before the progress bar starts
+    loaded_params(*sim_vehicle(veh), payload, offset, name)
     log_rate = resolve_log_rate(veh, log_rate)
     with _bars({"simulate": "simulating"}) as progress:
         if campaign is None:
-            flights = [run_simulate(veh, label, duration, seed, wind, progress=progress, airframe=airframe, log_rate=log_rate)]
+            flights = [
+                run_simulate(
+                    veh, label, duration, seed, wind, progress=progress, airframe=airframe, log_rate=log_rate,
+                    payload_kg=payload, com_offset_m=offset,
+                )
+            ]
         else:
             flights = run_campaign(
                 campaign, rotors, veh, duration, seed, wind, progress=progress, airframe=airframe,
-                extra_healthy=extra_healthy, log_rate=log_rate,
+                extra_healthy=extra_healthy, log_rate=log_rate, payload_kg=payload, com_offset_m=offset,
             )
     for flight in flights:
         path = write_flight(flight, out / flight_file_name(flight, name, seed, airframe))

@@ -6,7 +6,8 @@ in one vectorised batch. Flights come as the vehicle's autopilot logs them: for 
 (``f450``, ``carbon-quad``, ``hexa``) ``sensor_combined`` acc/gyro at 222 Hz (mean of 9 samples
 at 1998 Hz), torque/thrust commands, motor outputs and attitude at 333 Hz; for ``crazyflie`` the
 firmware's low-passed IMU and the commands in one record at 100 Hz, on the converter's scales.
-``airframe`` seeds the vehicle's build trims (:mod:`propwatch.sim.airframe`), ``seed`` the rest.
+``airframe`` seeds the vehicle's build trims (:mod:`propwatch.sim.airframe`), ``seed`` the rest;
+``payload_kg`` and ``com_offset_m`` load the vehicle (:mod:`propwatch.sim.payload`).
 """
 
 from __future__ import annotations
@@ -29,14 +30,19 @@ def simulate(
     progress: Progress | None = None,
     airframe: int = 0,
     log_rate: float | None = None,
+    payload_kg: float = 0.0,
+    com_offset_m: tuple[float, float] = (0.0, 0.0),
 ) -> Flight:
     """One simulated flight; ``label`` a DamageLabel or its text (``asymmetric:0:15@1``), None for
-    healthy; the IMU logged at ``log_rate`` Hz (None: the vehicle's usual rate)."""
+    healthy; the IMU logged at ``log_rate`` Hz (None: the vehicle's usual rate); carrying
+    ``payload_kg`` with the loaded centre of mass ``com_offset_m`` (x forward, y right, m) off the
+    rotors' centre."""
     if label is None:
         label = DamageLabel.none()
     elif isinstance(label, str):
         label = DamageLabel.parse(label)
-    return simulate_batch(vehicle, [FlightSpec(label, int(seed), {}, int(airframe))], duration, wind, progress, log_rate)[0]
+    spec = FlightSpec(label, int(seed), {}, int(airframe))
+    return simulate_batch(vehicle, [spec], duration, wind, progress, log_rate, payload_kg, com_offset_m)[0]
 
 
 __all__ = [

@@ -21,6 +21,7 @@ from propwatch.labels import DamageLabel
 from propwatch.pool import process_pool
 from propwatch.progress import Progress, notify
 from propwatch.sim.params import sim_vehicle
+from propwatch.sim.payload import loaded_params
 from propwatch.sim.sensors import LOG_HZ
 from propwatch.sim.simulator import FlightSpec, n_log_samples, resolve_log_rate, simulate_batch
 from propwatch.vehicle import Vehicle
@@ -116,6 +117,8 @@ def campaign(
     airframe: int = 0,
     extra_healthy: int = EXTRA_HEALTHY,
     log_rate: float | None = None,
+    payload_kg: float = 0.0,
+    com_offset_m: tuple[float, float] = (0.0, 0.0),
 ) -> list[Flight]:
     """Simulate a whole campaign, batched; flights in table order (rotor by rotor for ``all``),
     then the ``extra_healthy`` healthy flights.
@@ -126,10 +129,14 @@ def campaign(
 
     Batches run in ``workers`` processes (default: one per CPU, at most the number of batches);
     the first batch runs in this process and reports ``progress`` (0 to 1). The IMU is logged at
-    ``log_rate`` Hz, None for the vehicle's usual rate.
+    ``log_rate`` Hz, None for the vehicle's usual rate. Every flight carries ``payload_kg`` with the
+    loaded centre of mass at ``com_offset_m`` (:mod:`propwatch.sim.payload`).
     """
-    veh, _ = sim_vehicle(vehicle)
-    n_log_samples(duration)  # validate before starting workers
+    veh, p = sim_vehicle(vehicle)
+    # validate before starting workers
+    n_log_samples(duration)
+    loaded_params(veh, p, payload_kg, com_offset_m, vehicle if isinstance(vehicle, str) else veh.name)
+    load = (payload_kg, com_offset_m)
     log_rate = resolve_log_rate(veh, log_rate)
     specs = campaign_specs(name, str(rotors), veh.n_rotors, seed, airframe, extra_healthy)
     batches = partition(specs)
@@ -148,12 +155,16 @@ def campaign(
     results: list[list[Flight] | None] = [None] * len(batches)
     if workers == 1:
         for i, batch in enumerate(batches):
-            results[i] = simulate_batch(veh, batch, duration, wind, lambda _s, f, i=i: batch_done(i, f), log_rate)
+            results[i] = simulate_batch(veh, batch, duration, wind, lambda _s, f, i=i: batch_done(i, f), log_rate, *load)
     else:
         ctx = multiprocessing.get_context("fork")
         with process_pool(workers - 1, mp_context=ctx) as pool:
-            futures = {pool.submit(simulate_batch, veh, b, duration, wind, None, log_rate): i for i, b in enumerate(batches) if i > 0}
-            results[0] = simulate_batch(veh, batches[0], duration, wind, lambda _s, f: batch_done(0, f), log_rate)
+            futures = {
+                pool.submit(simulate_batch, veh, b, duration, wind, None, log_rate, *load): i
+                for i, b in enumerate(batches)
+                if i > 0
+            }
+            results[0] = simulate_batch(veh, batches[0], duration, wind, lambda _s, f: batch_done(0, f), log_rate, *load)
             done = 1
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()

@@ -34,6 +34,7 @@ from propwatch.sim.controller import Controller
 from propwatch.sim.damage import check_label, rotor_set
 from propwatch.sim.dynamics import Body, quat_from_euler
 from propwatch.sim.params import SimParams, sim_vehicle
+from propwatch.sim.payload import NO_OFFSET, check_load, loaded_params, offset_moment, trim_thrusts
 from propwatch.sim.profile import setpoints
 from propwatch.sim.sensors import LOG_HZ, PHYS_HZ, PHYS_PER_LOG
 from propwatch.vehicle import Vehicle
@@ -73,17 +74,18 @@ def _rngs(seed: int) -> dict[str, np.random.Generator]:
     return {n: np.random.default_rng(c) for n, c in zip(names, children)}
 
 
-def _trim(vehicle: Vehicle, p: SimParams, specs: list[FlightSpec], kt: np.ndarray, kq: np.ndarray) -> np.ndarray:
-    """Rotor speeds (B, n) that hold the weight with zero moments (least-norm for n > 4).
+def _trim(
+    vehicle: Vehicle, p: SimParams, specs: list[FlightSpec], kt: np.ndarray, kq: np.ndarray, moment: np.ndarray
+) -> np.ndarray:
+    """Rotor speeds (B, n) that hold the weight and the roll/pitch ``moment`` (2,) N m of a
+    centre-of-mass offset (zeros: none) with no yaw moment (least-norm for n > 4).
 
     Raises InvalidValueError for damage the vehicle could not fly with: a rotor needing more than
     90 % of its full-throttle thrust to hover.
     """
-    xy = vehicle.rotor_xy
     out = np.empty_like(kt)
     for i in range(kt.shape[0]):
-        a = np.vstack([np.ones(len(xy)), -xy[:, 1], xy[:, 0], -vehicle.spin * kq[i] / kt[i]])
-        thrusts = np.linalg.lstsq(a, np.array([p.weight_n, 0.0, 0.0, 0.0]), rcond=None)[0]
+        thrusts = trim_thrusts(vehicle, kt[i], kq[i], p.weight_n, moment)
         limit = kt[i] * p.omega_max**2 * 0.9
         if np.any(thrusts <= 0) or np.any(thrusts > limit):
             r = int(np.argmax(thrusts / limit))
@@ -123,14 +125,22 @@ def _wind(rng: np.random.Generator, k: int, fs: float) -> np.ndarray:
 
 
 def _disturbance(
-    rng: np.random.Generator, frame: Airframe, k: int, fs: float, p: SimParams, wind: bool
+    rng: np.random.Generator,
+    frame: Airframe,
+    k: int,
+    fs: float,
+    p: SimParams,
+    wind: bool,
+    com_offset_m: tuple[float, float] = NO_OFFSET,
 ) -> np.ndarray:
     """External torque on the body, (k, 3) N m: the trim of a centre of mass off the rotors'
     centre (the airframe's offset plus this flight's battery placement, ``battery_offset_m`` rms
-    per horizontal axis; weight x offset) and of the airframe's tilted motors (about z), plus air
-    turbulence (first-order, tau 0.2 s, ``turbulence_torque_n_m`` rms on roll and pitch, an eighth
-    of it on yaw; three times as much outdoors with wind)."""
+    per horizontal axis, plus the load's ``com_offset_m``; weight x offset) and of the airframe's
+    tilted motors (about z), plus air turbulence (first-order, tau 0.2 s, ``turbulence_torque_n_m``
+    rms on roll and pitch, an eighth of it on yaw; three times as much outdoors with wind)."""
     cx, cy = frame.cg_m + rng.normal(0.0, p.battery_offset_m, 2)
+    if com_offset_m != NO_OFFSET:
+        cx, cy = cx + com_offset_m[0], cy + com_offset_m[1]
     trim = np.array([cy * p.weight_n, -cx * p.weight_n, frame.yaw_trim_n_m])
     level = p.turbulence_torque_n_m * (3.0 if wind else 1.0) * np.array([1.0, 1.0, 1.0 / 8.0])
     return trim + _lowpass_noise(rng, k, fs, 0.2) * level
@@ -154,6 +164,8 @@ def simulate_batch(
     wind: bool = False,
     progress: Progress | None = None,
     log_rate: float | None = None,
+    payload_kg: float = 0.0,
+    com_offset_m: tuple[float, float] = NO_OFFSET,
 ) -> list[Flight]:
     """Simulate ``specs`` together (one vectorised loop) and return one Flight each.
 
@@ -162,11 +174,14 @@ def simulate_batch(
     or low-passed and sampled for a vehicle with a low-pass logger: either way vibration above the
     log's Nyquist frequency aliases into it. ``progress`` is called now and then with the fraction
     done (0 to 1). BLAS runs single-threaded here: the matrices are tiny and threads only add
-    contention.
+    contention. Every flight carries ``payload_kg`` with the loaded centre of mass at
+    ``com_offset_m`` (x forward, y right, m; see :mod:`propwatch.sim.payload` for the model and
+    its limits).
     """
     rate = resolve_log_rate(vehicle, log_rate)
+    payload, com = check_load(payload_kg, com_offset_m)
     with threadpool_limits(limits=1, user_api="blas"):
-        return _simulate_batch(vehicle, specs, duration, wind, progress, rate)
+        return _simulate_batch(vehicle, specs, duration, wind, progress, rate, payload, com)
 
 
 def check_log_rate(log_rate: float) -> None:
@@ -191,9 +206,12 @@ def _simulate_batch(
     wind: bool,
     progress: Progress | None,
     log_rate: float,
+    payload_kg: float,
+    com_offset_m: tuple[float, float],
 ) -> list[Flight]:
     veh, p = sim_vehicle(vehicle)
     sim_name = vehicle if isinstance(vehicle, str) else veh.name
+    p = loaded_params(veh, p, payload_kg, com_offset_m, sim_name)
     n_log = n_log_samples(duration)
     if not specs:
         return []
@@ -224,7 +242,7 @@ def _simulate_batch(
     bb_gyro = np.stack([x[::CTRL_DIV, 3:] for x in bb], axis=1)  # (K, B, 3)
     wind_v = np.stack([_wind(r["wind"], k_steps, CTRL_HZ) for r in rngs], axis=1) if wind else None  # (K, B, 3)
     torque_ext = np.stack(
-        [_disturbance(r["turbulence"], f, k_steps, CTRL_HZ, p, wind) for r, f in zip(rngs, frames)], axis=1
+        [_disturbance(r["turbulence"], f, k_steps, CTRL_HZ, p, wind, com_offset_m) for r, f in zip(rngs, frames)], axis=1
     )
     # the vertical speed the vertical loop sees: the state estimate's white noise, one value per loop step
     vz_noise = None
@@ -235,7 +253,7 @@ def _simulate_batch(
     body = Body(veh, p, rotors.kt, rotors.kq, 1.0 / PHYS_HZ)
     body.set_substeps(CTRL_DIV)
     ctrl = Controller(veh, p, b, CTRL_HZ)
-    body.wr = _trim(veh, p, specs, rotors.kt, rotors.kq)
+    body.wr = _trim(veh, p, specs, rotors.kt, rotors.kq, offset_moment(p, com_offset_m))
     _check_imbalance(p, specs, rotors.imbalance, body.wr)
     u0 = (body.wr - p.omega_idle) / (p.omega_max - p.omega_idle)
     c0 = u0 @ veh.allocation.T
@@ -293,7 +311,10 @@ def _simulate_batch(
     flights = []
     for i, spec in enumerate(specs):
         flights.append(
-            _flight(veh, p, sim_name, spec, i, records, vib, env, bb[i], rotors.kt[i], n_log, duration, wind, log_rate)
+            _flight(
+                veh, p, sim_name, spec, i, records, vib, env, bb[i], rotors.kt[i], n_log, duration, wind, log_rate,
+                payload_kg, com_offset_m,
+            )
         )
         bb[i] = None  # free as we go
         if progress is not None:
@@ -336,6 +357,8 @@ def _flight(
     duration: float,
     wind: bool,
     log_rate: float,
+    payload_kg: float,
+    com_offset_m: tuple[float, float],
 ) -> Flight:
     """Bring flight ``i`` to the internal rate, add vibration, broadband ``bb`` (at hover) and
     sensor noise, and log it as PX4 does (at 222 Hz, means of 9 internal samples; at another
@@ -397,6 +420,8 @@ def _flight(
             "airframe": int(spec.airframe),
             "duration_s": float(duration),
             "wind": bool(wind),
+            "payload_kg": payload_kg,
+            "com_offset_m": list(com_offset_m),
             "internal_hz": PHYS_HZ,
             "controller_hz": CTRL_HZ,
             "log_hz": log_rate,
