@@ -555,7 +555,12 @@ def calibrate(
     data: Annotated[list[str], typer.Argument(help="Flights of the vehicle to watch, with healthy propellers (files or folders).")],
     output: Annotated[str, typer.Option("--output", "-o", help="Calibrated model file to write.")],
 ) -> None:
-    """Zero a model's trim history on healthy flights of the vehicle it will watch."""
+    """Carry a model to the vehicle it will watch, from healthy flights of it.
+
+    Measures the vehicle's rotor frequency (the 1/rev line, else its parameters), scales the
+    model's bands by its ratio to the training vehicle's, maps the healthy signal levels and trims
+    onto the training vehicle's, and prints what it measured and changed.
+    """
     from propwatch.models.modelfile import load_model, save_model
 
     files = _logs(data, [output], (model,))
@@ -565,11 +570,31 @@ def calibrate(
     path = save_model(cascade, output)
     cal = cascade.summary_["calibration"]
     fmt = lambda v: ", ".join(f"{x:+.4f}" for x in v)  # noqa: E731
-    _print([
-        f"healthy trim (torque roll, pitch, yaw) from {cal['flights']} flight{'s' * (cal['flights'] != 1)}, "
-        f"{cal['windows']} windows: {fmt(cascade.healthy_trim_)} (was {fmt(before)})",
-        f"model written to {path}",
-    ])
+    n = cal["flights"]
+    if "band_ratio" not in cal:  # a model of propwatch 0.8 or older: the trim history's zero only
+        lines = [
+            f"healthy trim (torque roll, pitch, yaw) from {n} flight{'s' * (n != 1)}, "
+            f"{cal['windows']} windows: {fmt(cascade.healthy_trim_)} (was {fmt(before)})",
+        ]
+    else:
+        trained = cal["trained_rotor_hz"]
+        lines = [
+            f"measured on {n} healthy flight{'s' * (n != 1)} of {cal['vehicle']} ({cal['windows']} windows): rotor frequency "
+            f"{cal['rotor_hz']['hz']:.1f} Hz ({cal['rotor_hz']['how']}); the training vehicle's "
+            + (f"{trained['hz']:.1f} Hz ({trained['how']})" if trained.get("hz") else "is unknown, so the bands stay"),
+            f"bands scaled by {cal['band_ratio']:.3f}: {cascade.feature_config.rate_summary}",
+            f"signal levels: band energies moved by up to {cal['band_shift_max']:.2f} in log units"
+            + (f"; torque commands scaled by {', '.join(f'{k:.2f}' for k in cal['torque_scale'])} and their healthy trim "
+               f"{fmt(cascade.adapter_.torque_mean)} set to the training vehicle's {fmt(cascade.adapter_.trained_mean)}"
+               if cal["torque_scale"] else ""),
+        ]
+        worst = max(cal["damaged_windows"], default=0.0)
+        if worst > 0.1:
+            lines.append(
+                f"warning: the calibrated model still calls {100 * worst:.0f}% of a calibration flight's windows damaged: "
+                "it does not carry over well to this vehicle; a healthy-only model of it may serve better"
+            )
+    _print([*lines, f"model written to {path}"])
 
 
 @app.command()

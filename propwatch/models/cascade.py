@@ -36,17 +36,29 @@ from propwatch.models.augment import AUGMENTS
 from propwatch.models.balance import kmeans_balance
 from propwatch.models.blas import single_thread
 from propwatch.models.dataset import Dataset, build_dataset, check_vehicles, flight_name
-from propwatch.models.features import FeatureConfig
+from propwatch.models.features import MIN_RATE_FRACTION, FeatureConfig
 from propwatch.models.inputs import StageInputs, column_names
 from propwatch.models.linear import LinearProb, fit_linear_svm
 from propwatch.models.mlp import MLPAverage, train_mlps
+from propwatch.models.novelty import NoveltyStage, describe_change, fit_novelty, novelty_blocks
 from propwatch.models.presets import Design, design
+from propwatch.models.transfer import (
+    SAME_ROTOR_HZ,
+    FeatureAdapter,
+    RotorHz,
+    fit_adapter,
+    parameter_rotor_hz,
+    rotor_frequency,
+    scaled_config,
+)
 from propwatch.models.trim import TrimHistory
 from propwatch.progress import Progress, notify
 from propwatch.vehicle import Vehicle, rotor_map
 
 log = logging.getLogger(__name__)
 
+#: The classes of a healthy-only model's predictions.
+DETECTION = ("none", "damaged")
 #: Estimator outputs per damage family.
 ESTIMATES: dict[str, tuple[str, ...]] = {"sym_asym": ("sum", "diff"), "longitudinal": ("sum",)}
 
@@ -62,18 +74,29 @@ class Predictions:
     rotor_probs: np.ndarray  # (W, n_rotors), rotor 1 first, in the flight's vehicle numbering
     features: np.ndarray  # (W, F)
     trim: np.ndarray | None = None  # (W, 3) trim history less the healthy trim; None without one
+    classes: tuple[str, ...] = FAMILIES  # what the type_probs columns are (DETECTION for a healthy-only model)
+    novelty: np.ndarray | None = None  # (W,) novelty score over its threshold; None without a novelty stage
+    unfamiliar: np.ndarray | None = None  # (W,) bool: a cascade's window unlike its training windows
+    change: tuple[str, ...] | None = None  # per window, where it moved most from the known windows ("" if not novel)
 
     def __len__(self) -> int:
         return int(self.t_end.shape[0])
 
     @property
+    def detection_only(self) -> bool:
+        """True for a healthy-only model's predictions: P(damage), no type, size or rotor."""
+        return self.classes == DETECTION
+
+    @property
     def family(self) -> np.ndarray:
-        """(W,) index into FAMILIES of the most probable family."""
+        """(W,) index into ``classes`` of the most probable class."""
         return np.argmax(self.type_probs, axis=1)
 
     @property
     def rotor(self) -> np.ndarray:
-        """(W,) 1-based most probable damaged rotor."""
+        """(W,) 1-based most probable damaged rotor (0 without a rotor stage)."""
+        if self.rotor_probs.shape[1] == 0:
+            return np.zeros(len(self), dtype=np.int64)
         return np.argmax(self.rotor_probs, axis=1) + 1
 
 
@@ -116,6 +139,9 @@ class Cascade:
     rotor_models_: dict[str, LinearProb | int]  # an int: the one rotor seen for that family
     healthy_trim_: np.ndarray  # (3,) mean torque command of the healthy training windows
     summary_: dict[str, Any]
+    novelty_: NoveltyStage | None = None  # None in models of format 8 and older
+    healthy_profile_: np.ndarray | None = None  # median novelty inputs of the healthy training windows
+    adapter_: FeatureAdapter | None = None  # set by calibrate: this vehicle's features onto the training vehicle's
 
     @property
     def fitted(self) -> bool:
@@ -172,18 +198,23 @@ class Cascade:
         """Build the dataset (features, augmentation) from labelled flights and fit every stage."""
         vehicle = check_vehicles(flights)
         ds = build_dataset(flights, self.feature_config, self.augment, progress)
-        return self.fit_dataset(ds, vehicle, progress)
+        self.fit_dataset(ds, vehicle, progress)
+        healthy = [f for f in flights if f.label is not None and not f.label.damaged]
+        self.summary_["rotor_hz"] = rotor_frequency(healthy or list(flights), vehicle).to_dict()
+        return self
 
     def fit_dataset(self, ds: Dataset, vehicle: Vehicle, progress: Progress | None = None) -> Cascade:
         """Fit every stage the data supports on a built dataset; ``progress`` step ``train``."""
         if ds.features.shape[1] != self.feature_config.n_features:
             raise InvalidValueError("dataset features do not match this cascade's feature config")
         present = ds.families_present
+        if present == ("none",):
+            return self._fit_healthy_only(ds, vehicle, progress)
         if len(present) < 2:
             only = present[0] if present else "no"
             raise InvalidValueError(
                 f"training data has only {only!r} windows ({len(ds.flight_names)} flights); the damage-type "
-                f"classifier needs at least two of {', '.join(FAMILIES)}"
+                f"classifier needs healthy flights too, or flights of two damage families"
             )
         steps, done = 1 + 2 * (len(present) - 1), 0
         notify(progress, "train", done, steps)
@@ -225,27 +256,120 @@ class Cascade:
         self.type_model_ = type_model
         self.estimators_ = estimators
         self.rotor_models_ = rotor_models
+        self._fit_novelty(ds, ds.copy >= 0)  # unfamiliar: unlike every window the stages were trained on
+        summary["novelty"] = self.novelty_.summary()
+        summary["rotor_hz"] = parameter_rotor_hz(vehicle)
         self.summary_ = summary
         return self
 
-    def calibrate(self, flights: Sequence[Flight]) -> Cascade:
-        """Take the healthy trim from healthy flights of the vehicle the model will watch.
+    def _fit_healthy_only(self, ds: Dataset, vehicle: Vehicle, progress: Progress | None) -> Cascade:
+        """A healthy-only model: the novelty stage on the recorded (not augmented) windows."""
+        notify(progress, "train", 0, 1)
+        self.healthy_trim_ = self._healthy_trim(ds)
+        self._fit_novelty(ds, ds.copy == 0)
+        self.vehicle = vehicle
+        self.families = ("none",)
+        self.type_model_ = None
+        self.estimators_ = {}
+        self.rotor_models_ = {}
+        self.summary_ = {
+            "windows": int(np.sum(ds.copy == 0)), "flights": len(ds.flight_names), "families": ["none"],
+            "missing_families": list(FAMILIES[1:]), "healthy_only": True, "novelty": self.novelty_.summary(),
+            "rotor_hz": parameter_rotor_hz(vehicle), "estimators": {}, "rotor": {},
+        }
+        notify(progress, "train", 1, 1)
+        return self
 
-        The trim history is measured against the healthy trim of the training flights' vehicle;
-        another airframe of the same type has its own (centre of mass, motor tilt and
-        tolerances). Flights labelled damaged are refused; unlabelled ones are taken as healthy.
-        Returns self, with the change recorded in ``summary_["calibration"]``.
+    def _fit_novelty(self, ds: Dataset, rows: np.ndarray) -> None:
+        blocks = novelty_blocks(self.feature_config)
+        x = StageInputs(self.feature_config, ds.features[rows]).stack(blocks)
+        self.novelty_ = fit_novelty(x, ds.flight[rows], blocks)
+        healthy = ds.family[rows] == FAMILIES.index("none")
+        self.healthy_profile_ = np.median(x[healthy], axis=0) if healthy.any() else None
+
+    @property
+    def detection_only(self) -> bool:
+        """A healthy-only model: P(damage) from the novelty stage, no type, size or rotor."""
+        self._check_fitted()
+        return self.type_model_ is None
+
+    def n_rotors_out(self, vehicle: Vehicle) -> int:
+        """How many rotor probabilities the predictions for a flight of ``vehicle`` carry (0 for a
+        healthy-only model)."""
+        return 0 if self.detection_only else vehicle.n_rotors
+
+    def calibrate(self, flights: Sequence[Flight]) -> Cascade:
+        """Carry the model to the vehicle of ``flights`` (healthy, of one vehicle with as many
+        rotors as the model's): measure its rotor frequency and scale the bands by its ratio to
+        the training vehicle's, then map its healthy levels onto the training vehicle's (band
+        energies, torque spreads and trims: :mod:`propwatch.models.transfer`). The same vehicle
+        gets the ratio 1 and only the levels. Flights labelled damaged are refused; unlabelled
+        ones are taken as healthy. Returns self, with what was measured and changed in
+        ``summary_["calibration"]``.
         """
         self._check_fitted()
-        if not self.uses_trim_history:
-            raise InvalidValueError("this model has no trim history (a design without one, or no torque): nothing to calibrate")
         if not flights:
             raise InvalidValueError("calibration needs at least one healthy flight")
-        means = []
-        for i, flight in enumerate(flights):
-            name = flight_name(flight, i)
+        names = [flight_name(f, i) for i, f in enumerate(flights)]
+        for name, flight in zip(names, flights, strict=True):
             if flight.label is not None and flight.label.damaged:
                 raise InvalidValueError(f"flight {name} is labelled {flight.label}; calibrate on flights with healthy propellers")
+        vehicle = check_vehicles(flights)
+        if vehicle.n_rotors != self.vehicle.n_rotors:
+            raise IncompatibleFlightError(
+                f"the model is for a {self.vehicle.n_rotors}-rotor vehicle; flight {names[0]} has {vehicle.n_rotors} rotors: "
+                "a model carries over only to a vehicle with as many rotors; train a healthy-only model on these "
+                "flights instead (propwatch train FLIGHTS -o MODEL)"
+            )
+        if self.healthy_profile_ is None or self.novelty_ is None:
+            return self._calibrate_trim(flights, names)
+        before = self.summary_.get("calibration", {})
+        trained_config = FeatureConfig.from_dict(before["trained_config"]) if "trained_config" in before else self.feature_config
+        trained_hz = RotorHz.from_dict(self.summary_.get("rotor_hz"))
+        mine = rotor_frequency(flights, vehicle)
+        if mine.hz is None:
+            raise InvalidValueError(
+                f"no hover to measure on {', '.join(names)}: no 1/rev line in the IMU spectrum, and vehicle {vehicle.name!r} "
+                "has no mass and thrust coefficient to compute it from; calibrate on flights that hover"
+            )
+        ratio = 1.0 if trained_hz.hz is None else mine.hz / trained_hz.hz
+        if abs(ratio - 1.0) <= SAME_ROTOR_HZ:
+            ratio = 1.0
+        rates = [s.nominal_rate_hz for f in flights for k, s in f.streams().items() if k in trained_config.streams]
+        rate = trained_config.fs if min(rates) >= MIN_RATE_FRACTION * trained_config.fs else float(np.floor(min(rates) * (1 + 1e-3)))
+        config = scaled_config(trained_config, ratio, rate) if (ratio != 1.0 or rate != trained_config.fs) else trained_config
+        self.feature_config, self.adapter_ = config, None
+        features = []
+        for name, flight in zip(names, flights, strict=True):
+            self.check_flight(flight, name)
+            features.append(config.flight_features(flight)[1])
+        f = np.concatenate(features)
+        self.adapter_ = fit_adapter(config, self.novelty_.blocks, self.healthy_profile_, f)
+        p_damage = [1.0 - self.predict(fl).type_probs[:, 0] for fl in flights]
+        self.summary_["calibration"] = {
+            "flights": len(flights),
+            "windows": int(f.shape[0]),
+            "vehicle": vehicle.name,
+            "trained_config": trained_config.to_dict(),
+            "trained_rotor_hz": trained_hz.to_dict(),
+            "rotor_hz": mine.to_dict(),
+            "band_ratio": ratio,
+            "rate_hz": config.fs,
+            "torque_scale": None if self.adapter_.torque_scale is None else self.adapter_.torque_scale.tolist(),
+            "band_shift_max": float(np.max(np.abs(self.adapter_.band_shift))),
+            "damaged_windows": [float(np.mean(p >= 0.5)) if p.size else 0.0 for p in p_damage],
+        }
+        return self
+
+    def _calibrate_trim(self, flights: Sequence[Flight], names: Sequence[str]) -> Cascade:
+        """A model without a healthy profile (format 8 and older): the trim history's zero only."""
+        if not self.uses_trim_history:
+            raise InvalidValueError(
+                "this model holds no healthy profile (written by propwatch 0.8 or older, or trained without healthy "
+                "flights) and no trim history: retrain it with this propwatch to carry it to another vehicle"
+            )
+        means = []
+        for name, flight in zip(names, flights, strict=True):
             self.check_flight(flight, name)
             features = self.feature_config.flight_features(flight)[1]
             means.append(self.feature_config.torque_stats(features)[:, :, 0])
@@ -434,12 +558,46 @@ class Cascade:
             return self._predict(f, ds.t_end, self.dataset_trim(ds), None)
 
     def _checked_features(self, features: np.ndarray) -> np.ndarray:
+        """The features as float64, mapped onto the training vehicle's levels by a calibrated model."""
         f = np.asarray(features, dtype=np.float64)
         if f.ndim != 2 or f.shape[1] != self.feature_config.n_features:
             raise ModelError(f"features of shape {f.shape} do not fit the model ({self.feature_config.n_features} per window)")
-        return f
+        return f if self.adapter_ is None else self.adapter_.apply(self.feature_config, f)
+
+    def _novelty(self, inputs: StageInputs, novel: np.ndarray | None = None) -> tuple[np.ndarray | None, tuple[str, ...] | None]:
+        """(W,) novelty ratios and, for the windows ``novel`` marks (default: ratio above 1),
+        where each moved most; (None, None) without a novelty stage."""
+        if self.novelty_ is None:
+            return None, None
+        x = inputs.stack(self.novelty_.blocks)
+        ratio = self.novelty_.ratio(x) if inputs.n else np.zeros(0)
+        mark = ratio > 1.0 if novel is None else novel
+        names = self.novelty_names
+        change = [""] * inputs.n
+        if mark.any():
+            col, z = self.novelty_.change(x[mark])
+            for i, c, v in zip(np.flatnonzero(mark), col, z, strict=True):
+                change[i] = describe_change(names, int(c), float(v))
+        return ratio, tuple(change)
+
+    @property
+    def novelty_names(self) -> tuple[str, ...]:
+        """The novelty stage's column names."""
+        return column_names(self.novelty_.blocks, self.feature_config) if self.novelty_ is not None else ()
+
+    def _predict_detection(self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None) -> Predictions:
+        n = f.shape[0]
+        inputs = StageInputs(self.feature_config, f, trim)
+        ratio = self.novelty_.ratio(inputs.stack(self.novelty_.blocks)) if n else np.zeros(0)
+        p = self.novelty_.p_novel(ratio)
+        _, change = self._novelty(inputs, p >= 0.5)
+        cut = np.where(p < 0.5, 0.0, np.nan)
+        return Predictions(t_end, np.column_stack([1.0 - p, p]), cut, cut.copy(), np.zeros((n, 0)), f, trim,
+                           classes=DETECTION, novelty=ratio, change=change)
 
     def _predict(self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None, perm: np.ndarray | None) -> Predictions:
+        if self.detection_only:
+            return self._predict_detection(f, t_end, trim)
         n = f.shape[0]
         inputs = StageInputs(self.feature_config, f, trim)  # each block computed once for every stage
         probs = np.zeros((n, len(FAMILIES)))
@@ -473,4 +631,6 @@ class Cascade:
             renumbered = np.empty_like(rotor_probs)
             renumbered[:, perm] = rotor_probs
             rotor_probs = renumbered
-        return Predictions(t_end, probs, cut_sum, cut_diff, rotor_probs, f, trim)
+        ratio, change = self._novelty(inputs)
+        unfamiliar = None if ratio is None else ratio > 1.0
+        return Predictions(t_end, probs, cut_sum, cut_diff, rotor_probs, f, trim, novelty=ratio, unfamiliar=unfamiliar, change=change)

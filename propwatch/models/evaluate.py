@@ -10,7 +10,10 @@ windows; a replay's verdict averages only the windows it declared damaged); ``es
 so the family's estimator answered, as the paper evaluates its networks; ``mae_sum_all_mm``
 counts every window, a window classified healthy estimating 0 mm),
 ``estimate.per_flight[]`` (``flight``, ``true_sum``, ``mean_sum``, ``std_sum``, ``true_diff``,
-``mean_diff``, ``std_diff``). Numbers that do not exist (no windows) are null.
+``mean_diff``, ``std_diff``); ``detection`` (healthy against damaged whatever the type:
+``windows_balanced``, ``flights_balanced``, ``healthy_flights_declared_damaged``,
+``per_flight[]`` with ``damaged_windows`` and the replay's ``verdict``). Numbers that do not
+exist (no windows) are null.
 """
 
 from __future__ import annotations
@@ -49,16 +52,58 @@ def predict_all(
 
 
 def _fractions(p: Predictions) -> dict[str, float | None]:
-    """The share of a flight's windows given each damage family."""
-    counts = np.bincount(p.family, minlength=len(FAMILIES))
-    return {f: _num(counts[i] / max(len(p), 1)) for i, f in enumerate(FAMILIES)}
+    """The share of a flight's windows given each damage family (none and damaged for a
+    healthy-only model)."""
+    counts = np.bincount(p.family, minlength=len(p.classes))
+    return {f: _num(counts[i] / max(len(p), 1)) for i, f in enumerate(p.classes)}
+
+
+def _verdict(p: Predictions, n_rotors: int) -> str:
+    """The replay's verdict on a flight's predictions."""
+    from propwatch.replay.decision import DecisionLayer
+    from propwatch.replay.engine import estimates_from_predictions
+
+    layer = DecisionLayer(0 if p.detection_only else n_rotors)
+    for e in estimates_from_predictions(p, p.t_end):
+        layer.update(e)
+    return layer.summary().verdict
+
+
+def detection(predictions: Sequence[Predictions], labels: Sequence[DamageLabel], names: Sequence[str], n_rotors: int) -> dict[str, Any]:
+    """Healthy against damaged, whatever the type: per window (P(damage) >= 0.5) and per flight
+    (the replay's verdict), each as balanced accuracy (the mean of the healthy and the damaged
+    flights' rates, so neither class outweighs the other)."""
+    rows = []
+    for p, lab, name in zip(predictions, labels, names, strict=True):
+        damaged = 1.0 - p.type_probs[:, 0] >= 0.5
+        rows.append({"flight": name, "label": str(lab), "damaged": lab.damaged, "windows": len(p),
+                     "damaged_windows": _num(damaged.mean()) if len(p) else None, "verdict": _verdict(p, n_rotors)})
+
+    def rate(want: bool, key: str) -> float | None:
+        mine = [r for r in rows if r["damaged"] == want and r["windows"]]
+        if not mine:
+            return None
+        if key == "windows":
+            hits = sum((r["damaged_windows"] if want else 1 - r["damaged_windows"]) * r["windows"] for r in mine)
+            return hits / sum(r["windows"] for r in mine)
+        return float(np.mean([(r["verdict"] == "damaged") == want for r in mine]))
+
+    out: dict[str, Any] = {"per_flight": rows}
+    for key in ("windows", "flights"):
+        h, d = rate(False, key), rate(True, key)
+        out[f"{key}_healthy_right"], out[f"{key}_damaged_right"] = h, d
+        out[f"{key}_balanced"] = None if h is None or d is None else (h + d) / 2
+    out["healthy_flights_declared_damaged"] = sum(1 for r in rows if not r["damaged"] and r["verdict"] == "damaged")
+    return out
 
 
 def report(
     predictions: Sequence[Predictions], labels: Sequence[DamageLabel], names: Sequence[str], n_rotors: int
 ) -> dict[str, Any]:
-    """The evaluation report of per-flight predictions against their labels."""
-    n_f = len(FAMILIES)
+    """The evaluation report of per-flight predictions against their labels (a healthy-only
+    model's: its type table is none against damaged, and there is no rotor or size)."""
+    classes = predictions[0].classes if predictions else FAMILIES
+    n_f = len(classes)
     conf = np.zeros((n_f, n_f), dtype=np.int64)
     rconf = np.zeros((n_rotors, n_rotors), dtype=np.int64)
     per_type, per_est, per_rotor = [], [], []
@@ -66,7 +111,7 @@ def report(
     err_diff: list[np.ndarray] = []
     err_all: list[np.ndarray] = []
     for p, lab, name in zip(predictions, labels, names):
-        true_f = FAMILIES.index(lab.family)
+        true_f = FAMILIES.index(lab.family) if classes == FAMILIES else int(lab.damaged)
         fam = p.family
         np.add.at(conf, (np.full(len(p), true_f), fam), 1)
         per_type.append(
@@ -78,6 +123,8 @@ def report(
                 "fractions": _fractions(p),
             }
         )
+        if p.detection_only:
+            continue
         if lab.damaged and lab.rotor is not None and lab.rotor <= n_rotors:
             np.add.at(rconf, (np.full(len(p), lab.rotor - 1), p.rotor - 1), 1)
             # the flight's rotor: the largest mean probability over all its windows (a replay
@@ -116,7 +163,7 @@ def report(
         "flights": len(names),
         "type": {
             "accuracy": _num(np.trace(conf) / total) if total else None,
-            "labels": list(FAMILIES),
+            "labels": list(classes),
             "confusion": conf.tolist(),
             "per_flight": per_type,
         },
@@ -135,6 +182,7 @@ def report(
             "mae_sum_all_mm": _num(np.abs(np.concatenate(err_all)).mean()) if err_all else None,
             "per_flight": per_est,
         },
+        "detection": detection(predictions, labels, names, n_rotors),
     }
 
 

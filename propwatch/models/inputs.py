@@ -12,6 +12,7 @@ Blocks (W windows):
 - ``cross``: the in-band acc/gyro correlations (feature configs with ``cross``).
 - ``torque_moments``: mean and central moments 2-4 of each torque command (the paper's).
 - ``log_torque_spread``: log(m + 1e-12) of each torque command's variance and fourth moment.
+- ``torque_means``: the signed window mean of each torque command (the controller's trim).
 - ``trim_size``: |window mean| of the roll and pitch commands: the size of the controller's
   trim, which a linear stage cannot get from the signed mean (healthy windows lie between the
   rotors' signed clusters). Not yaw, which a real flight's pilot dominates.
@@ -121,6 +122,11 @@ BLOCKS: dict[str, Block] = {
         frozenset({"torque"}),
         lambda c: tuple(f"log({ch}:{s})" for ch in _TORQUE for s in ("m2", "m4")),
         lambda x: np.log(x.stats()[:, :, [1, 3]].reshape(x.n, 6) + MOMENT_EPS),
+    ),
+    "torque_means": Block(
+        frozenset({"torque"}),
+        lambda c: tuple(f"{ch}:mean" for ch in _TORQUE),
+        lambda x: x.stats()[:, :, 0],
     ),
     "trim_size": Block(
         frozenset({"torque"}),

@@ -27,20 +27,24 @@ from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
 from propwatch.models.linear import LinearProb
 from propwatch.models.mlp import MLPAverage
+from propwatch.models.novelty import BLOCKS as NOVELTY_BLOCKS
+from propwatch.models.novelty import NoveltyStage
 from propwatch.models.presets import PRESETS, Design
+from propwatch.models.transfer import FeatureAdapter
 from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 8
-READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8)
+FORMAT_VERSION = 9
+READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9)
 
 #: Formats 2 to 6 stored the cascade's design as flags in ``params``; a format that did not
 #: store a flag yet had this value (2 and 3: the paper's stage inputs and one MLP a family; 2
 #: to 4: plain SVM inputs; 2 to 5: no trim history). Format 2 also has no ``cross`` in its
 #: feature config (read by FeatureConfig.from_dict). :func:`_legacy_design` maps the flags onto
 #: input blocks; format 7 on stores the design itself (format 8 adds the feature config's
-#: ``anti_alias``, off when absent).
+#: ``anti_alias``, off when absent; format 9 the novelty stage, the healthy profile, a
+#: calibration's feature adapter and healthy-only models, none of them in older files).
 LEGACY_FLAGS: dict[str, Any] = {
     "abs_trim": False,
     "log_energies": False,
@@ -92,8 +96,15 @@ def save_model(cascade: Cascade, path: str | Path) -> Path:
         "estimators": sorted(cascade.estimators_),
         "rotor_models": {k: (v if isinstance(v, int) else f"rotor/{k}/") for k, v in cascade.rotor_models_.items()},
         "summary": cascade.summary_,
+        "novelty_blocks": None if cascade.novelty_ is None else list(cascade.novelty_.blocks),
     }
-    arrays: dict[str, np.ndarray] = dict(cascade.type_model_.to_arrays("type/"))
+    arrays: dict[str, np.ndarray] = {} if cascade.type_model_ is None else dict(cascade.type_model_.to_arrays("type/"))
+    if cascade.novelty_ is not None:
+        arrays.update(cascade.novelty_.to_arrays("novelty/"))
+    if cascade.healthy_profile_ is not None:
+        arrays["profile/healthy"] = cascade.healthy_profile_
+    if cascade.adapter_ is not None:
+        arrays.update(cascade.adapter_.to_arrays("adapter/"))
     for name, mlp in cascade.estimators_.items():
         arrays.update(mlp.to_arrays(f"mlp/{name}/"))
     for name, model in cascade.rotor_models_.items():
@@ -146,7 +157,21 @@ def load_model(path: str | Path) -> Cascade:
             cascade.estimators_ = {
                 name: MLPAverage.from_arrays(arrays, f"mlp/{name}/") for name in _families(meta["estimators"], damaged=True)
             }
-            cascade.type_model_ = LinearProb.from_arrays(arrays, "type/")
+            blocks = meta.get("novelty_blocks")
+            if blocks is not None:
+                if not isinstance(blocks, list) or any(b not in NOVELTY_BLOCKS for b in blocks):
+                    raise TypeError("novelty_blocks is not a list of novelty input blocks")
+                cascade.novelty_ = NoveltyStage.from_arrays(arrays, "novelty/", blocks)
+                if "profile/healthy" in arrays:
+                    cascade.healthy_profile_ = np.asarray(arrays["profile/healthy"], dtype=np.float64).reshape(cascade.novelty_.mean.shape)
+            if any(k.startswith("adapter/") for k in arrays):
+                cascade.adapter_ = FeatureAdapter.from_arrays(arrays, "adapter/", config)
+            if cascade.families == ("none",):
+                if cascade.novelty_ is None:
+                    raise ModelError("a healthy-only model without its novelty stage")
+                cascade.type_model_ = None
+            else:
+                cascade.type_model_ = LinearProb.from_arrays(arrays, "type/")
             rotor_models = meta["rotor_models"]
             if not isinstance(rotor_models, dict):
                 raise TypeError("rotor_models is not a table")
@@ -159,6 +184,11 @@ def load_model(path: str | Path) -> Cascade:
         except (InvalidValueError, KeyError, TypeError, ValueError, IndexError, RecursionError, zipfile.BadZipFile,
                 OSError, EOFError, zlib.error, NotImplementedError, RuntimeError) as exc:
             raise ModelError(f"model file {path} is incomplete or corrupt ({type(exc).__name__}: {exc})") from None
+    if cascade.novelty_ is not None and cascade.novelty_.mean.shape[0] != len(cascade.novelty_names):
+        raise ModelError(f"model file {path} is inconsistent: its novelty stage takes {cascade.novelty_.mean.shape[0]} inputs, "
+                         f"its feature config gives {len(cascade.novelty_names)}")
+    if cascade.type_model_ is None:
+        return cascade
     n_classes = len(cascade.type_model_.classes)
     if n_classes != len(cascade.families):
         raise ModelError(f"model file {path} is inconsistent: {n_classes} type classes for families {cascade.families}")

@@ -25,13 +25,23 @@ def training_summary(cascade: Cascade) -> list[str | Table]:
     its stages, and what the user should know before trusting it."""
     s, cfg = cascade.summary_, cascade.feature_config
     extras = " with the cross block" if cfg.cross else ""
+    how = ("healthy-only model" if cascade.detection_only else f"preset {cascade.design.name}")
+    aug = "" if cascade.detection_only else f", augment {cascade.augment}"
     out: list[str | Table] = [
-        f"trained on {s['flights']} flights, {s['windows']} windows (preset {cascade.design.name}, "
-        f"{cfg.extractor} features{extras}, {','.join(cfg.signals)}, augment {cascade.augment})",
+        f"trained on {s['flights']} flights, {s['windows']} windows ({how}, "
+        f"{cfg.extractor} features{extras}, {','.join(cfg.signals)}{aug})",
         f"features at {cfg.rate_summary}",
     ]
     table = Table("stage", "samples", "detail")
-    table.add_row("damage type", str(s["type_samples"]), ", ".join(s["families"]))
+    nov = s.get("novelty")
+    if nov:
+        table.add_row(
+            "novelty" if not cascade.detection_only else "healthy windows", str(s["windows"]),
+            f"{nov['inputs']} inputs; threshold for {100 * nov['false_alarm']:g} % false alarms on "
+            f"{nov['held_out_parts']} held-out {'flights' if s['flights'] > 1 else 'parts of the flight'}",
+        )
+    if not cascade.detection_only:
+        table.add_row("damage type", str(s["type_samples"]), ", ".join(s["families"]))
     for fam, r in s["rotor"].items():
         table.add_row(f"rotor ({fam})", str(r["samples"]), "rotors " + ",".join(map(str, r["rotors"])))
     for fam, e in s["estimators"].items():
@@ -39,9 +49,16 @@ def training_summary(cascade: Cascade) -> list[str | Table]:
         mse = ", ".join(f"{v:.2f}" for v in e["val_mse_members_mm2"])
         table.add_row(f"size ({fam})", str(e["n_train"]), f"{n} MLP{'s' * (n != 1)}, val MSE {mse} mm²")
     out.append(table)
-    if s["missing_families"]:
+    if cascade.detection_only:
+        out.append(
+            "every training flight is healthy: this is a healthy-only model. It tells a window unlike these flights "
+            "(P(damage)) and where it changed most, not the damage type, its size or the rotor"
+        )
+    elif s["missing_families"]:
         out.append(f"no training data for: {', '.join(s['missing_families'])} (the model never predicts them)")
-    if cascade.uses_trim_history:
+    if s.get("rotor_hz", {}).get("hz"):
+        out.append(f"rotor frequency of the training vehicle: {s['rotor_hz']['hz']:.1f} Hz ({s['rotor_hz']['how']})")
+    if cascade.uses_trim_history and not cascade.detection_only:
         out.append(
             "the trim history is measured from these flights' healthy trim: before watching another airframe, "
             "run `propwatch calibrate` on a healthy flight of it"
@@ -57,17 +74,24 @@ def model_description(cascade: Cascade, path: str) -> list[str | Table]:
     cfg, s = cascade.feature_config, cascade.summary_
     table = Table(show_header=False)
     rows = [
-        ("preset", cascade.design.name),
+        ("preset", "healthy-only" if cascade.detection_only else cascade.design.name),
         ("signals", ",".join(cfg.signals) + (" (with the cross block)" if cfg.cross else "")),
         ("features", f"{cfg.n_features} per window, {cfg.extractor} extractor"),
         ("rate and bands", cfg.rate_summary),
         ("vehicle", f"{cascade.vehicle.name} ({cascade.vehicle.n_rotors} rotors)"),
-        ("families", ", ".join(cascade.families)),
-        ("trim history", f"{cascade.trim_windows} windows" if cascade.uses_trim_history else "none"),
+        ("families", "healthy only (P(damage); no type, size or rotor)" if cascade.detection_only else ", ".join(cascade.families)),
+        ("novelty stage", "none (a model of propwatch 0.8 or older)" if cascade.novelty_ is None
+         else f"{cascade.novelty_.mean.shape[0]} inputs, threshold for {100 * s.get('novelty', {}).get('false_alarm', 0.01):g} % false alarms"),
+        ("trim history", f"{cascade.trim_windows} windows" if cascade.uses_trim_history and not cascade.detection_only else "none"),
         ("trained on", f"{s.get('flights', '?')} flights, {s.get('windows', '?')} windows"),
     ]
+    if s.get("rotor_hz", {}).get("hz"):
+        rows.append(("rotor frequency", f"{s['rotor_hz']['hz']:.1f} Hz ({s['rotor_hz']['how']})"))
     if "calibration" in s:
-        rows.append(("calibrated on", f"{s['calibration'].get('flights', '?')} flights"))
+        cal = s["calibration"]
+        rows.append(("calibrated on", f"{cal.get('flights', '?')} flights" + (
+            f" of {cal['vehicle']}, rotor frequency {cal['rotor_hz']['hz']:.1f} Hz, bands scaled by {cal['band_ratio']:.3f}"
+            if "band_ratio" in cal else "")))
     note = cascade.vehicle.aliasing_note(cfg.fs)
     if note:
         rows.append(("note", note))
@@ -109,6 +133,12 @@ def evaluation_report(rep: dict[str, Any]) -> list[str | Table]:
             f"MAE sum {_num(e['mae_sum_mm'])} mm, diff {_num(e['mae_diff_mm'])} mm; "
             f"MSE sum {_num(e['mse_sum_mm2'])} mm², diff {_num(e['mse_diff_mm2'])} mm²",
         ]
+    d = rep.get("detection")
+    if d and d["windows_balanced"] is not None:
+        out.append(
+            f"healthy against damaged (balanced): {_pct(d['windows_balanced'])} % of windows, {_pct(d['flights_balanced'])} % "
+            f"of flights by the replay's verdict; healthy flights declared damaged: {d['healthy_flights_declared_damaged']}"
+        )
     if rep.get("unscored"):
         labels = rep["type"]["labels"]
         table = Table("flight", "condition", *[f"{f} %" for f in labels], title="not scored: flights without a damage label")

@@ -5,7 +5,9 @@ windows reaches ``declare_prob``, and cleared when its average over the last ``c
 windows falls to ``clear_prob``; each change of state starts the count afresh. (A mean rather
 than "every window above": per-window estimates are noisy, and one low window should not
 reset a detection.) While declared, the layer keeps running means of the rotor probabilities,
-the family probabilities and the cut estimates (with their spread).
+the family probabilities and the cut estimates (with their spread), from the windows that are
+not unfamiliar (a cascade's window unlike its training windows still votes on P(damage), not
+on where or what); a flight mostly unfamiliar is never called healthy.
 """
 
 from __future__ import annotations
@@ -47,15 +49,23 @@ class _Running:
 
     def __init__(self, n_rotors: int) -> None:
         self.n = 0
+        self.voters = 0  # windows that vote for rotor, family and size (not unfamiliar ones)
+        self.changes: dict[str, int] = {}  # where novel windows moved most, and how often
         self.rotor = np.zeros(n_rotors)
         self.family = dict.fromkeys(DAMAGE_FAMILIES, 0.0)
         self.cuts: dict[str, list[tuple[float, float]]] = {f: [] for f in DAMAGE_FAMILIES}
 
     def add(self, e: Estimate) -> None:
         self.n += 1
-        self.rotor += np.asarray(e.rotor_probs, dtype=np.float64)
+        if e.change:
+            self.changes[e.change.split(" (")[0]] = self.changes.get(e.change.split(" (")[0], 0) + 1
+        if e.unfamiliar:  # its type, rotor and size are a guess outside the training data
+            return
+        self.voters += 1
+        if self.rotor.size:
+            self.rotor += np.asarray(e.rotor_probs, dtype=np.float64)
         for f in DAMAGE_FAMILIES:
-            self.family[f] += float(e.type_probs[f])
+            self.family[f] += float(e.type_probs.get(f, 0.0))
         if e.family in DAMAGE_FAMILIES:  # the window's cut estimates belong to its best family
             self.cuts[e.family].append((float(e.cut_sum_mm), float(e.cut_diff_mm)))
 
@@ -64,15 +74,24 @@ class _Running:
             self.add(e)
 
     @property
-    def best_rotor(self) -> int:
-        return int(np.argmax(self.rotor)) + 1
+    def best_rotor(self) -> int | None:
+        return int(np.argmax(self.rotor)) + 1 if self.rotor.size and self.voters else None
 
     @property
-    def best_family(self) -> str:
+    def best_family(self) -> str | None:
+        if not any(self.family.values()):
+            return None
         return max(DAMAGE_FAMILIES, key=lambda f: self.family[f])
+
+    @property
+    def change(self) -> str | None:
+        """The most frequent place of change among the windows, without its size."""
+        return max(self.changes, key=lambda k: self.changes[k]) if self.changes else None
 
     def cut(self) -> tuple[float | None, float | None, float | None, float | None]:
         """Mean and std of cut sum and difference over the windows of the best family."""
+        if self.best_family is None:
+            return None, None, None, None
         values = np.asarray(self.cuts[self.best_family], dtype=np.float64).reshape(-1, 2)
         out: list[float | None] = []
         for col in (0, 1):
@@ -93,7 +112,8 @@ class DecisionLayer:
         self, n_rotors: int, config: DecisionConfig | None = None, trained_max_sum_mm: dict[str, float] | None = None
     ) -> None:
         """``trained_max_sum_mm`` (``Cascade.trained_max_sum_mm``): per family the largest cut sum
-        the model was trained on, so the summary can say when its estimate is beyond it."""
+        the model was trained on, so the summary can say when its estimate is beyond it.
+        ``n_rotors`` 0: a healthy-only model, with no rotor, type or size."""
         self.config = config or DecisionConfig()
         self.trained_max_sum_mm = dict(trained_max_sum_mm or {})
         self.n_rotors = int(n_rotors)
@@ -104,6 +124,7 @@ class DecisionLayer:
         self._n_damaged = 0  # windows with P(damage) >= 0.5
         self._n_declared = 0
         self._n_after_first = 0  # windows from the first declaration on
+        self._n_unfamiliar = 0
         self.first_detected_s: float | None = None
         self.events: list[Event] = []
 
@@ -112,6 +133,7 @@ class DecisionLayer:
         c = self.config
         self._n += 1
         self._n_damaged += e.damage_prob >= 0.5
+        self._n_unfamiliar += e.unfamiliar
         self._recent.append(e)
         out: list[Event] = []
         if not self.declared:
@@ -155,17 +177,21 @@ class DecisionLayer:
         cleared since, or when there are fewer windows than a declaration needs; else ``healthy``.
         """
         frac = self._n_damaged / self._n if self._n else 0.0
+        unfamiliar = self._n_unfamiliar / self._n if self._n else 0.0
         if self.first_detected_s is None:
-            verdict = "healthy" if self._n >= self.config.declare_windows else "inconclusive"
+            enough = self._n >= self.config.declare_windows
+            verdict = "healthy" if enough and 2 * self._n_unfamiliar <= self._n else "inconclusive"
         else:
             verdict = "damaged" if 2 * self._n_declared >= self._n_after_first else "inconclusive"
+        extra = {"detection_only": self.n_rotors == 0, "unfamiliar_fraction": unfamiliar, "change": self._stats.change}
         if self._stats.n == 0:
-            return Summary(verdict, None, None, None, None, None, None, self.first_detected_s, self._n, frac)
+            return Summary(verdict, None, None, None, None, None, None, self.first_detected_s, self._n, frac, **extra)
         cut_sum, sum_std, cut_diff, diff_std = self._stats.cut()
+        family = self._stats.best_family
         return Summary(
             verdict,
             self._stats.best_rotor,
-            self._stats.best_family,
+            family,
             cut_sum,
             sum_std,
             cut_diff,
@@ -173,5 +199,6 @@ class DecisionLayer:
             self.first_detected_s,
             self._n,
             frac,
-            self.trained_max_sum_mm.get(self._stats.best_family),
+            None if family is None else self.trained_max_sum_mm.get(family),
+            **extra,
         )

@@ -15,7 +15,6 @@ from threadpoolctl import threadpool_limits
 
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight, spans_gap
-from propwatch.labels import FAMILIES
 from propwatch.models.trim import TrimHistory
 from propwatch.replay.buffer import WindowBuffer
 from propwatch.replay.clock import Clock, Pacer, RealClock, parse_speed
@@ -93,7 +92,7 @@ class Replayer:
     def _run(self) -> Summary:
         cfg = self.model.feature_config
         buffer = WindowBuffer(cfg.window, cfg.stride, len(cfg.channels))
-        decision = DecisionLayer(self.flight.vehicle.n_rotors, self.decision_config, self.model.trained_max_sum_mm)
+        decision = DecisionLayer(self.model.n_rotors_out(self.flight.vehicle), self.decision_config, self.model.trained_max_sum_mm)
         # the feature extractor builds its filter tables on first use: not a window's latency
         self.model.predict_windows(np.zeros((1, cfg.window, len(cfg.channels))))
         history = self.model.trim_history()  # the flight's torque commands, window after window
@@ -169,13 +168,15 @@ def estimates_from_predictions(
             Estimate(
                 t=float(t_end[i]),
                 index=first_index + i,
-                type_probs={f: float(p.type_probs[i, k]) for k, f in enumerate(FAMILIES)},
+                type_probs={f: float(p.type_probs[i, k]) for k, f in enumerate(p.classes)},
                 cut_sum_mm=float(p.cut_sum_mm[i]),
                 cut_diff_mm=float(p.cut_diff_mm[i]),
                 rotor_probs=[float(v) for v in p.rotor_probs[i]],
                 latency_ms=latency_ms,
                 features=p.features[i],
                 trim=None if p.trim is None else (float(p.trim[i, 0]), float(p.trim[i, 1]), float(p.trim[i, 2])),
+                unfamiliar=bool(p.unfamiliar is not None and p.unfamiliar[i]),
+                change=p.change[i] if p.change is not None and p.change[i] else None,
             )
         )
     return out

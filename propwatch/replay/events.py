@@ -10,10 +10,11 @@ from typing import Any
 import numpy as np
 
 from propwatch.errors import InvalidValueError
-from propwatch.labels import FAMILIES
 
 EVENT_KINDS = ("damage_declared", "damage_cleared")
 VERDICTS = ("damaged", "healthy", "inconclusive")
+#: The summary sentence mentions unfamiliar windows from this share of the windows on.
+UNFAMILIAR_NOTE = 0.1
 #: A sym_asym cut reads as asymmetric when |c1 - c2| > this fraction of c1 + c2.
 ASYMMETRIC_RATIO = 0.25
 
@@ -35,7 +36,9 @@ class Estimate:
     cut estimates are NaN where the most likely family has none, ``rotor_probs`` lists rotor 1
     first, ``latency_ms`` is the wall time the detector took on this window, ``features`` the
     window's feature vector, ``trim`` the model's trim history less its healthy trim (torque
-    roll, pitch, yaw; None for a model without one).
+    roll, pitch, yaw; None for a model without one). A healthy-only model's ``type_probs`` are
+    ``none`` and ``damaged`` and its ``rotor_probs`` empty. ``unfamiliar``: the window is unlike
+    every window the cascade was trained on; ``change``: where a novel window moved most.
     """
 
     t: float
@@ -47,11 +50,17 @@ class Estimate:
     latency_ms: float
     features: np.ndarray = field(repr=False, compare=False)
     trim: tuple[float, float, float] | None = field(default=None, repr=False, compare=False)
+    unfamiliar: bool = False
+    change: str | None = None
+
+    @property
+    def detection_only(self) -> bool:
+        return "damaged" in self.type_probs
 
     @property
     def family(self) -> str:
-        """The most likely family."""
-        return max(FAMILIES, key=lambda f: self.type_probs[f])
+        """The most likely family (``damaged`` for a healthy-only model's damaged window)."""
+        return max(self.type_probs, key=lambda f: self.type_probs[f])
 
     @property
     def damage_prob(self) -> float:
@@ -59,9 +68,9 @@ class Estimate:
         return 1.0 - float(self.type_probs["none"])
 
     @property
-    def rotor(self) -> int:
-        """The most likely rotor, 1-based."""
-        return int(np.argmax(self.rotor_probs)) + 1
+    def rotor(self) -> int | None:
+        """The most likely rotor, 1-based; None without a rotor stage."""
+        return int(np.argmax(self.rotor_probs)) + 1 if len(self.rotor_probs) else None
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON lines object (``kind`` = ``estimate``); features are left out."""
@@ -69,11 +78,13 @@ class Estimate:
             "kind": "estimate",
             "t": float(self.t),
             "index": int(self.index),
-            "type_probs": {f: float(self.type_probs[f]) for f in FAMILIES},
+            "type_probs": {f: float(p) for f, p in self.type_probs.items()},
             "cut_sum_mm": _num(self.cut_sum_mm),
             "cut_diff_mm": _num(self.cut_diff_mm),
             "rotor_probs": [float(p) for p in self.rotor_probs],
             "latency_ms": float(self.latency_ms),
+            "unfamiliar": bool(self.unfamiliar),
+            "change": self.change,
         }
 
 
@@ -127,6 +138,9 @@ class Summary:
     n_windows: int
     damaged_fraction: float
     cut_sum_trained_max_mm: float | None = None
+    detection_only: bool = False  # a healthy-only model: no type, size or rotor
+    unfamiliar_fraction: float = 0.0  # share of windows unlike the cascade's training windows
+    change: str | None = None  # where the windows that voted for damage moved most
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
@@ -147,6 +161,9 @@ class Summary:
             "n_windows": int(self.n_windows),
             "damaged_fraction": float(self.damaged_fraction),
             "cut_sum_trained_max_mm": _num(self.cut_sum_trained_max_mm),
+            "detection_only": self.detection_only,
+            "unfamiliar_fraction": float(self.unfamiliar_fraction),
+            "change": self.change,
         }
 
     @property
@@ -172,10 +189,19 @@ class Summary:
 
     def sentence(self) -> str:
         """The verdict as one line, e.g. ``rotor 1: asymmetric damage, cut sum 14.8 mm ...``."""
+        unfamiliar = (f"; {100 * self.unfamiliar_fraction:.0f}% of windows unlike the model's training flights"
+                      if self.unfamiliar_fraction >= UNFAMILIAR_NOTE else "")
         if self.verdict != "damaged":
             pct = 100.0 * self.damaged_fraction
             word = "no damage detected" if self.verdict == "healthy" else "inconclusive"
-            return f"{word} ({pct:.0f}% of {self.n_windows} windows looked damaged)"
+            return f"{word} ({pct:.0f}% of {self.n_windows} windows looked damaged{unfamiliar})"
+        if self.detection_only:
+            parts = ["damage detected (a healthy-only model: type, size and rotor not available)"]
+            if self.first_detected_s is not None:
+                parts.append(f"first detected at {self.first_detected_s:.1f} s")
+            if self.change:
+                parts.append(f"largest change: {self.change}")
+            return ", ".join(parts)
         parts = [f"rotor {self.rotor}: {self.damage_type} damage"]
         if _num(self.cut_sum_mm) is not None:
             beyond = f"; {self.beyond_training}" if self.extrapolated else ""
@@ -184,4 +210,4 @@ class Summary:
             parts.append(f"difference {self.cut_diff_mm:.1f} mm (std {self.cut_diff_std or 0.0:.1f})")
         if self.first_detected_s is not None:
             parts.append(f"first detected at {self.first_detected_s:.1f} s")
-        return ", ".join(parts)
+        return ", ".join(parts) + unfamiliar

@@ -61,6 +61,8 @@ class ScanRow:
     duration_s: float | None = None
     warnings: str = ""
     error: str | None = None
+    change: str | None = None  # where the damaged windows moved most (healthy-only models, unfamiliar windows)
+    unfamiliar_fraction: float | None = None
 
     @property
     def ok(self) -> bool:
@@ -73,7 +75,7 @@ COLUMNS = tuple(f.name for f in fields(ScanRow))
 def analyse_flight(flight: Flight, model: Cascade, decision: DecisionConfig | None = None) -> ScanRow:
     """Batch-predict one flight and summarise it as a row."""
     pred = model.predict(flight)
-    layer = DecisionLayer(flight.vehicle.n_rotors, decision, model.trained_max_sum_mm)
+    layer = DecisionLayer(model.n_rotors_out(flight.vehicle), decision, model.trained_max_sum_mm)
     for e in estimates_from_predictions(pred, pred.t_end):
         layer.update(e)
     s = layer.summary()
@@ -94,6 +96,8 @@ def analyse_flight(flight: Flight, model: Cascade, decision: DecisionConfig | No
         n_windows=s.n_windows,
         duration_s=flight.duration,
         warnings="; ".join(flight.warnings),
+        change=s.change if s.verdict == "damaged" else None,
+        unfamiliar_fraction=s.unfamiliar_fraction,
     )
 
 
@@ -240,7 +244,7 @@ def rows_table(rows: list[ScanRow]) -> Table:
     num = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
     for r in good:
         table.add_row(
-            r.path, r.verdict, "-" if r.rotor is None else str(r.rotor), r.family or "-",
+            r.path, r.verdict, "-" if r.rotor is None else str(r.rotor), r.family or ("?" if r.verdict == "damaged" else "-"),
             f"{num(r.cut_sum_mm)}±{num(r.cut_sum_std)}", f"{num(r.cut_diff_mm)}±{num(r.cut_diff_std)}",
             f"{r.confidence:.2f}", f"{100 * r.damaged_fraction:.0f}%", str(r.warnings.count("; ") + 1 if r.warnings else 0),
         )

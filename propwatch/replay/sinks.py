@@ -22,7 +22,6 @@ import numpy as np
 
 from propwatch.atomic import AtomicFile, atomic_write
 from propwatch.errors import CorruptFileError, PropwatchError
-from propwatch.labels import FAMILIES
 from propwatch.replay.events import Estimate, Event, Summary
 
 if TYPE_CHECKING:
@@ -144,12 +143,13 @@ class ConsoleSink:
         if e is None:
             return table
         table.add_row("t", f"{e.t:8.2f} s   window {e.index}   latency {e.latency_ms:.2f} ms")
-        for f in FAMILIES:
-            p = e.type_probs[f]
+        for f, p in e.type_probs.items():
             table.add_row(f, f"{'#' * round(20 * p):<20} {p:5.2f}")
-        rotors = "  ".join(f"{i + 1}:{p:.2f}" for i, p in enumerate(e.rotor_probs))
-        table.add_row("rotors", rotors)
-        table.add_row("cut", f"sum {_fmt(e.cut_sum_mm)} mm, difference {_fmt(e.cut_diff_mm)} mm")
+        if e.rotor_probs:
+            table.add_row("rotors", "  ".join(f"{i + 1}:{p:.2f}" for i, p in enumerate(e.rotor_probs)))
+            table.add_row("cut", f"sum {_fmt(e.cut_sum_mm)} mm, difference {_fmt(e.cut_diff_mm)} mm")
+        if e.unfamiliar or e.change:
+            table.add_row("unfamiliar" if e.unfamiliar else "change", e.change or "")
         for ev in self._events[-3:]:
             table.add_row("event", _event_text(ev))
         return table
@@ -189,6 +189,8 @@ class ConsoleSink:
             ("detection delay", self._delay(summary)),
             ("windows", str(summary.n_windows)),
             ("damaged windows", f"{100 * summary.damaged_fraction:.1f} %"),
+            ("unfamiliar windows", f"{100 * summary.unfamiliar_fraction:.1f} %"),
+            ("largest change", summary.change or "-"),
             ("events", str(len(self._events))),
             ("latency p50 / p99", f"{np.percentile(lat, 50):.2f} / {np.percentile(lat, 99):.2f} ms"),
         ]
@@ -219,6 +221,8 @@ def _fmt(x: float | None) -> str:
 
 def _event_text(e: Event) -> str:
     what = "damage declared" if e.event == "damage_declared" else "damage cleared"
+    if e.rotor is None and e.family is None:
+        return f"{e.t:8.2f} s  {what} (healthy-only model: no type, size or rotor)"
     return (
         f"{e.t:8.2f} s  {what}: rotor {e.rotor}, {e.family}, cut sum {_fmt(e.cut_sum_mm)} mm, "
         f"difference {_fmt(e.cut_diff_mm)} mm"
@@ -320,8 +324,8 @@ class McapSink:
                 "header": {"stamp": _stamp(ns), "frame_id": "base_link_frd"},
                 "index": e.index,
                 "p_none": e.type_probs["none"],
-                "p_sym_asym": e.type_probs["sym_asym"],
-                "p_longitudinal": e.type_probs["longitudinal"],
+                "p_sym_asym": e.type_probs.get("sym_asym", math.nan),  # NaN: a healthy-only model has no type
+                "p_longitudinal": e.type_probs.get("longitudinal", math.nan),
                 "cut_sum_mm": e.cut_sum_mm,
                 "cut_diff_mm": e.cut_diff_mm,
                 "rotor_probs": list(e.rotor_probs),

@@ -77,9 +77,9 @@ def test_signal_subset_and_missing_signal(synth) -> None:
         full.predict(no_torque)
 
 
-def test_one_class_and_unlabelled_are_refused(synth) -> None:
-    with pytest.raises(InvalidValueError, match="only 'none'"):
-        Cascade(epochs=1).fit([synth("none", seed=1, duration=5), synth("none", seed=2, duration=5)])
+def test_one_damage_class_and_unlabelled_are_refused(synth) -> None:
+    with pytest.raises(InvalidValueError, match="only 'sym_asym'"):
+        Cascade(epochs=1).fit([synth("asymmetric:0:15@1", seed=1, duration=5), synth("symmetric:10:10@2", seed=2, duration=5)])
     unlabelled = dataclasses.replace(synth("none", duration=5), label=None)
     with pytest.raises(InvalidValueError, match="no damage label"):
         Cascade(epochs=1).fit([unlabelled])

@@ -93,10 +93,10 @@ def test_train_presets_and_cross_are_stored(capsys, monkeypatch, data_dir, tmp_p
 def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
     healthy = tmp_path / "healthy"
     healthy.mkdir()
-    write_flight(synth("none", seed=5, duration=4.0), healthy / "a.mcap")
+    write_flight(synth("none", seed=5, duration=1.0), healthy / "a.mcap")
     code, _, err = run_cli(capsys, monkeypatch, "train", healthy, "-o", tmp_path / "m.pwm", "--epochs", "1")
     assert code == 2
-    one_error(err, "only 'none'")
+    one_error(err, "1.00 s long", "a window needs 1.15 s")
     assert not (tmp_path / "m.pwm").exists()
     code, _, err = run_cli(capsys, monkeypatch, "train", tmp_path / "absent", "-o", tmp_path / "m.pwm")
     assert code == 2
@@ -150,10 +150,12 @@ def test_calibrate_moves_the_healthy_trim_to_the_watched_vehicle(capsys, monkeyp
     code, out, err = run_cli(capsys, monkeypatch, "calibrate", model, tmp_path / "vehicle", "-o", out_model)
     assert code == 0, err
     before, after = load_model(model), load_model(out_model)
-    np.testing.assert_allclose(after.healthy_trim_, other.torque.values.mean(axis=0), atol=2e-3)
-    assert np.linalg.norm(after.healthy_trim_ - before.healthy_trim_) > 0.015
-    assert after.summary_["calibration"]["flights"] == 1 and "healthy trim" in out
-    assert np.allclose(after.summary_["calibration"]["trained_healthy_trim"], before.healthy_trim_)
+    # the vehicle's healthy trim is measured and mapped onto the training vehicle's
+    np.testing.assert_allclose(after.adapter_.torque_mean, other.torque.values.mean(axis=0), atol=2e-3)
+    assert np.linalg.norm(after.adapter_.torque_mean - after.adapter_.trained_mean) > 0.015
+    assert after.summary_["calibration"]["flights"] == 1 and "healthy trim" in " ".join(out.split())
+    # the same vehicle layout and rotor speed: the bands stay
+    assert after.summary_["calibration"]["band_ratio"] == 1.0 and after.feature_config.bands == before.feature_config.bands
     # the calibrated model sees the offset vehicle's healthy flight at its healthy trim
     assert np.abs(after.predict(other).trim).mean() < np.abs(before.predict(other).trim).mean() / 3
 
@@ -182,11 +184,18 @@ def test_calibrate_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> Non
     code, _, err = run_cli(capsys, monkeypatch, "calibrate", model, tmp_path / "nothing", "-o", out_model)
     assert code == 2
     one_error(err, "nothing")
-    paper = tmp_path / "paper.pwm"
-    assert run_cli(capsys, monkeypatch, "train", data_dir, "-o", paper, "--epochs", "1", "--preset", "paper")[0] == 0
-    code, _, err = run_cli(capsys, monkeypatch, "calibrate", paper, data_dir / "f0.mcap", "-o", out_model)
+    two = tmp_path / "two"
+    two.mkdir()
+    write_flight(synth("none", seed=5, duration=4.0), two / "a.mcap")
+    write_flight(dataclasses.replace(synth("none", seed=6, duration=4.0), vehicle=PRESETS["px4-quad-x"], motors=None), two / "b.mcap")
+    code, _, err = run_cli(capsys, monkeypatch, "calibrate", model, two, "-o", out_model)
     assert code == 2
-    one_error(err, "no trim history")
+    one_error(err, "of vehicle 'px4-quad-x'", "'paper-quad'")
+    short = tmp_path / "short.mcap"
+    write_flight(synth("none", seed=5, duration=1.0), short)
+    code, _, err = run_cli(capsys, monkeypatch, "calibrate", model, short, "-o", out_model)
+    assert code == 2
+    one_error(err, "a window needs 1.15 s")
     assert not out_model.exists()
 
 
