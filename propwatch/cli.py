@@ -572,10 +572,10 @@ def calibrate(
     fmt = lambda v: ", ".join(f"{x:+.4f}" for x in v)  # noqa: E731
     n = cal["flights"]
     if "band_ratio" not in cal:  # a model of propwatch 0.8 or older: the trim history's zero only
-        lines = [
+        lines = [(
             f"healthy trim (torque roll, pitch, yaw) from {n} flight{'s' * (n != 1)}, "
-            f"{cal['windows']} windows: {fmt(cascade.healthy_trim_)} (was {fmt(before)})",
-        ]
+            f"{cal['windows']} windows: {fmt(cascade.healthy_trim_)} (was {fmt(before)})"
+        )]
     else:
         trained = cal["trained_rotor_hz"]
         lines = [
@@ -607,6 +607,7 @@ def evaluate(
     ] = None,
 ) -> None:
     """Evaluate a model on labelled flights: the paper's tables, optionally leave-one-group-out."""
+    from propwatch.errors import InvalidValueError
     from propwatch.models.evaluate import evaluate as run_evaluate
     from propwatch.models.evaluate import leave_one_group_out, parse_group, write_report
     from propwatch.models.modelfile import load_model
@@ -616,6 +617,11 @@ def evaluate(
     cascade = load_model(model)
     if logo is not None:
         parse_group(logo)
+        if cascade.detection_only:
+            raise InvalidValueError(
+                f"{model} is a healthy-only model: it has no size estimate or rotor stage for --logo to retrain; "
+                "train a cascade on damaged flights too"
+            )
     flights = _read(files)
     with _bars({"predict": "predicting", **_TRAIN_STEPS}) as progress:
         rep = run_evaluate(cascade, flights, progress=progress)

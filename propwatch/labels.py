@@ -18,6 +18,8 @@ from propwatch.errors import InvalidValueError
 DAMAGE_TYPES = ("none", "symmetric", "asymmetric", "longitudinal")
 #: The cascade's damage families: symmetric and asymmetric cuts share one estimator.
 FAMILIES = ("none", "sym_asym", "longitudinal")
+#: The classes of a healthy-only model's predictions: healthy, or damaged of unknown type.
+DETECTION = ("none", "damaged")
 
 _SYNTAX = (
     "expected 'none', 'TYPE:CUT1:CUT2@ROTOR' (e.g. 'asymmetric:0:15@1') or "

@@ -31,7 +31,7 @@ import numpy as np
 
 from propwatch.errors import IncompatibleFlightError, InvalidValueError, ModelError
 from propwatch.flight import Flight
-from propwatch.labels import FAMILIES
+from propwatch.labels import DETECTION, FAMILIES
 from propwatch.models.augment import AUGMENTS
 from propwatch.models.balance import kmeans_balance
 from propwatch.models.blas import single_thread
@@ -57,8 +57,6 @@ from propwatch.vehicle import Vehicle, rotor_map
 
 log = logging.getLogger(__name__)
 
-#: The classes of a healthy-only model's predictions.
-DETECTION = ("none", "damaged")
 #: Estimator outputs per damage family.
 ESTIMATES: dict[str, tuple[str, ...]] = {"sym_asym": ("sum", "diff"), "longitudinal": ("sum",)}
 
@@ -335,8 +333,11 @@ class Cascade:
         ratio = 1.0 if trained_hz.hz is None else mine.hz / trained_hz.hz
         if abs(ratio - 1.0) <= SAME_ROTOR_HZ:
             ratio = 1.0
+        # the training rate scaled as the bands are (the same geometry below Nyquist), where the logs allow it
         rates = [s.nominal_rate_hz for f in flights for k, s in f.streams().items() if k in trained_config.streams]
-        rate = trained_config.fs if min(rates) >= MIN_RATE_FRACTION * trained_config.fs else float(np.floor(min(rates) * (1 + 1e-3)))
+        rate = trained_config.fs * ratio
+        if min(rates) < MIN_RATE_FRACTION * rate:
+            rate = float(np.floor(min(rates) * (1 + 1e-3)))
         config = scaled_config(trained_config, ratio, rate) if (ratio != 1.0 or rate != trained_config.fs) else trained_config
         self.feature_config, self.adapter_ = config, None
         features = []
@@ -575,7 +576,7 @@ class Cascade:
         names = self.novelty_names
         change = [""] * inputs.n
         if mark.any():
-            col, z = self.novelty_.change(x[mark])
+            col, z = self.novelty_.change(x[mark], self.feature_config.n_bands, len(self.feature_config.channels))
             for i, c, v in zip(np.flatnonzero(mark), col, z, strict=True):
                 change[i] = describe_change(names, int(c), float(v))
         return ratio, tuple(change)

@@ -74,17 +74,21 @@ class NoveltyStage:
         with np.errstate(divide="ignore", over="ignore"):
             return 1.0 / (1.0 + np.exp(-self.slope * np.log(np.maximum(ratio, 1e-300))))
 
-    def change(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def change(self, x: np.ndarray, n_bands: int, n_channels: int) -> tuple[np.ndarray, np.ndarray]:
         """Per window, the column that moved most from the mean (index into the inputs) and its
-        signed move in scales: where the change is. Columns nearly constant in training (the
-        band that holds a channel's largest energy, whose normalised energy is 1) are passed
-        over: they move because another band grew; for the same reason a rise counts twice a
-        fall (a band's energy is relative to its channel's largest)."""
-        z = (x - self.mean) / self.scale
-        steady = self.scale <= 2 * SCALE_FLOOR
-        rank = np.where(z > 0, z, -0.5 * z)
-        rank = np.where(steady, 0.0, rank) if not steady.all() else rank
-        col = np.argmax(rank, axis=1)
+        signed move in scales: where the change is. Each channel's band energies are relative to
+        its largest, so a band that grows past the others lowers them all by one factor: the
+        log bands' moves are taken less their channel's median move (the common factor), and
+        each channel's largest band in training (the one the others are relative to, whose
+        normalised energy stays near 1) is passed over."""
+        d = x - self.mean
+        n = n_bands * n_channels
+        bands = d[:, :n].reshape(-1, n_bands, n_channels)
+        d[:, :n] = (bands - np.median(bands, axis=1, keepdims=True)).reshape(-1, n)
+        z = d / self.scale
+        top = np.zeros(self.mean.shape[0], dtype=bool)
+        top[np.argmax(self.mean[:n].reshape(n_bands, n_channels), axis=0) * n_channels + np.arange(n_channels)] = True
+        col = np.argmax(np.where(top, 0.0, np.abs(z)), axis=1)
         return col, z[np.arange(z.shape[0]), col]
 
     def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:

@@ -60,10 +60,10 @@ SPAWN_TIMEOUT_S = 20.0
 LIVE_FLUSH_TIMEOUT_S = 10.0
 FAMILY_TITLES = {"none": "none", "sym_asym": "symmetric/asymmetric", "longitudinal": "longitudinal"}
 #: Legend names of the damage type series.
-_FAMILY_SHORT = {"none": "none", "sym_asym": "sym/asym", "longitudinal": "longit."}
+_FAMILY_SHORT = {"none": "none", "sym_asym": "sym/asym", "longitudinal": "longit.", "damaged": "damaged (type unknown)"}
 #: Spectrogram labels: a dark background, which Rerun gives light text.
 _LABEL_RGB = [55, 60, 75]
-_FAMILY_RGB = {"none": [46, 204, 113], "sym_asym": [231, 76, 60], "longitudinal": [155, 89, 182]}
+_FAMILY_RGB = {"none": [46, 204, 113], "sym_asym": [231, 76, 60], "longitudinal": [155, 89, 182], "damaged": [231, 76, 60]}
 
 
 def has_display() -> bool:
@@ -149,18 +149,22 @@ class FlightRecording:
         self._span = (0.0, 0.0)
         self._first_declared: float | None = None
         self._declared_family: str | None = None
+        self._classes: tuple[str, ...] = FAMILIES  # the type_probs of the model's estimates
+        self._damage_on = False  # between a damage_declared and a damage_cleared event
 
     # ---- lifecycle ----------------------------------------------------------------------------
     def start(
         self, flight: Flight, config: FeatureConfig | None = None, trim_history: bool = False,
-        cut_max_mm: float | None = None,
+        cut_max_mm: float | None = None, classes: tuple[str, ...] = FAMILIES,
     ) -> None:
         """Open the outputs, send everything known before the first window: flight info, raw
         signals, the vehicle and its attitude (and to a live viewer the blueprint; a file gets
         it at :meth:`finish`, when the moment to open at is known). On failure nothing is left.
         ``trim_history``: the model has one (its estimates carry it), shown beside the torque
-        statistics; ``cut_max_mm``: the largest cut sum the model was trained on."""
+        statistics; ``cut_max_mm``: the largest cut sum the model was trained on; ``classes``: the
+        estimates' type classes (``none``, ``damaged`` for a healthy-only model: no rotor stage)."""
         self._config = config
+        self._classes = tuple(classes)
         self._trim_history = trim_history and config is not None
         self._span = (flight.t_start, flight.t_end)
         self._layout = {
@@ -332,7 +336,9 @@ class FlightRecording:
         rec = self._require()
         rec.log(
             ent.TYPE_PROBS,
-            rr.SeriesLines(names=[_FAMILY_SHORT[f] for f in FAMILIES], colors=[_FAMILY_RGB[f] for f in FAMILIES], widths=2.0),
+            rr.SeriesLines(
+                names=[_FAMILY_SHORT[f] for f in self._classes], colors=[_FAMILY_RGB[f] for f in self._classes], widths=2.0
+            ),
             static=True,
         )
         rec.log(
@@ -400,10 +406,13 @@ class FlightRecording:
         self._t_last = float(t[-1])
         self._window_t.append(t)
         index = [rr.TimeColumn(ent.TIMELINE, duration=t)]
-        type_probs = np.array([[e.type_probs[f] for f in FAMILIES] for e in estimates], dtype=np.float64)
-        rotor_probs = np.array([e.rotor_probs for e in estimates], dtype=np.float64)
+        type_probs = np.array([[e.type_probs[f] for f in self._classes] for e in estimates], dtype=np.float64)
         rec.send_columns(ent.TYPE_PROBS, indexes=index, columns=rr.Scalars.columns(scalars=type_probs))
-        rec.send_columns(ent.ROTOR_PROBS, indexes=index, columns=rr.Scalars.columns(scalars=rotor_probs))
+        if estimates[0].rotor_probs:
+            rotor_probs = np.array([e.rotor_probs for e in estimates], dtype=np.float64)
+            rec.send_columns(ent.ROTOR_PROBS, indexes=index, columns=rr.Scalars.columns(scalars=rotor_probs))
+        else:  # a healthy-only model: every rotor takes P(damage), as the damage could be on any
+            rotor_probs = np.repeat(type_probs[:, 1:2], self._n_rotors, axis=1)
         spread = {}
         for path, key, attr in ((ent.CUT_SUM, "sum", "cut_sum_mm"), (ent.CUT_DIFF, "diff", "cut_diff_mm")):
             values = self._with_spread(np.array([getattr(e, attr) for e in estimates], dtype=np.float64), key)
@@ -424,6 +433,7 @@ class FlightRecording:
         rec.set_time(ent.TIMELINE, duration=e.t)
         rec.log(ent.EVENTS, rr.TextLog(event_text(e), level=rr.TextLogLevel.WARN))
         rec.log(ent.VERDICT, _markdown(f"**{event_text(e)}** at {e.t:.1f} s"))
+        self._damage_on = e.event == "damage_declared"
         declared = e.rotor - 1 if e.event == "damage_declared" and e.rotor is not None else None
         if declared is not None and self._first_declared is None:
             self._first_declared = e.t
@@ -437,6 +447,14 @@ class FlightRecording:
         """Markdown of the state at one window: healthy, or the declared rotor, family and cuts
         (estimate and running mean ± std, ``[estimate, mean - std, mean + std]`` rows)."""
         p = f"P(damage) {e.damage_prob:.2f}"
+        if e.unfamiliar:
+            p += "; **unfamiliar** window: unlike the model's training flights" + (f" ({e.change})" if e.change else "")
+        if e.detection_only:
+            if not self._damage_on:
+                return f"**healthy**: no damage declared at {e.t:.1f} s\n\n{p}"
+            where = f"\n\nlargest change: {e.change}" if e.change else ""
+            return (f"**DAMAGE DECLARED** at {e.t:.1f} s (a healthy-only model: type, size and rotor not available)"
+                    f"{where}\n\n{p}")
         if self._declared is None:
             return f"**healthy**: no damage declared at {e.t:.1f} s\n\n{p}, most likely rotor {e.rotor}"
         family = FAMILY_TITLES.get(self._declared_family or "", self._declared_family or "damage")

@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from propwatch.labels import DETECTION, FAMILIES
 from propwatch.viz.entities import APPLICATION_ID
 from propwatch.viz.recording import FlightRecording
 
@@ -47,8 +48,9 @@ class RerunSink:
         name = self.name or (Path(flight.source.path).name if flight.source.path else None)
         self._recording = FlightRecording(self.path, live=self.live, name=name, application_id=self.application_id)
         self._recording.start(
-            flight, model.feature_config, trim_history=model.uses_trim_history,
+            flight, model.feature_config, trim_history=model.uses_trim_history and not model.detection_only,
             cut_max_mm=max(model.trained_max_sum_mm.values(), default=None),
+            classes=DETECTION if model.detection_only else FAMILIES,
         )
 
     def estimate(self, e: Estimate) -> None:
