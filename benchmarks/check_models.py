@@ -18,9 +18,12 @@
    F450 ULog (asymmetric 0/15 mm on rotor 1).
 7. CrazyPAD: real Crazyflie flights with cuts on M3, trained on two recordings of each condition,
    tested on the others (gyro, acc z, commands at the logs' 101 Hz).
+8. Healthy-only and carried-over models: healthy-only on the carbon-quad CSVs and the CrazyPAD
+   healthy recordings; F450 models calibrated on one healthy flight of a simulated carbon quad,
+   of a simulated hexa and of the real carbon quad; payload and centre-of-mass flights.
 
 Usage: python benchmarks/check_models.py [--duration 120] [--test-seed 1] [--skip-reference]
-       [--only sim|readme|rates|symmetry|real|crazypad] [--json out.json] [--write docs/results.md]
+       [--only sim|readme|rates|symmetry|real|crazypad|novelty] [--json out.json] [--write docs/results.md]
 """
 
 from __future__ import annotations
@@ -356,6 +359,108 @@ def crazypad(out: dict) -> None:
           f"{', '.join(f'{100 * x:.0f} %' for x in res['tape_damaged'])} of windows", flush=True)
 
 
+def _detection(rep: dict) -> dict:
+    d = rep["detection"]
+    return {k: d[k] for k in ("windows_balanced", "windows_healthy_right", "windows_damaged_right", "flights_balanced",
+                              "flights_healthy_right", "flights_damaged_right", "healthy_flights_declared_damaged")}
+
+
+def _say(what: str, d: dict) -> None:
+    print(f"[{what}] healthy against damaged, balanced: {_p(d['windows_balanced'])} of windows (healthy "
+          f"{_p(d['windows_healthy_right'])}, damaged {_p(d['windows_damaged_right'])}), {_p(d['flights_balanced'])} of "
+          f"flights; healthy flights declared damaged: {d['healthy_flights_declared_damaged']}", flush=True)
+
+
+def _verdicts(model: Cascade, flights: list[Flight]) -> list[dict]:
+    rows = []
+    for f in flights:
+        r = analyse_flight(f, model)
+        rows.append({"flight": f.source.path or str(f.label), "verdict": r.verdict, "damaged_fraction": r.damaged_fraction,
+                     "change": r.change, "family": r.family, "rotor": r.rotor})
+    return rows
+
+
+def novelty(duration: float, out: dict, test_seed: int) -> None:
+    """Healthy-only models and models carried to another vehicle (``propwatch calibrate``), on the
+    real carbon-quad CSVs and CrazyPAD flights and on simulated vehicles; what they say about a
+    payload, a moved centre of mass and tape on a propeller."""
+    res: dict = {}
+    out["novelty"] = res
+    imu = FeatureConfig(signals=("acc", "gyro"))
+    csv = DATA / "csv"
+    carbon = None
+    if csv.is_dir():
+        carbon = [read_log(csv / "carbonquad_M1_Hnominal_1000g_inertial.csv", label="none"),
+                  read_log(csv / "carbonquad_M1_Hasymm164_1000g_inertial.csv", label="asymmetric:severity=164code@1")]
+        first, last = time_split(carbon, 0.6)
+        m = Cascade(imu).fit([first[0]])
+        res["carbon_healthy_only"] = _detection(evaluate(m, [last[0], carbon[1]]))
+        _say("real carbon quad, healthy-only on the first 60 % of the healthy flight; the rest and the asymmetric flight",
+             res["carbon_healthy_only"])
+    if (DATA / "crazypad").is_dir():
+        files = find_logs(DATA / "crazypad" / "controller_data")
+        flights = [read_log(f) for f in files]
+        healthy = [f for f, p in zip(flights, files) if p.parent.name == "normal_flight"]
+        train = healthy[: len(healthy) // 2]
+        test = [f for f in flights if all(f is not t for t in train)]
+        signals = ("gyro", "acc_z", "torque", "thrust")
+        cfg = FeatureConfig.at_rate(slowest_rate(train, FeatureConfig(signals=signals).streams), signals=signals)
+        m = Cascade(cfg).fit(train)
+        rep = evaluate(m, test)
+        res["crazypad_healthy_only"] = {**_detection(rep), "train_flights": len(train),
+                                        "tape": [1 - u["fractions"]["none"] for u in rep["unscored"]],
+                                        "tape_verdicts": [r["verdict"] for r in _verdicts(m, [f for f in test if f.label is None])]}
+        _say(f"CrazyPAD E8, healthy-only on {len(train)} of {len(healthy)} healthy recordings; the others and every cut",
+             res["crazypad_healthy_only"])
+        print(f"    tape on M3: damaged windows {', '.join(_p(x) for x in res['crazypad_healthy_only']['tape'])}; verdicts "
+              f"{', '.join(res['crazypad_healthy_only']['tape_verdicts'])}", flush=True)
+    t = time.perf_counter()
+    f450 = campaign("paper", rotors="all", duration=duration, seed=0, extra_healthy=2)
+    quad = campaign("paper", rotors="1", vehicle="carbon-quad", duration=duration, seed=test_seed, extra_healthy=2)
+    quad_cal = simulate("carbon-quad", "none", duration=duration, seed=555_000 + test_seed)
+    hexa_cal = simulate("hexa", "none", duration=duration, seed=555_000 + test_seed)
+    print(f"simulated the F450 and carbon-quad campaigns in {time.perf_counter() - t:.0f} s", flush=True)
+    res["transfer"] = {}
+    for key, cfg in (("imu", imu), ("all", FeatureConfig())):
+        t = time.perf_counter()
+        model = Cascade(cfg).fit(f450)
+        row: dict = {"fit_s": time.perf_counter() - t, "uncalibrated": _detection(evaluate(model, quad))}
+        cal = copy.deepcopy(model).calibrate([quad_cal])
+        row["calibration"] = {k: cal.summary_["calibration"][k] for k in ("rotor_hz", "trained_rotor_hz", "band_ratio", "rate_hz")}
+        row["calibrated"] = _detection(evaluate(cal, quad + [quad_cal]))
+        try:
+            copy.deepcopy(model).calibrate([hexa_cal])
+            row["hexa"] = "calibrated"
+        except Exception as exc:  # noqa: BLE001 - the refusal is the result
+            row["hexa"] = str(exc)
+        if carbon is not None and key == "imu":
+            real = copy.deepcopy(model).calibrate([first[0]])
+            row["real_carbon"] = _detection(evaluate(real, [last[0], carbon[1]]))
+            row["real_carbon_uncalibrated"] = _detection(evaluate(model, [last[0], carbon[1]]))
+            row["real_calibration"] = {k: real.summary_["calibration"][k] for k in ("rotor_hz", "trained_rotor_hz", "band_ratio", "rate_hz")}
+        if key == "all":
+            loads = [simulate("f450", "none", duration=duration, seed=556_000 + i, payload_kg=p, com_offset_m=o)
+                     for i, (p, o) in enumerate(((0.5, (0.0, 0.0)), (0.0, (0.03, 0.0)), (0.0, (0.0, 0.03))))]
+            only = Cascade(cfg).fit([f for f in f450 if not f.label.damaged])
+            row["loads"] = {"cascade": _verdicts(model, loads), "healthy_only": _verdicts(only, loads)}
+        res["transfer"][key] = row
+        c = row["calibration"]
+        print(f"[F450 model, {','.join(cfg.signals)}] fit {row['fit_s']:.0f} s; carbon-quad rotor {c['rotor_hz']['hz']:.1f} Hz "
+              f"({c['rotor_hz']['how']}) against {c['trained_rotor_hz']['hz']:.1f} Hz: bands x {c['band_ratio']:.3f} at "
+              f"{c['rate_hz']:g} Hz", flush=True)
+        _say("    simulated carbon quad, uncalibrated", row["uncalibrated"])
+        _say("    simulated carbon quad, calibrated on one healthy flight", row["calibrated"])
+        print(f"    simulated hexa: {row['hexa']}", flush=True)
+        if "real_carbon" in row:
+            _say("    real carbon quad, uncalibrated", row["real_carbon_uncalibrated"])
+            _say("    real carbon quad, calibrated on the first 60 % of the healthy flight", row["real_carbon"])
+        if "loads" in row:
+            for who, rows in row["loads"].items():
+                print(f"    {who} on a 0.5 kg payload, CoM 3 cm forward, 3 cm right: "
+                      + "; ".join(f"{r['verdict']} ({_p(r['damaged_fraction'])} damaged windows"
+                                  f"{', ' + r['change'] if r['change'] else ''})" for r in rows), flush=True)
+
+
 # ---- docs/results.md ------------------------------------------------------------------------------
 def _stamp(args: argparse.Namespace, seconds: float) -> str:
     return results_md.stamp(
@@ -509,7 +614,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=120.0)
     ap.add_argument("--test-seed", type=int, default=1, help="seed of the test campaigns (training uses seed 0)")
     ap.add_argument("--skip-reference", action="store_true")
-    ap.add_argument("--only", choices=("sim", "readme", "rates", "symmetry", "real", "crazypad"))
+    ap.add_argument("--only", choices=("sim", "readme", "rates", "symmetry", "real", "crazypad", "novelty"))
     ap.add_argument("--json", type=Path)
     ap.add_argument("--write", type=Path, help="write the results as Markdown (docs/results.md)")
     args = ap.parse_args()
@@ -527,6 +632,8 @@ def main() -> None:
         readme_path(min(args.duration, 60.0), out, args.test_seed)
     if args.only in (None, "rates"):
         other_rates(min(args.duration, 60.0), out, args.test_seed)
+    if args.only in (None, "novelty"):
+        novelty(min(args.duration, 60.0), out, args.test_seed)
     if args.json:
         args.json.write_text(json.dumps(out, indent=1, default=str))
     if args.write:
