@@ -606,6 +606,59 @@ def write_results(out: dict, path: Path, stamp: str, only: str | None) -> None:
         lines += ["", f"The built-in model on the real F450 ULog (asymmetric 0/15 mm on rotor 1): {d['verdict']}, rotor "
                       f"{d['rotor']}, {d['family']}, cut sum {d['cut_sum_mm']:.1f} mm (std {d['cut_sum_std']:.1f}), difference "
                       f"{d['cut_diff_mm']:.1f} mm (std {d['cut_diff_std']:.1f}), first detected at {d['first_detected_s']:.1f} s."]
+    nov = out.get("novelty")
+    if nov:
+        def row(what: str, d: dict, target: str) -> str:
+            return (f"| {what} | {_p(d['windows_balanced'])} ({_p(d['windows_healthy_right'])} / {_p(d['windows_damaged_right'])}) | "
+                    f"{_p(d['flights_balanced'])} | {d['healthy_flights_declared_damaged']} | {target} |")
+
+        lines += [
+            "", "### Healthy-only and carried-over models", "",
+            "Healthy against damaged, balanced (the mean of the healthy and the damaged windows' rates; in brackets",
+            "healthy windows called healthy / damaged windows called damaged), by windows (P(damage) >= 0.5) and by",
+            "flights (the replay's verdict). Healthy-only: trained on healthy flights alone (the novelty stage).",
+            "Carried over: an F450 model trained on the simulated paper campaign (every rotor, seed 0, 2 extra",
+            "healthy flights) and calibrated (`propwatch calibrate`) on one healthy flight of the other vehicle.", "",
+            "| model, flights | windows | flights | healthy flights declared damaged | target |", "|---|---|---|---|---|",
+        ]
+        if "carbon_healthy_only" in nov:
+            lines.append(row("healthy-only, real carbon quad (first 60 % of the healthy flight; the rest and the asymmetric flight)",
+                             nov["carbon_healthy_only"], "≥ 95 % of windows"))
+        if "crazypad_healthy_only" in nov:
+            c = nov["crazypad_healthy_only"]
+            lines.append(row(f"healthy-only, CrazyPAD E8 ({c['train_flights']} healthy recordings; the other healthy and every cut)",
+                             c, "≥ 90 % per flight"))
+        for key, r in nov.get("transfer", {}).items():
+            sig = "IMU only" if key == "imu" else "all signals"
+            lines.append(row(f"F450 ({sig}) on the simulated carbon quad, uncalibrated", r["uncalibrated"], ""))
+            lines.append(row(f"F450 ({sig}) on the simulated carbon quad, calibrated", r["calibrated"], "≥ 90 % per flight, 0 healthy declared"))
+            if "real_carbon" in r:
+                lines.append(row(f"F450 ({sig}) on the real carbon quad, uncalibrated", r["real_carbon_uncalibrated"], ""))
+                lines.append(row(f"F450 ({sig}) on the real carbon quad, calibrated on the first 60 % of its healthy flight",
+                                 r["real_carbon"], "≥ 90 % of windows"))
+        for key, r in nov.get("transfer", {}).items():
+            c = r["calibration"]
+            lines.append("")
+            lines.append(f"Calibrating the F450 model ({'IMU only' if key == 'imu' else 'all signals'}) on the simulated carbon quad: "
+                         f"rotor frequency {c['rotor_hz']['hz']:.1f} Hz ({c['rotor_hz']['how']}) against the F450's "
+                         f"{c['trained_rotor_hz']['hz']:.1f} Hz, bands scaled by {c['band_ratio']:.3f}, model rate {c['rate_hz']:g} Hz"
+                         + (f"; on the real carbon quad {r['real_calibration']['rotor_hz']['hz']:.1f} Hz, bands x "
+                            f"{r['real_calibration']['band_ratio']:.3f}" if "real_calibration" in r else "")
+                         + f". On a simulated hexa it refuses: \"{r['hexa']}\"")
+        loads = nov.get("transfer", {}).get("all", {}).get("loads")
+        if loads:
+            lines += ["", "#### Not every change is a cut", "",
+                      "Healthy simulated F450 flights with a 0.5 kg payload, the centre of mass 3 cm forward, 3 cm right",
+                      "(`simulate --payload 0.5`, `--com-offset 0.03,0`, `--com-offset 0,0.03`): what the F450 cascade",
+                      "(all signals, uncalibrated) and a healthy-only model of the campaign's healthy F450 flights say.", "",
+                      "| flight | cascade | healthy-only |", "|---|---|---|"]
+            for what, a, b in zip(("payload 0.5 kg", "CoM 3 cm forward", "CoM 3 cm right"), loads["cascade"], loads["healthy_only"]):
+                cell = lambda r: f"{r['verdict']}, {_p(r['damaged_fraction'])} of windows" + (f"; {r['change']}" if r["change"] else "")  # noqa: E731
+                lines.append(f"| {what} | {cell(a)} | {cell(b)} |")
+            if "crazypad_healthy_only" in nov:
+                c = nov["crazypad_healthy_only"]
+                lines += ["", (f"CrazyPAD's tape on propeller M3 (debris, not a cut), the healthy-only model: "
+                               f"{', '.join(c['tape_verdicts'])} ({', '.join(_p(x) for x in c['tape'])} of windows damaged).")]
     results_md.write_section(path, "check_models" + (f"_{only}" if only else ""), "\n".join(lines))
 
 

@@ -148,7 +148,8 @@ def fit_novelty(x: np.ndarray, groups: np.ndarray, blocks: Sequence[str]) -> Nov
 
 
 def describe_change(names: Sequence[str], column: int, z: float) -> str:
-    """``gyro_y 71-76 Hz higher (4.2 sd)``, or ``torque_roll mean (trim) lower (3.0 sd)``."""
+    """``vibration: gyro_y 71-76 Hz higher (4.2 sd)``, ``trim: torque_roll mean command lower
+    (3.0 sd)`` or ``control: torque_pitch variance higher (5.1 sd)``."""
     name = names[column]
     way = "higher" if z > 0 else "lower"
     if name.startswith("log(") and "@" in name:
@@ -156,6 +157,9 @@ def describe_change(names: Sequence[str], column: int, z: float) -> str:
         return f"vibration: {ch} {band.removesuffix('Hz')} Hz {way} ({abs(z):.1f} sd)"
     if name.startswith("torque_") and name.endswith(":mean"):
         return f"trim: {name.removesuffix(':mean')} mean command {way} ({abs(z):.1f} sd)"
+    if name.startswith("log(torque_"):
+        ch, moment = name[4:-1].split(":")
+        return f"control: {ch} {'variance' if moment == 'm2' else 'fourth moment'} {way} ({abs(z):.1f} sd)"
     return f"{name} {way} ({abs(z):.1f} sd)"
 
 

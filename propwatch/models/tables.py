@@ -28,7 +28,7 @@ def training_summary(cascade: Cascade) -> list[str | Table]:
     how = ("healthy-only model" if cascade.detection_only else f"preset {cascade.design.name}")
     aug = "" if cascade.detection_only else f", augment {cascade.augment}"
     out: list[str | Table] = [
-        f"trained on {s['flights']} flights, {s['windows']} windows ({how}, "
+        f"trained on {s['flights']} flight{'s' * (s['flights'] != 1)}, {s['windows']} windows ({how}, "
         f"{cfg.extractor} features{extras}, {','.join(cfg.signals)}{aug})",
         f"features at {cfg.rate_summary}",
     ]
