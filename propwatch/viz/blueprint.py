@@ -1,9 +1,9 @@
 """The default blueprint: everything a flight-test engineer looks at, laid out on open.
 
-Left: the 3D vehicle (rotors coloured by damage probability) over the verdict, the flight's
-description and the event log. Middle: the per-window estimates (damage type, rotor, cut size)
-over the spectrogram. Right: the raw signals, the band spectrum of the current window and the
-torque statistics.
+Left: the 3D vehicle (rotors coloured by damage probability, seen from behind with the front
+up) over the verdict, the flight's description and the event log. Middle: the per-window
+estimates (damage type, rotor, cut size) over the spectrogram. Right: the raw signals, the band
+spectrum of the current window and the torque statistics.
 
 Rerun 0.41's time panel blueprint has no time cursor (and its web viewer ignores a ``#when=``
 fragment on a proxy URL). A recording that knows its moment (the first damage declared, else the
@@ -43,6 +43,10 @@ RAW_WINDOW_S = 2.0
 MOMENT_LOOP_S = 0.3
 #: ... and the wall-clock seconds it takes to play from the flight's start to the moment.
 OPEN_S = 3.0
+#: The 3D camera, in units of the vehicle's half span: straight behind and above it (NED: up is
+#: -z). The vehicle is drawn without its heading, so from here the front is always up the screen.
+EYE_BEHIND = (-1.9, 0.0, -1.5)
+VEHICLE_TITLE = "Vehicle, front up (heading held): rotor colour = P(damaged)"
 #: Probability axes; their series' colours are named in the titles, so no legend covers data.
 PROB_AXIS = (-0.02, 1.05)
 
@@ -71,6 +75,7 @@ def default_blueprint(
     cut_max_mm: float | None = None,
     n_rotors: int = 4,
     spectrogram_bounds: tuple[tuple[float, float], tuple[float, float]] | None = None,
+    vehicle_extent: float = 0.35,
 ) -> rrb.Blueprint:
     """The layout for a recording of ``streams`` (raw signals present), band spectra of the
     ``spectra`` signals, the detector's views when ``estimates`` is true, and beside the torque
@@ -78,13 +83,15 @@ def default_blueprint(
     there and the estimate plots span the whole flight; without, it follows the newest data.
     ``rotor_hz`` (the vehicle's hover 1/rev) is named in the spectra's titles; ``cut_max_mm``
     (the largest trained cut sum) bounds the cut axis; ``n_rotors`` names the rotor colours;
-    ``spectrogram_bounds`` (x and y ranges) frame the spectrogram with its labels."""
+    ``spectrogram_bounds`` (x and y ranges) frame the spectrogram with its labels;
+    ``vehicle_extent`` (half the vehicle's span, m) places the 3D camera."""
     raw = _raw_views(streams)
     vehicle = rrb.Spatial3DView(
         origin=ent.WORLD,
-        name="Vehicle: rotor colour = damage probability",
-        # behind, left of and above the vehicle (NED: up is -z)
-        eye_controls=rrb.EyeControls3D(position=[-0.55, -0.45, -0.45], look_target=[0.0, 0.0, 0.0], eye_up=[0.0, 0.0, -1.0]),
+        name=VEHICLE_TITLE,
+        eye_controls=rrb.EyeControls3D(
+            position=[s * vehicle_extent for s in EYE_BEHIND], look_target=[0.0, 0.0, 0.0], eye_up=[0.0, 0.0, -1.0]
+        ),
     )
     flight = rrb.TextDocumentView(origin=ent.FLIGHT_INFO, name="Flight")
     panels = [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"), _time_panel(moment)]

@@ -28,11 +28,13 @@ CUT_DIFF = "/estimates/cut_diff"
 CUT_TRAINED_MAX = "/estimates/cut_trained_max"  # the largest cut sum the model was trained on (mm)
 EVENTS = "/events"  # TextLog, damage declared / cleared at WARN level
 WORLD = "/world"  # NED, z down
-VEHICLE = "/world/vehicle"  # Transform3D: attitude body FRD -> NED
+VEHICLE = "/world/vehicle"  # Transform3D: attitude body FRD -> NED, heading taken out (vehicle3d)
 ARMS = "/world/vehicle/arms"
-NOSE = "/world/vehicle/nose"
+NOSE = "/world/vehicle/nose"  # the front: an arrow past the front rotors, labelled
 ROTORS = "/world/vehicle/rotors"  # Cylinders3D, coloured by damage probability per window
-LOCATED = "/world/vehicle/located"  # ring and label around the located rotor (empty when healthy)
+ROTOR_NUMBERS = "/world/vehicle/rotor_numbers"  # each rotor's number drawn on its disc (static)
+ROTOR_LABELS = "/world/vehicle/rotor_labels"  # per window: "1 ccw", the declared one "DAMAGED"
+LOCATED = "/world/vehicle/located"  # ring and pin over the declared rotor (empty when healthy)
 
 TORQUE_STATS = ("mean", "variance", "skewness", "kurtosis")
 

@@ -42,7 +42,19 @@ from propwatch.viz.spectra import (
     standardised_moments,
     time_ticks,
 )
-from propwatch.viz.vehicle3d import arm_strips, attitude, ring, rotor_centers, rotor_labels, rotor_radius
+from propwatch.viz.vehicle3d import (
+    ROTOR_HEIGHT,
+    arm_strips,
+    attitude,
+    extent,
+    heading_free,
+    label_positions,
+    located_marks,
+    number_strokes,
+    rotor_centers,
+    rotor_labels,
+    rotor_radius,
+)
 
 if TYPE_CHECKING:
     from propwatch.models.features import FeatureConfig
@@ -63,6 +75,12 @@ FAMILY_TITLES = {"none": "none", "sym_asym": "symmetric/asymmetric", "longitudin
 _FAMILY_SHORT = {"none": "none", "sym_asym": "sym/asym", "longitudinal": "longit.", "damaged": "damaged (type unknown)"}
 #: Spectrogram labels: a dark background, which Rerun gives light text.
 _LABEL_RGB = [55, 60, 75]
+#: The front arrow and the rotor labels. Rerun draws a label's text in its colour on the theme's
+#: panel colour (light grey or dark grey): a blue and a red of relative luminance ~0.2 keep
+#: over 3.5:1 contrast on both.
+_MARK_RGB = [40, 120, 235]
+#: The declared rotor's ring, pin and label.
+_DECLARED_RGB = [230, 50, 35]
 _FAMILY_RGB = {"none": [46, 204, 113], "sym_asym": [231, 76, 60], "longitudinal": [155, 89, 182], "damaged": [231, 76, 60]}
 
 
@@ -175,6 +193,7 @@ class FlightRecording:
             "rotor_hz": flight.vehicle.hover_rotor_hz,
             "cut_max_mm": cut_max_mm,
             "n_rotors": flight.vehicle.n_rotors,
+            "vehicle_extent": extent(flight.vehicle),
         }
         rec = rr.RecordingStream(self.application_id, recording_id=uuid.uuid4())
         rec.set_log_time_enabled(False)  # one timeline: flight seconds
@@ -299,36 +318,39 @@ class FlightRecording:
         self._centers = rotor_centers(v)
         self._radius = rotor_radius(v)
         self._labels = rotor_labels(v)
+        size = extent(v)
         rec.log(ent.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
-        rec.log(ent.ARMS, rr.LineStrips3D(arm_strips(v), radii=0.008, colors=[150, 150, 160]), static=True)
-        arm = float(np.max(np.hypot(v.rotor_xy[:, 0], v.rotor_xy[:, 1])))
+        rec.log(ent.ARMS, rr.LineStrips3D(arm_strips(v), radii=0.02 * size, colors=[150, 150, 160]), static=True)
+        front = float(np.max(v.rotor_xy[:, 0])) + self._radius + 0.15 * size
         rec.log(
             ent.NOSE,
-            rr.Arrows3D(vectors=[[0.6 * arm, 0.0, 0.0]], colors=[52, 152, 219], labels=["front"], radii=0.006),
+            rr.Arrows3D(vectors=[[front, 0.0, 0.0]], origins=[[0.0, 0.0, -ROTOR_HEIGHT]], colors=_MARK_RGB,
+                        labels=["FRONT"], radii=0.025 * size, show_labels=True),
             static=True,
         )
+        rec.log(ent.ROTOR_NUMBERS, rr.LineStrips3D(number_strokes(v), radii=0.06 * self._radius, colors=[20, 20, 28]), static=True)
         # Colours and labels change per window: they must not be static (static data hides
         # temporal data of the same component), so the healthy look is logged at the start.
         rec.log(
             ent.ROTORS,
             rr.Cylinders3D.from_fields(
-                lengths=np.full(v.n_rotors, 0.008),
-                radii=np.full(v.n_rotors, self._radius),
-                centers=self._centers,
-                show_labels=True,
+                lengths=np.full(v.n_rotors, 0.008), radii=np.full(v.n_rotors, self._radius), centers=self._centers,
             ),
             static=True,
         )
-        rec.set_time(ent.TIMELINE, duration=flight.t_start)
         rec.log(
-            ent.ROTORS,
-            rr.Cylinders3D.from_fields(colors=np.tile(damage_rgb(np.zeros(1)), (v.n_rotors, 1)), labels=self._labels),
+            ent.ROTOR_LABELS,
+            rr.Points3D.from_fields(positions=label_positions(v), radii=0.002 * size, show_labels=True),
+            static=True,
         )
+        rec.set_time(ent.TIMELINE, duration=flight.t_start)
+        rec.log(ent.ROTORS, rr.Cylinders3D.from_fields(colors=np.tile(damage_rgb(np.zeros(1)), (v.n_rotors, 1))))
+        rec.log(ent.ROTOR_LABELS, rr.Points3D.from_fields(labels=self._labels, colors=np.tile(_MARK_RGB, (v.n_rotors, 1))))
         t, q, origin = attitude(flight)
         rec.send_columns(
             ent.VEHICLE,
             indexes=[rr.TimeColumn(ent.TIMELINE, duration=t)],
-            columns=rr.Transform3D.columns(quaternion=q),
+            columns=rr.Transform3D.columns(quaternion=heading_free(q)),
         )
         log.debug("attitude from %s, %d samples", origin, len(t))
 
@@ -477,47 +499,54 @@ class FlightRecording:
 
     def _log_rotors(self, index: list[rr.TimeColumn], rotor_probs: np.ndarray) -> None:
         """Rotor colours from each window's P(rotor k damaged) (they sum to P(damage)); the rotor
-        the decision layer has declared damaged (between its events) is ringed and labelled."""
+        the decision layer has declared damaged (between its events) is ringed, pinned and
+        labelled DAMAGED in red."""
         rec = self._require()
         w, n = rotor_probs.shape
         self._last_probs = rotor_probs[-1]
         declared = self._declared
         labels = np.array(self._labels * w, dtype=object).reshape(w, n)
+        label_rgb = np.tile(pack_rgba(np.array(_MARK_RGB)), (w, n))
         if declared is not None:
             for i in range(w):
-                labels[i, declared] = f"{self._labels[declared]}: damaged {100 * rotor_probs[i, declared]:.0f}%"
+                labels[i, declared] = f"{self._labels[declared]} DAMAGED (p {rotor_probs[i, declared]:.2f})"
+            label_rgb[:, declared] = pack_rgba(np.array(_DECLARED_RGB))
+        lengths = np.full(w, n)
         rec.send_columns(
             ent.ROTORS,
             indexes=index,
             columns=[
                 rr.ComponentColumn(
-                    rr.Cylinders3D.descriptor_colors(),
-                    rr.components.ColorBatch(pack_rgba(damage_rgb(rotor_probs)).ravel()),
-                    lengths=np.full(w, n),
-                ),
-                rr.ComponentColumn(
-                    rr.Cylinders3D.descriptor_labels(), rr.components.TextBatch(list(labels.ravel())), lengths=np.full(w, n)
+                    rr.Cylinders3D.descriptor_colors(), rr.components.ColorBatch(pack_rgba(damage_rgb(rotor_probs)).ravel()),
+                    lengths=lengths,
                 ),
             ],
         )
-        count = 0 if declared is None else 1
-        strips = [] if declared is None else [ring(self._centers[declared], 1.25 * self._radius)] * w
+        rec.send_columns(
+            ent.ROTOR_LABELS,
+            indexes=index,
+            columns=[
+                rr.ComponentColumn(rr.Points3D.descriptor_labels(), rr.components.TextBatch(list(labels.ravel())), lengths=lengths),
+                rr.ComponentColumn(rr.Points3D.descriptor_colors(), rr.components.ColorBatch(label_rgb.ravel()), lengths=lengths),
+            ],
+        )
+        marks = [] if declared is None else located_marks(self._centers[declared], self._radius)
+        count = np.full(w, len(marks))
+        strips = marks * w
         rec.send_columns(
             ent.LOCATED,
             indexes=index,
             columns=[
-                rr.ComponentColumn(
-                    rr.LineStrips3D.descriptor_strips(), rr.components.LineStrip3DBatch(strips), lengths=np.full(w, count)
-                ),
+                rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), rr.components.LineStrip3DBatch(strips), lengths=count),
                 rr.ComponentColumn(
                     rr.LineStrips3D.descriptor_colors(),
-                    rr.components.ColorBatch(np.full(len(strips), pack_rgba(np.array([231, 76, 60])), dtype=np.uint32)),
-                    lengths=np.full(w, count),
+                    rr.components.ColorBatch(np.full(len(strips), pack_rgba(np.array(_DECLARED_RGB)), dtype=np.uint32)),
+                    lengths=count,
                 ),
                 rr.ComponentColumn(
                     rr.LineStrips3D.descriptor_radii(),
-                    rr.components.RadiusBatch(np.full(len(strips), 0.01, np.float32)),
-                    lengths=np.full(w, count),
+                    rr.components.RadiusBatch(np.full(len(strips), 0.06 * self._radius, np.float32)),
+                    lengths=count,
                 ),
             ],
         )

@@ -1,4 +1,8 @@
-"""The 3D vehicle: arms and rotor discs from the Vehicle geometry, and its attitude over time."""
+"""The 3D vehicle: arms, rotor discs and their numbers from the Vehicle geometry, and its attitude.
+
+The attitude is shown without its heading (roll and pitch only), so the front stays up the
+screen and each rotor keeps its place in a camera fixed behind the vehicle.
+"""
 
 from __future__ import annotations
 
@@ -36,6 +40,59 @@ def arm_strips(vehicle: Vehicle) -> list[np.ndarray]:
     return [np.array([[0.0, 0.0, 0.0], [x, y, 0.0], [x, y, -ROTOR_HEIGHT]]) for x, y in vehicle.rotor_xy]
 
 
+def extent(vehicle: Vehicle) -> float:
+    """Half the vehicle's span (farthest hub plus a propeller radius), metres: what the camera
+    frames and the marks are sized by."""
+    return float(np.max(np.hypot(vehicle.rotor_xy[:, 0], vehicle.rotor_xy[:, 1]))) + rotor_radius(vehicle)
+
+
+def label_positions(vehicle: Vehicle) -> np.ndarray:
+    """(n, 3) where each rotor's text label goes: in front of a front rotor's disc, behind a rear
+    one's (side rotors: beside it), so that from behind the text never covers the number."""
+    c = rotor_centers(vehicle)
+    x, y = c[:, 0], c[:, 1]
+    side = np.abs(x) < 0.3 * np.hypot(x, y)
+    step = 1.3 * rotor_radius(vehicle)
+    return np.column_stack([x + np.where(side, 0.0, np.sign(x) * step), y + np.where(side, np.sign(y) * step, 0.0), c[:, 2]])
+
+
+#: Seven-segment strokes (u right, v up, in units of the digit's width and height).
+_SEGMENTS = {
+    "a": ((0, 1), (1, 1)), "b": ((1, 1), (1, 0.5)), "c": ((1, 0.5), (1, 0)), "d": ((0, 0), (1, 0)),
+    "e": ((0, 0), (0, 0.5)), "f": ((0, 0.5), (0, 1)), "g": ((0, 0.5), (1, 0.5)), "i": ((0.5, 0), (0.5, 1)),
+}
+_DIGITS = ("abcdef", "i", "abged", "abgcd", "fgbc", "afgcd", "afgedc", "abc", "abcdefg", "abfgcd")
+
+
+def number_strokes(vehicle: Vehicle) -> list[np.ndarray]:
+    """Line strips drawing each rotor's number on its disc (seven-segment digits, FRD metres),
+    read from behind: the digits' tops point forward (+x) and they run left to right (+y).
+    Text labels in Rerun have one small size; these scale with the view."""
+    h = 0.9 * rotor_radius(vehicle)
+    w, gap = 0.5 * h, 0.25 * h
+    z = -ROTOR_HEIGHT - 0.006  # just above the disc
+    strips = []
+    for (cx, cy, _), number in zip(rotor_centers(vehicle), range(1, vehicle.n_rotors + 1)):
+        text = str(number)
+        left = cy - (len(text) * w + (len(text) - 1) * gap) / 2
+        for k, ch in enumerate(text):
+            u0 = left + k * (w + gap)
+            for seg in _DIGITS[int(ch)]:
+                (ua, va), (ub, vb) = _SEGMENTS[seg]
+                strips.append(np.array([[cx + (va - 0.5) * h, u0 + ua * w, z], [cx + (vb - 0.5) * h, u0 + ub * w, z]]))
+    return strips
+
+
+def heading_free(q: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) x, y, z, w body FRD -> NED with the heading (ZYX yaw) taken out: the
+    same roll and pitch, the nose pointing north. ``q_yaw^-1 * q``."""
+    x, y, z, w = (q[:, i].astype(np.float64) for i in range(4))
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    cw, sz = np.cos(yaw / 2), -np.sin(yaw / 2)  # the inverse heading rotation (0, 0, sz, cw)
+    out = np.column_stack([cw * x - sz * y, cw * y + sz * x, cw * z + sz * w, cw * w - sz * z])
+    return np.ascontiguousarray(out / np.linalg.norm(out, axis=1, keepdims=True), dtype=np.float32)
+
+
 def rotor_labels(vehicle: Vehicle) -> list[str]:
     """``1 ccw``, ``2 cw`` ... in the vehicle's numbering."""
     return [f"{k + 1} {'cw' if s > 0 else 'ccw'}" for k, s in enumerate(vehicle.spin)]
@@ -45,6 +102,14 @@ def ring(center: np.ndarray, radius: float, n: int = 48) -> np.ndarray:
     """(n+1, 3) closed circle in the body's horizontal plane."""
     a = np.linspace(0.0, 2 * math.pi, n + 1)
     return np.column_stack([center[0] + radius * np.cos(a), center[1] + radius * np.sin(a), np.full(n + 1, center[2])])
+
+
+def located_marks(center: np.ndarray, radius: float) -> list[np.ndarray]:
+    """The declared rotor's marks (FRD): a ring around its disc and a pin standing over its hub,
+    seen from any angle."""
+    top = center + np.array([0.0, 0.0, -1.6 * radius])
+    bottom = center + np.array([0.0, 0.0, -0.15 * radius])
+    return [ring(center, 1.25 * radius), np.array([top, bottom])]
 
 
 def attitude(flight: Flight) -> tuple[np.ndarray, np.ndarray, str]:

@@ -166,3 +166,55 @@ def test_time_ticks_are_round_seconds_at_most_eight():
     x, labels = time_ticks(t)
     assert labels == ["10 s", "20 s", "30 s", "40 s", "50 s", "60 s", "70 s"]
     assert t[int(x[0])] >= 10.0 > t[int(x[0]) - 1]
+
+
+def test_the_vehicle_is_drawn_without_its_heading_so_the_front_stays_up(tmp_path):
+    from scipy.spatial.transform import Rotation
+
+    from propwatch.flight import Stream
+
+    flight = tone_flight("none", duration=2.0)
+    t = np.linspace(flight.t_start, flight.t_end, 101)
+    euler = np.column_stack([np.linspace(0.0, 3.0, t.size), 0.2 * np.sin(t), -0.1 * np.cos(t)])  # yaw turns 3 rad
+    xyzw = Rotation.from_euler("ZYX", euler).as_quat()
+    flight = dataclasses.replace(flight, attitude=Stream(t, xyzw[:, [3, 0, 1, 2]]))
+    rec = FlightRecording(tmp_path / "f.rrd")
+    rec.start(flight)
+    rec.finish()
+    shown = np.array([row[0] for row in read(tmp_path / "f.rrd")[ent.VEHICLE].column("Transform3D:quaternion")])
+    assert len(shown) == t.size
+    np.testing.assert_allclose(Rotation.from_quat(shown).as_euler("ZYX"), euler * [0, 1, 1], atol=1e-5)
+
+
+@pytest.mark.parametrize("preset", ["paper-quad", "crazyflie"])
+def test_the_camera_sits_behind_and_above_the_vehicle_at_a_distance_set_by_its_size(tmp_path, preset):
+    from propwatch.vehicle import PRESETS
+    from propwatch.viz.vehicle3d import extent
+
+    vehicle = PRESETS[preset]
+    flight = dataclasses.replace(tone_flight("none", duration=2.0), vehicle=vehicle)
+    rec = FlightRecording(tmp_path / "f.rrd")
+    rec.start(flight)
+    rec.finish()
+    eye = next(c for p, c in blueprint_components(tmp_path / "f.rrd").items() if p.endswith("/EyeControls3D"))
+    x, y, z = eye["EyeControls3D:position"]
+    assert x < 0 and y == 0 and z < 0  # behind (FRD x forward) and above (z down)
+    assert np.hypot(x, z) == pytest.approx(np.hypot(1.9, 1.5) * extent(vehicle), rel=1e-5)
+    assert eye["EyeControls3D:look_target"] == [0.0, 0.0, 0.0] and eye["EyeControls3D:eye_up"] == [0.0, 0.0, -1.0]
+
+
+def test_the_front_and_the_rotor_labels_read_on_light_and_dark_themes_and_scale_with_the_vehicle(rrd, replayed):
+    from propwatch.viz.colors import pack_rgba
+    from propwatch.viz.vehicle3d import extent, rotor_radius
+
+    vehicle = replayed["flight"].vehicle
+    nose = rrd[ent.NOSE].static
+    mark = np.array([40, 120, 235])
+    luminance = float(np.dot([0.2126, 0.7152, 0.0722], (mark / 255.0) ** 2.2))
+    assert 3.5 < 0.92 / (luminance + 0.05) and 3.5 < (luminance + 0.05) / 0.065  # vs light and dark grey
+    assert nose["Arrows3D:labels"] == ["FRONT"] and nose["Arrows3D:colors"] == [pack_rgba(mark)]
+    assert nose["Arrows3D:vectors"][0][0] > np.max(vehicle.rotor_xy[:, 0]) + rotor_radius(vehicle)  # past the front discs
+    assert nose["Arrows3D:radii"][0] == pytest.approx(0.025 * extent(vehicle), rel=1e-5)
+    first = rrd[ent.ROTOR_LABELS].column("Points3D:labels")[0]
+    assert first == ["1 ccw", "2 cw", "3 ccw", "4 cw"]
+    assert rrd[ent.ROTOR_LABELS].column("Points3D:colors")[0] == [pack_rgba(mark)] * 4

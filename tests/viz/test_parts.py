@@ -105,3 +105,42 @@ def test_band_layout_puts_axes_side_by_side_inside_each_band():
     xs, width = band_layout(((1.0, 6.0), (6.0, 11.0)), 3)
     np.testing.assert_allclose([x[0] for x in xs], [3.5 - width, 3.5, 3.5 + width])
     assert 3 * width < 5.0
+
+
+def _yaw_pitch_roll(q: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(q).as_euler("ZYX")
+
+
+def test_heading_free_keeps_roll_and_pitch_and_takes_the_heading_out():
+    from scipy.spatial.transform import Rotation
+
+    from propwatch.viz.vehicle3d import heading_free
+
+    euler = np.array([[1.2, 0.3, -0.2], [-2.9, -0.1, 0.4], [0.0, 0.0, 0.0]])  # yaw, pitch, roll
+    q = Rotation.from_euler("ZYX", euler).as_quat()
+    np.testing.assert_allclose(_yaw_pitch_roll(heading_free(q)), euler * [0, 1, 1], atol=1e-6)
+
+
+def test_rotor_numbers_are_drawn_on_their_discs_in_seven_segments():
+    from propwatch.viz.vehicle3d import ROTOR_HEIGHT, number_strokes
+
+    v = PRESETS["paper-quad"]
+    strips = number_strokes(v)
+    assert len(strips) == 1 + 5 + 5 + 4  # the digits 1, 2, 3, 4
+    c, r = rotor_centers(v), rotor_radius(v)
+    for k, (start, end) in enumerate([(0, 1), (1, 6), (6, 11), (11, 15)]):
+        pts = np.concatenate(strips[start:end])
+        assert np.all(np.linalg.norm(pts[:, :2] - c[k, :2], axis=1) < r)  # inside rotor k+1's disc
+        assert np.all(pts[:, 2] < -ROTOR_HEIGHT)  # above it
+        assert np.ptp(pts[:, 0]) > 0.8 * r  # large: the digit is most of the disc tall
+
+
+@pytest.mark.parametrize("preset", ["paper-quad", "hexa-x"])
+def test_rotor_labels_sit_off_their_discs(preset):
+    from propwatch.viz.vehicle3d import label_positions
+
+    v = PRESETS[preset]
+    d = np.linalg.norm(label_positions(v)[:, :2] - rotor_centers(v)[:, :2], axis=1)
+    np.testing.assert_allclose(d, 1.3 * rotor_radius(v))

@@ -9,6 +9,7 @@ import pytest
 
 from propwatch.labels import FAMILIES
 from propwatch.viz import entities as ent
+from propwatch.viz.colors import pack_rgba
 
 from .rrd import blueprint_texts, read
 
@@ -33,6 +34,7 @@ def test_every_entity_exists(rrd, replayed):
     cfg = replayed["model"].feature_config
     expected = {
         ent.FLIGHT_INFO, ent.EVENTS, ent.WORLD, ent.VEHICLE, ent.ARMS, ent.NOSE, ent.ROTORS, ent.LOCATED,
+        ent.ROTOR_NUMBERS, ent.ROTOR_LABELS,
         ent.TYPE_PROBS, ent.ROTOR_PROBS, ent.CUT_SUM, ent.CUT_DIFF,
         ent.SPECTROGRAM_IMAGE, ent.SPECTROGRAM_LABELS, ent.SPECTROGRAM_CURSOR,
         *(ent.signal_entity(s) for s in ("acc", "gyro", "torque", "thrust", "motors")),
@@ -76,7 +78,7 @@ def test_estimate_series_have_one_row_per_window_equal_to_the_json_lines(rrd, re
         np.testing.assert_allclose(got[:, 0], [_nan(line[key]) for line in lines])
         finite = ~np.isnan(got[:, 0])
         assert np.all(got[finite, 1] <= got[finite, 0] + 1e-9) or np.all(got[finite, 1] <= got[finite, 2])
-    for path in [ent.ROTORS, ent.LOCATED, ent.SPECTROGRAM_CURSOR, *(ent.spectrum_entity(c) for c in ("acc_x", "thrust"))]:
+    for path in [ent.ROTORS, ent.ROTOR_LABELS, ent.LOCATED, ent.SPECTROGRAM_CURSOR, *(ent.spectrum_entity(c) for c in ("acc_x", "thrust"))]:
         assert len(rrd[path].t) >= len(lines), path
 
 
@@ -114,17 +116,21 @@ def declared_rotor_at(replayed, t: float) -> int | None:
     return rotor
 
 
-def test_the_declared_rotor_is_ringed_and_labelled_between_its_events(rrd, replayed):
+def test_the_declared_rotor_is_ringed_pinned_and_labelled_in_red_between_its_events(rrd, replayed):
     lines = estimate_lines(replayed)
-    labels = rrd[ent.ROTORS].latest("Cylinders3D:labels")
-    rings = rrd[ent.LOCATED].latest("LineStrips3D:strips")
+    labels = rrd[ent.ROTOR_LABELS].latest("Points3D:labels")
+    label_colors = rrd[ent.ROTOR_LABELS].latest("Points3D:colors")
+    marks = rrd[ent.LOCATED].latest("LineStrips3D:strips")
     states = [declared_rotor_at(replayed, line["t"]) for line in lines]
     assert any(s is not None for s in states) and any(s is None for s in states), "fixture: declare and clear"
+    red = pack_rgba(np.array([230, 50, 35]))
     for line, state in zip(lines, states):
         t = line["t"]
-        names, ring = at(labels, t), at(rings, t) or []
-        assert len(ring) == (state is not None), t
-        assert [("damaged" in n) for n in names] == [state == k + 1 for k in range(len(names))], (t, names)
+        names, strips, colors = at(labels, t), at(marks, t) or [], at(label_colors, t)
+        assert len(strips) == (2 if state is not None else 0), t  # the ring and the pin
+        declared = [state == k + 1 for k in range(len(names))]
+        assert [("DAMAGED" in n) for n in names] == declared, (t, names)
+        assert [c == red for c in colors] == declared, t
 
 
 def test_events_are_logged_at_warning_level(rrd, replayed):
@@ -151,7 +157,7 @@ def test_one_timeline_in_flight_seconds(replayed):
 
 def test_default_blueprint_is_in_the_file(replayed):
     texts = blueprint_texts(replayed["rrd"])
-    for view in ("Vehicle: rotor colour = damage probability", "Events", "Verdict", "Flight",
+    for view in ("Vehicle, front up (heading held): rotor colour = P(damaged)", "Events", "Verdict", "Flight",
                  "Damage type probability: none green, sym/asym red, longit. purple",
                  "Spectrogram: band energy over the flight, 5 Hz bands from the bottom of each channel",
                  "Accelerometer (m/s²): x red, y green, z blue",
