@@ -24,19 +24,18 @@ from rerun.encodings import TimeInt
 from propwatch.viz import entities as ent
 from propwatch.viz.colors import rotor_color_key
 
+#: Longest titles that show whole at 1600 px wide: a cell of the right-hand grids, a middle plot.
+#: The titles name the series' colours, so no legend covers data.
+GRID_TITLE_CHARS = 34
+PLOT_TITLE_CHARS = 50
 _SIGNAL_TITLES = {
-    "acc": "Accelerometer (m/s²): x red, y green, z blue",
-    "gyro": "Gyroscope (rad/s): x red, y green, z blue",
-    "torque": "Torque commands: roll red, pitch green, yaw blue",
+    "acc": "Acc m/s²: x red, y green, z blue",
+    "gyro": "Gyro rad/s: x red, y green, z blue",
+    "torque": "Torque cmd: r red, p green, y blue",
     "thrust": "Thrust command",
-    "motors": "Thrust (white) and motor outputs (rotor colours)",
+    "motors": "Thrust white, motors rotor colours",
 }
-_SPECTRUM_TITLES = {
-    "acc": "Accelerometer band energy",
-    "gyro": "Gyroscope band energy",
-    "torque": "Torque command band energy",
-    "thrust": "Thrust command band energy",
-}
+_SPECTRUM_TITLES = {"acc": "Acc", "gyro": "Gyro", "torque": "Torque", "thrust": "Thrust"}
 #: Raw signals show the last seconds before the time cursor, where the vibration is visible.
 RAW_WINDOW_S = 2.0
 #: Flight seconds of the loop the viewer settles in, from the moment (about two windows)...
@@ -109,7 +108,7 @@ def default_blueprint(
     hidden = rrb.PlotLegend(visible=False)
     middle = rrb.Vertical(
         rrb.TimeSeriesView(
-            origin=ent.TYPE_PROBS, name="Damage type probability: none green, sym/asym red, longit. purple",
+            origin=ent.TYPE_PROBS, name="Type: none green, sym/asym red, longit. purple",
             axis_x=whole, axis_y=rrb.ScalarAxis(range=PROB_AXIS, zoom_lock=True), plot_legend=hidden,
         ),
         rrb.TimeSeriesView(
@@ -119,24 +118,24 @@ def default_blueprint(
         rrb.TimeSeriesView(
             origin=ent.ESTIMATES_ROOT,
             contents=[ent.CUT_SUM, ent.CUT_DIFF, ent.CUT_TRAINED_MAX],
-            name="Cut sum orange, difference blue (mm), running ±1σ; above the grey line: extrapolation",
+            name="Cut mm: sum orange, diff blue, grey trained max",
             axis_x=whole,
             axis_y=rrb.ScalarAxis(range=(0.0, 1.3 * cut_max_mm), zoom_lock=False) if cut_max_mm else None,
             plot_legend=hidden,
         ),
         rrb.Spatial2DView(
             origin="/spectrogram",
-            name="Spectrogram: band energy over the flight, 5 Hz bands from the bottom of each channel",
+            name="Spectrogram, 5 Hz bands from each block's foot",
             visual_bounds=rrb.VisualBounds2D(x_range=spectrogram_bounds[0], y_range=spectrogram_bounds[1])
             if spectrogram_bounds else None,
         ),
         row_shares=[1, 1, 1, 1.4],
     )
-    line = f"; white bars: 1/rev {rotor_hz:.0f} Hz, 2/rev" if rotor_hz else ""
+    line = f", 1/rev {rotor_hz:.0f} white" if rotor_hz else ""
     bars = [
         rrb.BarChartView(
             origin=f"{ent.SPECTRA_ROOT}/{s}",
-            name=f"{_SPECTRUM_TITLES[s]}, 5 Hz bands (Hz){line}",
+            name=f"{_SPECTRUM_TITLES[s]} bands (Hz){line}",
             plot_legend=hidden,
         )
         for s in spectra
@@ -147,16 +146,15 @@ def default_blueprint(
         right_parts.append(_grid(bars))
         shares.append(1.2)
     if "torque" in spectra:
-        axes = ": roll red, pitch green, yaw blue"
+        # one tab strip that shows whole: the colour key in the first tab's name only
+        names = {"mean": "Torque mean: roll red, pitch green, yaw blue"}
         stats = [
-            rrb.TimeSeriesView(origin=ent.torque_stat_entity(s), name=f"torque {s}{axes}", axis_x=whole, plot_legend=hidden)
+            rrb.TimeSeriesView(origin=ent.torque_stat_entity(s), name=names.get(s, s), axis_x=whole, plot_legend=hidden)
             for s in ent.TORQUE_STATS
         ]
         if trim_history:
             stats.append(
-                rrb.TimeSeriesView(
-                    origin=ent.TRIM_HISTORY, name=f"trim history less healthy trim{axes}", axis_x=whole, plot_legend=hidden
-                )
+                rrb.TimeSeriesView(origin=ent.TRIM_HISTORY, name="trim less healthy", axis_x=whole, plot_legend=hidden)
             )
         right_parts.append(rrb.Tabs(*stats, name="Torque statistics"))
         shares.append(0.8)

@@ -129,7 +129,7 @@ def test_spectra_mark_the_vehicles_hover_rotor_frequency(tmp_path, tiny_model):
     expected = [k * f for k in (1, 2) if k * f < top]
     np.testing.assert_allclose(bars["BarChart:abscissa"][0]["buffer"], expected, rtol=1e-6)
     names = [c.get("ViewBlueprint:display_name") or "" for c in blueprint_components(tmp_path / "f.rrd").values()]
-    assert any(f"1/rev {f:.0f} Hz" in n for n in names)
+    assert f"Gyro bands (Hz), 1/rev {f:.0f} white" in names
 
 
 def test_a_vehicle_without_rotor_speed_gets_no_marker(rrd):
@@ -143,6 +143,21 @@ def test_no_legend_covers_a_plot_the_titles_name_the_colours(bp):
     assert all(c["PlotLegend:visible"] is False for c in legends.values())
     titles = [c.get("ViewBlueprint:display_name") for c in plots]
     assert "P(rotor damaged): 1 blue, 2 orange, 3 pink, 4 sky" in titles
+
+
+def test_titles_show_whole_so_the_colour_keys_are_read(bp):
+    from propwatch.viz.blueprint import GRID_TITLE_CHARS, PLOT_TITLE_CHARS, VEHICLE_TITLE
+
+    plots = [c for c in bp.values() if c.get("ViewBlueprint:class_identifier") in ("TimeSeries", "BarChart", "Spatial2D")]
+    in_grids = [c for c in plots if str(c.get("ViewBlueprint:space_origin")).startswith((ent.SIGNALS_ROOT, ent.SPECTRA_ROOT))]
+    assert len(in_grids) == 4 + 4  # four raw plots and four spectra
+    assert all(len(c["ViewBlueprint:display_name"]) <= GRID_TITLE_CHARS for c in in_grids)
+    assert all(len(c["ViewBlueprint:display_name"]) <= PLOT_TITLE_CHARS for c in plots)
+    assert len(VEHICLE_TITLE) <= PLOT_TITLE_CHARS + 10  # the left column is wider
+    tabs = next(c for c in bp.values() if c.get("ContainerBlueprint:container_kind") == TABS)
+    names = [bp[f"/view/{v.split('/')[-1]}"]["ViewBlueprint:display_name"] for v in tabs["ContainerBlueprint:contents"]]
+    assert names[0] == "Torque mean: roll red, pitch green, yaw blue"
+    assert sum(map(len, names)) <= 2 * PLOT_TITLE_CHARS  # the tab strip shows every tab
 
 
 def test_the_spectrogram_has_time_labels_and_a_frame_that_holds_every_label(bp, rrd, replayed):

@@ -158,11 +158,11 @@ def test_one_timeline_in_flight_seconds(replayed):
 def test_default_blueprint_is_in_the_file(replayed):
     texts = blueprint_texts(replayed["rrd"])
     for view in ("Vehicle, front up (heading held): rotor colour = P(damaged)", "Events", "Verdict", "Flight",
-                 "Damage type probability: none green, sym/asym red, longit. purple",
-                 "Spectrogram: band energy over the flight, 5 Hz bands from the bottom of each channel",
-                 "Accelerometer (m/s²): x red, y green, z blue",
-                 "Accelerometer band energy, 5 Hz bands (Hz)", "Torque statistics",
-                 "trim history less healthy trim: roll red, pitch green, yaw blue"):
+                 "Type: none green, sym/asym red, longit. purple",
+                 "Spectrogram, 5 Hz bands from each block's foot",
+                 "Acc m/s²: x red, y green, z blue",
+                 "Acc bands (Hz)", "Torque statistics",
+                 "Torque mean: roll red, pitch green, yaw blue", "trim less healthy"):
         assert view in texts, view
 
 

@@ -81,8 +81,8 @@ def test_a_flight_alone_records_signals_and_vehicle_without_estimate_views(tmp_p
     assert ent.signal_entity("motors") not in got and ent.TYPE_PROBS not in got
     assert len(got[ent.signal_entity("gyro")].t) == len(flight.gyro)
     texts = blueprint_texts(out)
-    assert "Gyroscope (rad/s): x red, y green, z blue" in texts and "Flight" in texts
-    assert "Damage type probability" not in texts
+    assert "Gyro rad/s: x red, y green, z blue" in texts and "Flight" in texts
+    assert not any(t.startswith("Type: ") for t in texts)
 
 
 def test_live_without_a_viewer_or_display_is_one_clear_error_and_leaves_nothing(tmp_path, tiny_model, monkeypatch):
