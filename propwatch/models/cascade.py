@@ -51,7 +51,7 @@ from propwatch.models.transfer import (
     rotor_frequency,
     scaled_config,
 )
-from propwatch.models.trim import TrimHistory
+from propwatch.models.trim import FlightHistory, RunningMean
 from propwatch.progress import Progress, notify
 from propwatch.vehicle import Vehicle, rotor_map
 
@@ -403,10 +403,13 @@ class Cascade:
         xb, rb = kmeans_balance(x, rotor, self.max_per_class, self.seed)
         return fit_linear_svm(xb, rb, self.seed, self.design.svm_c), {"rotors": rotors.tolist(), "samples": int(xb.shape[0])}
 
-    def trim_history(self) -> TrimHistory | None:
-        """A fresh trim history for one flight's windows (None when the model uses none): give it
-        to every ``predict_features``/``predict_windows`` call on that flight, in order."""
-        return TrimHistory(self.trim_windows) if self.uses_trim_history else None
+    def history(self) -> FlightHistory:
+        """A fresh history for one flight's windows (its trim history and its novelty score's):
+        give it to every ``predict_features``/``predict_windows`` call on that flight, in order."""
+        return FlightHistory(
+            RunningMean(self.trim_windows) if self.uses_trim_history else None,
+            RunningMean(self.novelty_.history, 1) if self.novelty_ is not None else None,
+        )
 
     def _healthy_trim(self, ds: Dataset) -> np.ndarray:
         """(3,) mean torque command over the healthy windows; zeros without torque or healthy windows."""
@@ -427,16 +430,16 @@ class Cascade:
         runs = ds.flight * (int(ds.copy.max(initial=0)) + 1) + ds.copy
         for r in np.unique(runs):
             rows = np.flatnonzero(runs == r)  # one run's windows, in order
-            out[rows] = self._trim(ds.features[rows], self.trim_history())
+            out[rows] = self._trim(ds.features[rows], None)
         return out
 
-    def _trim(self, features: np.ndarray, history: TrimHistory | None) -> np.ndarray | None:
+    def _trim(self, features: np.ndarray, history: FlightHistory | None) -> np.ndarray | None:
         """(W, 3) running mean torque command (roll, pitch, yaw) of consecutive windows of one
         flight, less the healthy trim; ``history`` carries the earlier windows (a fresh one if None)."""
         if not self.uses_trim_history:
             return None
-        history = self.trim_history() if history is None else history
-        return history.update(self.feature_config.torque_stats(features)[:, :, 0]) - self.healthy_trim_
+        trim = RunningMean(self.trim_windows) if history is None or history.trim is None else history.trim
+        return trim.update(self.feature_config.torque_stats(features)[:, :, 0]) - self.healthy_trim_
 
     def _fit_estimator(
         self, name: str, ds: Dataset, x: np.ndarray, on_epoch: Callable[[float], None] | None = None
@@ -527,13 +530,13 @@ class Cascade:
         t_end, features = self.feature_config.flight_features(flight)
         f = self._checked_features(features)
         with single_thread():
-            return self._predict(f, t_end, self._trim(f, None), perm)
+            return self._predict(f, t_end, self._trim(f, None), perm, None)
 
     def predict_windows(
         self,
         windows: np.ndarray,
         t_end: np.ndarray | None = None,
-        history: TrimHistory | None = None,
+        history: FlightHistory | None = None,
         vehicle: Vehicle | None = None,
     ) -> Predictions:
         """Predictions for (W, window, C) windows in the model's channel order; ``history`` and
@@ -547,27 +550,28 @@ class Cascade:
         self,
         features: np.ndarray,
         t_end: np.ndarray,
-        history: TrimHistory | None = None,
+        history: FlightHistory | None = None,
         vehicle: Vehicle | None = None,
     ) -> Predictions:
         """Predictions for precomputed (W, F) features of consecutive windows of one flight, in
-        order. A model with a trim history averages the windows' torque commands: ``history``
-        (from ``trim_history()``) carries them from one call to the next on the same flight
-        (a replay's one window at a time); without it the windows are a flight of their own.
+        order. A model averages the windows' torque commands (a trim history) and novelty scores
+        over recent windows: ``history`` (from ``history()``) carries them from one call to the
+        next on the same flight (a replay's one window at a time); without it the windows are a
+        flight of their own.
         Rotors are numbered as ``vehicle``'s (default: the model's)."""
         self._check_fitted()
         perm = None if vehicle is None else self._rotor_perm(vehicle, "(windows)")
         f = self._checked_features(features)
         with single_thread():
-            return self._predict(f, t_end, self._trim(f, history), perm)
+            return self._predict(f, t_end, self._trim(f, history), perm, history)
 
     def predict_dataset(self, ds: Dataset) -> Predictions:
-        """Predictions for every window of a dataset (each flight and copy with its own trim
-        history), rotors in the model's numbering."""
+        """Predictions for every window of a dataset (each flight and copy with its own trim and
+        novelty histories), rotors in the model's numbering."""
         self._check_fitted()
         f = self._checked_features(ds.features)
         with single_thread():
-            return self._predict(f, ds.t_end, self.dataset_trim(ds), None)
+            return self._predict(f, ds.t_end, self.dataset_trim(ds), None, None, ds.flight * (int(ds.copy.max(initial=0)) + 1) + ds.copy)
 
     def _checked_features(self, features: np.ndarray) -> np.ndarray:
         """The features as float64, mapped onto the training vehicle's levels by a calibrated model."""
@@ -576,13 +580,28 @@ class Cascade:
             raise ModelError(f"features of shape {f.shape} do not fit the model ({self.feature_config.n_features} per window)")
         return f if self.adapter_ is None else self.adapter_.apply(self.feature_config, f)
 
-    def _novelty(self, inputs: StageInputs, novel: np.ndarray | None = None) -> tuple[np.ndarray | None, tuple[str, ...] | None]:
+    def _novelty_ratio(self, x: np.ndarray, history: FlightHistory | None, runs: np.ndarray | None) -> np.ndarray:
+        """(W,) novelty ratios of consecutive windows' inputs: the score's running mean (in log)
+        over the stage's history, carried by ``history`` (fresh if None), or per run of ``runs``."""
+        log_score = self.novelty_.log_score(x)
+        if runs is None:
+            h = history.novelty if history is not None and history.novelty is not None else RunningMean(self.novelty_.history, 1)
+            return self.novelty_.ratio(h.update(log_score).ravel())
+        out = np.empty(x.shape[0])
+        for r in np.unique(runs):
+            rows = np.flatnonzero(runs == r)
+            out[rows] = self.novelty_.ratio(RunningMean(self.novelty_.history, 1).update(log_score[rows]).ravel())
+        return out
+
+    def _novelty(
+        self, inputs: StageInputs, history: FlightHistory | None, runs: np.ndarray | None, novel: np.ndarray | None = None
+    ) -> tuple[np.ndarray | None, tuple[str, ...] | None]:
         """(W,) novelty ratios and, for the windows ``novel`` marks (default: ratio above 1),
         where each moved most; (None, None) without a novelty stage."""
         if self.novelty_ is None:
             return None, None
         x = inputs.stack(self.novelty_.blocks)
-        ratio = self.novelty_.ratio(x) if inputs.n else np.zeros(0)
+        ratio = self._novelty_ratio(x, history, runs)
         mark = ratio > 1.0 if novel is None else novel
         names = self.novelty_names
         change = [""] * inputs.n
@@ -597,15 +616,23 @@ class Cascade:
         """The novelty stage's column names."""
         return column_names(self.novelty_.blocks, self.feature_config) if self.novelty_ is not None else ()
 
-    def _predict_detection(self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None) -> Predictions:
+    def _predict_detection(
+        self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None, history: FlightHistory | None, runs: np.ndarray | None
+    ) -> Predictions:
         n = f.shape[0]
         inputs = StageInputs(self.feature_config, f, trim)
-        ratio = self.novelty_.ratio(inputs.stack(self.novelty_.blocks)) if n else np.zeros(0)
+        ratio = self._novelty_ratio(inputs.stack(self.novelty_.blocks), history, runs)
         p = self._biased(self.novelty_.p_novel(ratio))
-        _, change = self._novelty(inputs, p >= 0.5)
+        novel = p >= 0.5
+        change = [""] * n
+        if novel.any():
+            x = inputs.stack(self.novelty_.blocks)[novel]
+            col, z = self.novelty_.change(x, self.feature_config.n_bands, len(self.feature_config.channels))
+            for i, c, v in zip(np.flatnonzero(novel), col, z, strict=True):
+                change[i] = describe_change(self.novelty_names, int(c), float(v))
         cut = np.where(p < 0.5, 0.0, np.nan)
         return Predictions(t_end, np.column_stack([1.0 - p, p]), cut, cut.copy(), np.zeros((n, 0)), f, trim,
-                           classes=DETECTION, novelty=ratio, change=change)
+                           classes=DETECTION, novelty=ratio, change=tuple(change))
 
     def _biased(self, p_damage: np.ndarray) -> np.ndarray:
         """P(damage) with the calibration's log-odds bias."""
@@ -614,9 +641,14 @@ class Cascade:
         p = np.clip(p_damage, 1e-12, 1.0 - 1e-12)
         return 1.0 / (1.0 + (1.0 - p) / p * np.exp(-self.damage_bias_))
 
-    def _predict(self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None, perm: np.ndarray | None) -> Predictions:
+    def _predict(
+        self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None, perm: np.ndarray | None,
+        history: FlightHistory | None, runs: np.ndarray | None = None,
+    ) -> Predictions:
+        """``history`` carries a flight's earlier windows; ``runs`` (a dataset's) marks which rows
+        are one flight's (or augmented copy's) consecutive windows instead."""
         if self.detection_only:
-            return self._predict_detection(f, t_end, trim)
+            return self._predict_detection(f, t_end, trim, history, runs)
         n = f.shape[0]
         inputs = StageInputs(self.feature_config, f, trim)  # each block computed once for every stage
         probs = np.zeros((n, len(FAMILIES)))
@@ -655,6 +687,6 @@ class Cascade:
             renumbered = np.empty_like(rotor_probs)
             renumbered[:, perm] = rotor_probs
             rotor_probs = renumbered
-        ratio, change = self._novelty(inputs)
+        ratio, change = self._novelty(inputs, history, runs)
         unfamiliar = None if ratio is None else ratio > 1.0
         return Predictions(t_end, probs, cut_sum, cut_diff, rotor_probs, f, trim, novelty=ratio, unfamiliar=unfamiliar, change=change)

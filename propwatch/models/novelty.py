@@ -4,7 +4,8 @@ A Gaussian on the windows' log band energies and, with torque among the signals,
 spread and signed mean of each torque command (the trim): each column standardised, then a
 Ledoit-Wolf shrunk covariance (the columns are many and correlated, the windows overlap, so
 the plain sample covariance is singular or close to it). A window's score is its squared
-Mahalanobis distance. Chosen by measurement (``benchmarks/check_models.py --only novelty``):
+Mahalanobis distance, averaged in log over the flight's last ``HISTORY_WINDOWS`` windows
+(carried window after window in a replay, as the trim history is). Chosen by measurement (``benchmarks/check_models.py --only novelty``):
 the per-column (diagonal) score misses changes that move correlated bands together, a
 nearest-neighbour score needs the training windows in the model; this one needs a mean, a
 scale and one matrix, and scores a window in microseconds.
@@ -13,7 +14,9 @@ The threshold is set for ``FALSE_ALARM`` of healthy windows on data the Gaussian
 each training flight in turn is held out and scored by a Gaussian fitted on the others (a
 single flight: each fifth of it in turn, as contiguous stretches), and the threshold is the
 median over the held-out parts of their ``1 - FALSE_ALARM`` quantiles (one odd part, such as
-a take-off, does not set it alone). P(damage) is a logistic in log score, 0.5 at the threshold
+a take-off, does not set it alone). The quantiles are of single windows' scores: the running
+mean spreads less, so against that threshold it drops short excursions and keeps a change
+that lasts. P(damage) is a logistic in log score, 0.5 at the threshold
 and 0.1 at the held-out parts' median score.
 """
 
@@ -29,6 +32,7 @@ import numpy as np
 from propwatch.errors import InvalidValueError
 from propwatch.models.features import FeatureConfig
 from propwatch.models.inputs import StageInputs, available, column_names
+from propwatch.models.trim import RunningMean
 
 #: The stated false-alarm rate: the share of held-out healthy windows above the threshold.
 FALSE_ALARM = 0.01
@@ -37,6 +41,9 @@ SINGLE_FLIGHT_PARTS = 5
 #: Added to each column's standard deviation (log units): a column constant in training (the
 #: band that holds a channel's largest energy) would otherwise score any change as infinite.
 SCALE_FLOOR = 0.01
+#: Windows whose log scores a window's score averages (itself and the ones before it, 1.15 s of
+#: strides): a damaged propeller's change lasts, a manoeuvre's passes.
+HISTORY_WINDOWS = 8
 #: Input blocks, in order; those the features cannot feed are left out.
 BLOCKS = ("log_bands", "log_torque_spread", "torque_means")
 
@@ -57,18 +64,20 @@ class NoveltyStage:
     threshold: float
     slope: float
     held_out_parts: int
+    history: int = HISTORY_WINDOWS
 
     def inputs(self, config: FeatureConfig, features: np.ndarray) -> np.ndarray:
         return StageInputs(config, features).stack(self.blocks)
 
-    def score(self, x: np.ndarray) -> np.ndarray:
-        """(W,) squared Mahalanobis distances of (W, K) inputs."""
+    def log_score(self, x: np.ndarray) -> np.ndarray:
+        """(W,) log squared Mahalanobis distances of (W, K) inputs: one window's score."""
         z = (x - self.mean) / self.scale
-        return np.einsum("ij,jk,ik->i", z, self.precision, z)
+        return np.log(np.maximum(np.einsum("ij,jk,ik->i", z, self.precision, z), 1e-300))
 
-    def ratio(self, x: np.ndarray) -> np.ndarray:
-        """(W,) score over the threshold: above 1 is novel."""
-        return self.score(x) / self.threshold
+    def ratio(self, smoothed: np.ndarray) -> np.ndarray:
+        """(W,) score over the threshold from the running mean of log scores over ``history``
+        windows (:class:`~propwatch.models.trim.RunningMean`): above 1 is novel."""
+        return np.exp(smoothed) / self.threshold
 
     def p_novel(self, ratio: np.ndarray) -> np.ndarray:
         with np.errstate(divide="ignore", over="ignore"):
@@ -94,21 +103,22 @@ class NoveltyStage:
     def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
         return {
             f"{prefix}mean": self.mean, f"{prefix}scale": self.scale, f"{prefix}precision": self.precision,
-            f"{prefix}threshold": np.array([self.threshold, self.slope, float(self.held_out_parts)]),
+            f"{prefix}threshold": np.array([self.threshold, self.slope, float(self.held_out_parts), float(self.history)]),
         }
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], prefix: str, blocks: Sequence[str]) -> NoveltyStage:
         mean, scale, prec = (np.asarray(arrays[prefix + k], dtype=np.float64) for k in ("mean", "scale", "precision"))
-        thr, slope, parts = (float(v) for v in np.asarray(arrays[prefix + "threshold"], dtype=np.float64).reshape(3))
+        thr, slope, parts, history = (float(v) for v in np.asarray(arrays[prefix + "threshold"], dtype=np.float64).reshape(4))
         k = mean.shape[0]
-        if mean.ndim != 1 or scale.shape != (k,) or prec.shape != (k, k) or not (thr > 0 and slope > 0) or np.any(scale <= 0):
+        if (mean.ndim != 1 or scale.shape != (k,) or prec.shape != (k, k) or not (thr > 0 and slope > 0)
+                or np.any(scale <= 0) or not 1 <= history <= 10_000):
             raise InvalidValueError(f"novelty stage {prefix!r} has inconsistent arrays")
-        return cls(tuple(blocks), mean, scale, prec, thr, slope, int(parts))
+        return cls(tuple(blocks), mean, scale, prec, thr, slope, int(parts), int(history))
 
     def summary(self) -> dict[str, Any]:
         return {"inputs": int(self.mean.shape[0]), "blocks": list(self.blocks), "threshold": self.threshold,
-                "false_alarm": FALSE_ALARM, "held_out_parts": self.held_out_parts}
+                "false_alarm": FALSE_ALARM, "held_out_parts": self.held_out_parts, "history_windows": self.history}
 
 
 def _gaussian(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -134,9 +144,8 @@ def fit_novelty(x: np.ndarray, groups: np.ndarray, blocks: Sequence[str]) -> Nov
     quantiles, medians = [], []
     for part in parts:
         rest = np.setdiff1d(np.arange(x.shape[0]), part)
-        mean, scale, prec = _gaussian(x[rest])
-        z = (x[part] - mean) / scale
-        s = np.einsum("ij,jk,ik->i", z, prec, z)
+        held_out = NoveltyStage(tuple(blocks), *_gaussian(x[rest]), 1.0, 1.0, 0)
+        s = np.exp(held_out.log_score(x[part]))
         quantiles.append(np.quantile(s, 1.0 - FALSE_ALARM))
         medians.append(np.median(s))
     threshold = float(np.median(quantiles))

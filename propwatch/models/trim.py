@@ -9,34 +9,49 @@ and size stages this mean less the vehicle's healthy trim (the mean over its hea
 windows): a model is for one vehicle, and anything that moves its healthy trim (a payload off
 the centre of gravity, a bent arm) reads as damage.
 
-The windows of one flight go through one :class:`TrimHistory` in order, in a batch (a whole
+The windows of one flight go through one :class:`RunningMean` in order, in a batch (a whole
 flight) or one window at a time (a replay): both give the same values. Until ``windows`` windows
 have been seen the mean is over those seen so far.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from propwatch.errors import InvalidValueError
 
 
-class TrimHistory:
-    """Causal mean of (W, 3) window-mean torque commands over the last ``windows`` windows."""
+class RunningMean:
+    """Causal mean of (W, width) rows over the last ``windows`` rows, carried from one call to
+    the next: a trim history (window-mean torque commands, width 3) or a novelty score's
+    history (log scores, width 1)."""
 
-    def __init__(self, windows: int) -> None:
+    def __init__(self, windows: int, width: int = 3) -> None:
         if windows < 1:
-            raise InvalidValueError(f"a trim history needs at least one window, got {windows}")
+            raise InvalidValueError(f"a running mean needs at least one window, got {windows}")
         self.windows = int(windows)
-        self._tail = np.empty((0, 3))  # the last windows - 1 means seen
+        self.width = int(width)
+        self._tail = np.empty((0, self.width))  # the last windows - 1 rows seen
 
-    def update(self, means: np.ndarray) -> np.ndarray:
-        """The running means (W, 3) at each of the next W windows, given their own means (W, 3)."""
-        m = np.asarray(means, dtype=np.float64).reshape(-1, 3)
+    def update(self, rows: np.ndarray) -> np.ndarray:
+        """The running means (W, width) at each of the next W windows, given their own rows."""
+        m = np.asarray(rows, dtype=np.float64).reshape(-1, self.width)
         seen = np.concatenate([self._tail, m])
-        sums = np.zeros((seen.shape[0] + 1, 3))
+        sums = np.zeros((seen.shape[0] + 1, self.width))
         np.cumsum(seen, axis=0, out=sums[1:])
         end = np.arange(self._tail.shape[0] + 1, seen.shape[0] + 1)
         start = np.maximum(end - self.windows, 0)
         self._tail = seen[max(seen.shape[0] - self.windows + 1, 0) :]
         return (sums[end] - sums[start]) / (end - start)[:, None]
+
+
+@dataclass
+class FlightHistory:
+    """What a model carries from one window of a flight to the next: the trim history (None for
+    a model without one) and the novelty score's (None without a novelty stage). Give one from
+    ``Cascade.history()`` to every call on that flight, in order."""
+
+    trim: RunningMean | None = None
+    novelty: RunningMean | None = None

@@ -15,7 +15,7 @@ from threadpoolctl import threadpool_limits
 
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight, spans_gap
-from propwatch.models.trim import TrimHistory
+from propwatch.models.trim import FlightHistory
 from propwatch.replay.buffer import WindowBuffer
 from propwatch.replay.clock import Clock, Pacer, RealClock, parse_speed
 from propwatch.replay.decision import DecisionConfig, DecisionLayer
@@ -95,7 +95,7 @@ class Replayer:
         decision = DecisionLayer(self.model.n_rotors_out(self.flight.vehicle), self.decision_config, self.model.trained_max_sum_mm)
         # the feature extractor builds its filter tables on first use: not a window's latency
         self.model.predict_windows(np.zeros((1, cfg.window, len(cfg.channels))))
-        history = self.model.trim_history()  # the flight's torque commands, window after window
+        history = self.model.history()  # the flight's trim and novelty histories, window after window
         opened: list[Sink] = []
         try:
             for s in self.sinks:
@@ -141,7 +141,7 @@ class Replayer:
                 raise
         return summary
 
-    def _estimate(self, t_end: float, index: int, window: np.ndarray, history: TrimHistory | None) -> Estimate:
+    def _estimate(self, t_end: float, index: int, window: np.ndarray, history: FlightHistory) -> Estimate:
         """Run the model on one window; the latency is real wall time whatever the clock."""
         t0 = time.perf_counter()
         p = self.model.predict_windows(window[None], history=history, vehicle=self.flight.vehicle)

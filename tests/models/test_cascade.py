@@ -176,14 +176,16 @@ def test_trim_history_is_the_running_torque_command_less_the_healthy_trim(fitted
     np.testing.assert_allclose(fitted.predict_features(f, t).trim, want, rtol=1e-9, atol=1e-12)
     # a flight in two calls with one history is the flight in one call; a fresh history is not
     whole = fitted.predict_features(f, t)
-    history = fitted.trim_history()
+    history = fitted.history()
     first, second = fitted.predict_features(f[:70], t[:70], history), fitted.predict_features(f[70:], t[70:], history)
     np.testing.assert_allclose(np.concatenate([first.type_probs, second.type_probs]), whole.type_probs, atol=1e-12)
     np.testing.assert_allclose(np.concatenate([first.cut_sum_mm, second.cut_sum_mm]), whole.cut_sum_mm, atol=1e-9)
+    np.testing.assert_allclose(np.concatenate([first.novelty, second.novelty]), whole.novelty, rtol=1e-9)
     fresh = fitted.predict_features(f[70:], t[70:])
     assert not np.allclose(fresh.trim[:10], whole.trim[70:80])
-    assert Cascade(preset="portable").trim_history() is None
-    assert Cascade(FeatureConfig(signals=("acc", "gyro"))).trim_history() is None  # no torque, no trim
+    assert not np.allclose(fresh.novelty[:5], whole.novelty[70:75])
+    assert Cascade(preset="portable").history().trim is None
+    assert Cascade(FeatureConfig(signals=("acc", "gyro"))).history().trim is None  # no torque, no trim
 
 
 def test_trim_history_points_at_a_symmetric_cut(fitted, sim) -> None:

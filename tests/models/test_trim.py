@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from propwatch.errors import InvalidValueError
-from propwatch.models.trim import TrimHistory
+from propwatch.models.trim import RunningMean
 
 
 def _direct(means: np.ndarray, windows: int) -> np.ndarray:
@@ -17,10 +17,10 @@ def _direct(means: np.ndarray, windows: int) -> np.ndarray:
 def test_batch_and_streamed_means_equal_the_direct_mean(windows: int) -> None:
     means = np.random.default_rng(3).normal(size=(137, 3))
     want = _direct(means, windows)
-    np.testing.assert_allclose(TrimHistory(windows).update(means), want, rtol=1e-12, atol=1e-15)
-    one = TrimHistory(windows)
+    np.testing.assert_allclose(RunningMean(windows).update(means), want, rtol=1e-12, atol=1e-15)
+    one = RunningMean(windows)
     np.testing.assert_allclose(np.concatenate([one.update(m[None]) for m in means]), want, rtol=1e-12, atol=1e-15)
-    uneven = TrimHistory(windows)
+    uneven = RunningMean(windows)
     parts = np.split(means, [3, 4, 60, 61, 100])
     np.testing.assert_allclose(np.concatenate([uneven.update(p) for p in parts]), want, rtol=1e-12, atol=1e-15)
 
@@ -29,12 +29,12 @@ def test_a_steady_trim_survives_and_noise_shrinks() -> None:
     rng = np.random.default_rng(0)
     trim = np.array([0.01, -0.02, 0.005])
     means = trim + rng.normal(scale=0.05, size=(4000, 3))
-    out = TrimHistory(50).update(means)[50:]
+    out = RunningMean(50).update(means)[50:]
     np.testing.assert_allclose(out.mean(axis=0), trim, atol=0.003)
     assert np.all(out.std(axis=0) < 0.05 / np.sqrt(50) * 1.2)
 
 
 def test_no_windows_and_bad_length() -> None:
-    assert TrimHistory(4).update(np.empty((0, 3))).shape == (0, 3)
+    assert RunningMean(4).update(np.empty((0, 3))).shape == (0, 3)
     with pytest.raises(InvalidValueError, match="at least one window"):
-        TrimHistory(0)
+        RunningMean(0)
