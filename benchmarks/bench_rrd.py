@@ -82,8 +82,7 @@ def write_rows(path: Path, flight, config, estimates, events) -> None:  # noqa: 
         for k, c in enumerate(config.channels):
             rec.log(ent.spectrum_entity(c), rr.BarChart(energies[:, k].astype(np.float32)))
         stats = config.torque_stats(e.features[None])[0]
-        for j, s in enumerate(ent.TORQUE_STATS):
-            rec.log(ent.torque_stat_entity(s), rr.Scalars(stats[:, j]))
+        rec.log(ent.TORQUE_MOMENTS, rr.Scalars(stats.T.ravel()))
         rec.log(ent.ROTORS, rr.Cylinders3D(centers=np.zeros((len(e.rotor_probs), 3)), radii=0.1, lengths=0.01))
     for ev in events:
         rec.set_time(ent.TIMELINE, duration=ev.t)

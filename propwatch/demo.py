@@ -116,14 +116,15 @@ class _ReplayProgress:
 
 
 def merge_rrds(parts: list[Path], out: Path) -> None:
-    """Write ``out`` holding every recording of ``parts`` (``rerun rrd merge``; concatenated
-    .rrd files do not read back) via a temporary file renamed into place."""
+    """Write ``out`` holding every recording of ``parts`` (``rerun rrd optimize``: merged, and the
+    chunks of each entity compacted, which saves each small chunk's schema; concatenated .rrd
+    files do not read back) via a temporary file renamed into place."""
     merged = AtomicFile(out)
     try:
-        cmd = [sys.executable, "-m", "rerun_cli", "rrd", "merge", *map(str, parts), "-o", str(merged.tmp)]
+        cmd = [sys.executable, "-m", "rerun_cli", "rrd", "optimize", *map(str, parts), "-o", str(merged.tmp)]
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
-            raise PropwatchError(f"rerun rrd merge failed writing {out}: {done.stderr.strip()[-400:]}")
+            raise PropwatchError(f"rerun rrd optimize failed writing {out}: {done.stderr.strip()[-400:]}")
         merged.commit()
     finally:
         merged.discard()

@@ -14,9 +14,10 @@ or seeks.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import rerun as rr
 import rerun.blueprint as rrb
 from rerun.blueprint.components import AbsoluteTimeRange
 from rerun.encodings import TimeInt
@@ -26,14 +27,14 @@ from propwatch.viz.colors import rotor_color_key
 
 #: Longest titles that show whole at 1600 px wide: a cell of the right-hand grids, a middle plot.
 #: The titles name the series' colours, so no legend covers data.
-GRID_TITLE_CHARS = 34
+GRID_TITLE_CHARS = 32
 PLOT_TITLE_CHARS = 50
 _SIGNAL_TITLES = {
-    "acc": "Acc m/s²: x red, y green, z blue",
-    "gyro": "Gyro rad/s: x red, y green, z blue",
-    "torque": "Torque cmd: r red, p green, y blue",
+    "acc": "Acc m/s²: x red y green z blue",
+    "gyro": "Gyro rad/s: x red y green z blue",
+    "torque": "Torque cmd: r red p green y blue",
     "thrust": "Thrust command",
-    "motors": "Thrust white, motors rotor colours",
+    "motors": "Thrust white, motors by rotor",
 }
 _SPECTRUM_TITLES = {"acc": "Acc", "gyro": "Gyro", "torque": "Torque", "thrust": "Thrust"}
 #: Raw signals show the last seconds before the time cursor, where the vibration is visible.
@@ -65,7 +66,7 @@ class Moment:
 
 
 def default_blueprint(
-    streams: Sequence[str],
+    signals: Mapping[str, ent.SignalSlot],
     spectra: Sequence[str] = (),
     estimates: bool = True,
     trim_history: bool = False,
@@ -76,7 +77,7 @@ def default_blueprint(
     spectrogram_bounds: tuple[tuple[float, float], tuple[float, float]] | None = None,
     vehicle_extent: float = 0.35,
 ) -> rrb.Blueprint:
-    """The layout for a recording of ``streams`` (raw signals present), band spectra of the
+    """The layout for a recording of the raw ``signals`` (where each one's series are), band spectra of the
     ``spectra`` signals, the detector's views when ``estimates`` is true, and beside the torque
     statistics the trim history when ``trim_history`` is true. With ``moment`` the viewer opens
     there and the estimate plots span the whole flight; without, it follows the newest data.
@@ -84,7 +85,7 @@ def default_blueprint(
     (the largest trained cut sum) bounds the cut axis; ``n_rotors`` names the rotor colours;
     ``spectrogram_bounds`` (x and y ranges) frame the spectrogram with its labels;
     ``vehicle_extent`` (half the vehicle's span, m) places the 3D camera."""
-    raw = _raw_views(streams)
+    raw = _raw_views(signals)
     vehicle = rrb.Spatial3DView(
         origin=ent.WORLD,
         name=VEHICLE_TITLE,
@@ -135,7 +136,7 @@ def default_blueprint(
     bars = [
         rrb.BarChartView(
             origin=f"{ent.SPECTRA_ROOT}/{s}",
-            name=f"{_SPECTRUM_TITLES[s]} bands (Hz){line}",
+            name=f"{_SPECTRUM_TITLES[s]} bands Hz{line}",
             plot_legend=hidden,
         )
         for s in spectra
@@ -147,9 +148,12 @@ def default_blueprint(
         shares.append(1.2)
     if "torque" in spectra:
         # one tab strip that shows whole: the colour key in the first tab's name only
-        names = {"mean": "Torque mean: roll red, pitch green, yaw blue"}
+        names = {"mean": "Torque mean: r red p green y blue"}
         stats = [
-            rrb.TimeSeriesView(origin=ent.torque_stat_entity(s), name=names.get(s, s), axis_x=whole, plot_legend=hidden)
+            rrb.TimeSeriesView(
+                origin=ent.TORQUE_MOMENTS, contents=[ent.TORQUE_MOMENTS], name=names.get(s, s), axis_x=whole,
+                plot_legend=hidden, overrides={ent.TORQUE_MOMENTS: rr.SeriesLines.from_fields(visible_series=_shown(s))},
+            )
             for s in ent.TORQUE_STATS
         ]
         if trim_history:
@@ -162,26 +166,42 @@ def default_blueprint(
     return rrb.Blueprint(rrb.Horizontal(left, middle, right, column_shares=[1.2, 1.0, 1.4]), *panels)
 
 
-def _raw_views(streams: Sequence[str]) -> list[rrb.View]:
+def _raw_views(signals: Mapping[str, ent.SignalSlot]) -> list[rrb.View]:
     """One plot of the seconds before the cursor per signal; thrust and motor outputs (both
-    normalised to [0, 1]) share one."""
+    normalised to [0, 1]) share one. Where a plot's entity holds other signals too, only its own
+    series are visible."""
     raw_range = rrb.VisibleTimeRange(
         ent.TIMELINE,
         start=rrb.TimeRangeBoundary.cursor_relative(seconds=-RAW_WINDOW_S),
         end=rrb.TimeRangeBoundary.cursor_relative(),
     )
+    widths: dict[str, int] = {}
+    for slot in signals.values():
+        widths[slot.entity] = max(widths.get(slot.entity, 0), slot.start + slot.width)
     views = []
-    for s in streams:
-        if s not in _SIGNAL_TITLES or (s == "thrust" and "motors" in streams):
+    for s in signals:
+        if s not in _SIGNAL_TITLES or (s == "thrust" and "motors" in signals):
             continue
-        contents = [ent.signal_entity("thrust"), ent.signal_entity("motors")] if s == "motors" else [ent.signal_entity(s)]
+        shown = [signals[x] for x in (("thrust", "motors") if s == "motors" else (s,)) if x in signals]
+        visible: dict[str, list[bool]] = {}
+        for slot in shown:
+            mask = visible.setdefault(slot.entity, [False] * widths[slot.entity])
+            mask[slot.start : slot.start + slot.width] = [True] * slot.width
         views.append(
             rrb.TimeSeriesView(
-                origin=ent.SIGNALS_ROOT, contents=contents, name=_SIGNAL_TITLES[s], time_ranges=raw_range,
+                origin=ent.SIGNALS_ROOT, contents=list(visible), name=_SIGNAL_TITLES[s], time_ranges=raw_range,
                 plot_legend=rrb.PlotLegend(visible=False),
+                overrides={e: rr.SeriesLines.from_fields(visible_series=m) for e, m in visible.items() if not all(m)},
             )
         )
     return views
+
+
+def _shown(stat: str) -> list[bool]:
+    """The visible series of TORQUE_MOMENTS in the tab of one statistic."""
+    mask = [False] * (3 * len(ent.TORQUE_STATS))
+    mask[ent.torque_stat_columns(stat)] = [True] * 3
+    return mask
 
 
 def _grid(views: Sequence[rrb.View]) -> rrb.Grid:

@@ -5,20 +5,25 @@ Everything is on one timeline, :data:`TIMELINE`, in seconds from the flight's st
 
 from __future__ import annotations
 
-from propwatch.flight import SIGNAL_CHANNELS
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from propwatch.flight import SIGNAL_CHANNELS, Stream
 
 TIMELINE = "flight_time"
 APPLICATION_ID = "propwatch"
 
 FLIGHT_INFO = "/flight"  # markdown: source, vehicle, label (static)
 VERDICT = "/verdict"  # markdown per window: the decision layer's state, then the summary
-SIGNALS_ROOT = "/signals"  # raw signals, one entity per stream: /signals/acc ...
+SIGNALS_ROOT = "/signals"  # raw signals, one entity per sampling: /signals/acc_gyro ... (signal_slots)
 SPECTRA_ROOT = "/spectra"  # band spectrum of the current window: /spectra/acc/x ...
 SPECTROGRAM_IMAGE = "/spectrogram/image"  # band energy over the whole flight (static)
 SPECTROGRAM_LABELS = "/spectrogram/labels"  # one labelled box per channel block (static)
 SPECTROGRAM_CURSOR = "/spectrogram/cursor"  # vertical line at the current window
 SPECTROGRAM_TIME = "/spectrogram/time"  # flight-time labels under the image (static)
-TORQUE_STATS_ROOT = "/torque_stats"  # /torque_stats/mean, variance, skewness, kurtosis
+TORQUE_MOMENTS = "/torque_stats/moments"  # per window: TORQUE_STATS of roll, pitch, yaw (12 series, stat-major)
 TRIM_HISTORY = "/torque_stats/trim_history"  # the model's trim history less its healthy trim (if it has one)
 ESTIMATES_ROOT = "/estimates"
 TYPE_PROBS = "/estimates/type"  # P(none), P(sym_asym), P(longitudinal)
@@ -44,6 +49,39 @@ def signal_entity(stream: str) -> str:
     return f"{SIGNALS_ROOT}/{stream}"
 
 
+@dataclass(frozen=True)
+class SignalSlot:
+    """Where a raw signal's series are: its entity and its ``width`` columns from ``start``."""
+
+    entity: str
+    start: int
+    width: int
+
+
+def signal_slots(streams: Mapping[str, Stream]) -> dict[str, SignalSlot]:
+    """The entity of each raw signal (the attitude aside). Signals logged at the same instants
+    share one, ``/signals/<names joined by _>`` (``/signals/acc_gyro``), so an instant costs one
+    row, one row id and one timestamp for all of them: per-row overhead is most of a recording's
+    size. The plots show each signal's columns only."""
+    groups: list[list[str]] = []
+    for name, stream in streams.items():
+        if name == "attitude":
+            continue
+        group = next((g for g in groups if np.array_equal(streams[g[0]].t, stream.t)), None)
+        if group is None:
+            groups.append([name])
+        else:
+            group.append(name)
+    slots = {}
+    for group in groups:
+        start = 0
+        for name in group:
+            width = streams[name].values.shape[1] if streams[name].values.ndim == 2 else 1
+            slots[name] = SignalSlot(signal_entity("_".join(group)), start, width)
+            start += width
+    return slots
+
+
 def channel_suffix(channel: str) -> str:
     """``acc_x`` -> ``x``, ``torque_roll`` -> ``roll``, ``thrust`` -> ``thrust``."""
     return channel.split("_", 1)[1] if "_" in channel else channel
@@ -67,6 +105,7 @@ def spectrum_entity(channel: str) -> str:
     return f"{SPECTRA_ROOT}/{signal_of(channel)}/{channel_suffix(channel)}"
 
 
-def torque_stat_entity(stat: str) -> str:
-    """``/torque_stats/<stat>``."""
-    return f"{TORQUE_STATS_ROOT}/{stat}"
+def torque_stat_columns(stat: str) -> slice:
+    """The roll, pitch and yaw series of one of TORQUE_STATS in TORQUE_MOMENTS' 12."""
+    j = TORQUE_STATS.index(stat)
+    return slice(3 * j, 3 * j + 3)

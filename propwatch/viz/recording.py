@@ -29,16 +29,17 @@ from propwatch.flight import SIGNAL_CHANNELS, Flight
 from propwatch.labels import FAMILIES
 from propwatch.paths import check_outputs
 from propwatch.viz import entities as ent
-from propwatch.viz.arrow import bar_chart_column
+from propwatch.viz.arrow import bar_chart_column, scalars_column
 from propwatch.viz.blueprint import Moment, default_blueprint
 from propwatch.viz.colors import AXIS_RGB, damage_rgb, pack_rgba, rotor_rgb
 from propwatch.viz.spectra import (
     band_height,
     band_layout,
     block_label_positions,
+    palette_png,
     pixel_rows,
-    spectrogram,
     spectrogram_bounds,
+    spectrogram_levels,
     standardised_moments,
     time_ticks,
 )
@@ -162,8 +163,8 @@ class FlightRecording:
         self._band_height = 1.0
         self._t_last = 0.0
         self._declared: int | None = None  # 0-based rotor declared damaged by the decision layer
-        self._last_probs: np.ndarray | None = None
         self._layout: dict = {}
+        self._slots: dict[str, ent.SignalSlot] = {}
         self._span = (0.0, 0.0)
         self._first_declared: float | None = None
         self._declared_family: str | None = None
@@ -185,8 +186,9 @@ class FlightRecording:
         self._classes = tuple(classes)
         self._trim_history = trim_history and config is not None
         self._span = (flight.t_start, flight.t_end)
+        self._slots = ent.signal_slots(flight.streams())
         self._layout = {
-            "streams": tuple(flight.streams()),
+            "signals": self._slots,
             "spectra": config.streams if config is not None else (),
             "estimates": config is not None,
             "trim_history": self._trim_history,
@@ -293,23 +295,28 @@ class FlightRecording:
         )
 
     def _log_signals(self, flight: Flight) -> None:
+        """Raw signals, those logged at the same instants in one entity (``ent.signal_slots``)."""
         rec = self._require()
-        for name, stream in flight.streams().items():
-            if name == "attitude":
-                continue
-            if name == "motors":
-                names = [f"motor {k + 1}" for k in range(stream.values.shape[1])]
-                colors = rotor_rgb(len(names))
-            else:
-                names = [ent.channel_suffix(c) for c in SIGNAL_CHANNELS[name]]
-                colors = AXIS_RGB[: len(names)] if len(names) > 1 else np.array([[235, 235, 235]], np.uint8)
-            path = ent.signal_entity(name)
-            rec.log(path, rr.SeriesLines(names=names, colors=colors, widths=1.0), static=True)
-            rec.send_columns(
-                path,
-                indexes=[rr.TimeColumn(ent.TIMELINE, duration=stream.t)],
-                columns=rr.Scalars.columns(scalars=stream.values),
-            )
+        streams = flight.streams()
+        by_entity: dict[str, list[str]] = {}
+        for name, slot in self._slots.items():
+            by_entity.setdefault(slot.entity, []).append(name)
+        for path, group in by_entity.items():
+            names: list[str] = []
+            colors = []
+            for name in group:
+                if name == "motors":
+                    n = streams[name].values.shape[1]
+                    names += [f"motor {k + 1}" for k in range(n)]
+                    colors.append(rotor_rgb(n))
+                else:
+                    axes = [ent.channel_suffix(c) for c in SIGNAL_CHANNELS[name]]
+                    names += axes
+                    colors.append(AXIS_RGB[: len(axes)] if len(axes) > 1 else np.array([[235, 235, 235]], np.uint8))
+            values = np.column_stack([streams[name].values for name in group])
+            rec.log(path, rr.SeriesLines(names=names, colors=np.concatenate(colors), widths=1.0), static=True)
+            t = streams[group[0]].t
+            rec.send_columns(path, indexes=[rr.TimeColumn(ent.TIMELINE, duration=t)], columns=[scalars_column(values)])
 
     def _log_vehicle(self, flight: Flight) -> None:
         rec = self._require()
@@ -345,7 +352,7 @@ class FlightRecording:
         )
         rec.set_time(ent.TIMELINE, duration=flight.t_start)
         rec.log(ent.ROTORS, rr.Cylinders3D.from_fields(colors=np.tile(damage_rgb(np.zeros(1)), (v.n_rotors, 1))))
-        rec.log(ent.ROTOR_LABELS, rr.Points3D.from_fields(labels=self._labels, colors=np.tile(_MARK_RGB, (v.n_rotors, 1))))
+        self._log_declared(flight.t_start)
         t, q, origin = attitude(flight)
         rec.send_columns(
             ent.VEHICLE,
@@ -369,6 +376,7 @@ class FlightRecording:
             static=True,
         )
         rec.log(ent.VERDICT, rr.TextDocument.from_fields(media_type=rr.MediaType.MARKDOWN), static=True)
+        rec.log(ent.SPECTROGRAM_CURSOR, rr.LineStrips2D.from_fields(colors=[255, 255, 255], radii=0.6), static=True)
         if cut_max_mm is not None:
             rec.log(ent.CUT_TRAINED_MAX, rr.SeriesLines(names=["trained max"], colors=[[150, 150, 150]], widths=1.0), static=True)
             rec.send_columns(
@@ -382,8 +390,8 @@ class FlightRecording:
                 rr.SeriesLines(names=[what, f"{what} -1σ", f"{what} +1σ"], colors=[color, color, color], widths=[2.0, 0.5, 0.5]),
                 static=True,
             )
-        for s in ent.TORQUE_STATS if config.has_torque else ():
-            rec.log(ent.torque_stat_entity(s), _torque_lines(), static=True)
+        if config.has_torque:
+            rec.log(ent.TORQUE_MOMENTS, _torque_lines(len(ent.TORQUE_STATS)), static=True)
         if self._trim_history:
             rec.log(ent.TRIM_HISTORY, _torque_lines(), static=True)
         for signal in config.streams:
@@ -444,7 +452,7 @@ class FlightRecording:
         rec.send_columns(ent.VERDICT, indexes=index, columns=rr.TextDocument.columns(text=texts))
         if self._trim_history and estimates[0].trim is not None:
             trim = np.array([e.trim for e in estimates], dtype=np.float64)
-            rec.send_columns(ent.TRIM_HISTORY, indexes=index, columns=rr.Scalars.columns(scalars=trim))
+            rec.send_columns(ent.TRIM_HISTORY, indexes=index, columns=[scalars_column(trim)])
         self._log_rotors(index, rotor_probs)
         self._log_windows(index, np.array([e.index for e in estimates]), np.stack([e.features for e in estimates]))
 
@@ -462,8 +470,7 @@ class FlightRecording:
         self._declared_family = e.family if declared is not None else None
         if declared != self._declared:
             self._declared = declared
-            if self._last_probs is not None:  # re-draw the window that triggered the event
-                self._log_rotors([rr.TimeColumn(ent.TIMELINE, duration=np.array([e.t]))], self._last_probs[None])
+            self._log_declared(e.t)
 
     def _verdict_text(self, e: Estimate, cut_sum: np.ndarray, cut_diff: np.ndarray) -> str:
         """Markdown of the state at one window: healthy, or the declared rotor, family and cuts
@@ -498,58 +505,37 @@ class FlightRecording:
         return out
 
     def _log_rotors(self, index: list[rr.TimeColumn], rotor_probs: np.ndarray) -> None:
-        """Rotor colours from each window's P(rotor k damaged) (they sum to P(damage)); the rotor
-        the decision layer has declared damaged (between its events) is ringed, pinned and
-        labelled DAMAGED in red."""
-        rec = self._require()
+        """Rotor colours from each window's P(rotor k damaged) (they sum to P(damage))."""
         w, n = rotor_probs.shape
-        self._last_probs = rotor_probs[-1]
-        declared = self._declared
-        labels = np.array(self._labels * w, dtype=object).reshape(w, n)
-        label_rgb = np.tile(pack_rgba(np.array(_MARK_RGB)), (w, n))
-        if declared is not None:
-            for i in range(w):
-                labels[i, declared] = f"{self._labels[declared]} DAMAGED (p {rotor_probs[i, declared]:.2f})"
-            label_rgb[:, declared] = pack_rgba(np.array(_DECLARED_RGB))
-        lengths = np.full(w, n)
-        rec.send_columns(
+        self._require().send_columns(
             ent.ROTORS,
             indexes=index,
             columns=[
                 rr.ComponentColumn(
                     rr.Cylinders3D.descriptor_colors(), rr.components.ColorBatch(pack_rgba(damage_rgb(rotor_probs)).ravel()),
-                    lengths=lengths,
+                    lengths=np.full(w, n),
                 ),
             ],
         )
-        rec.send_columns(
-            ent.ROTOR_LABELS,
-            indexes=index,
-            columns=[
-                rr.ComponentColumn(rr.Points3D.descriptor_labels(), rr.components.TextBatch(list(labels.ravel())), lengths=lengths),
-                rr.ComponentColumn(rr.Points3D.descriptor_colors(), rr.components.ColorBatch(label_rgb.ravel()), lengths=lengths),
-            ],
-        )
-        marks = [] if declared is None else located_marks(self._centers[declared], self._radius)
-        count = np.full(w, len(marks))
-        strips = marks * w
-        rec.send_columns(
-            ent.LOCATED,
-            indexes=index,
-            columns=[
-                rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), rr.components.LineStrip3DBatch(strips), lengths=count),
-                rr.ComponentColumn(
-                    rr.LineStrips3D.descriptor_colors(),
-                    rr.components.ColorBatch(np.full(len(strips), pack_rgba(np.array(_DECLARED_RGB)), dtype=np.uint32)),
-                    lengths=count,
-                ),
-                rr.ComponentColumn(
-                    rr.LineStrips3D.descriptor_radii(),
-                    rr.components.RadiusBatch(np.full(len(strips), 0.06 * self._radius, np.float32)),
-                    lengths=count,
-                ),
-            ],
-        )
+
+    def _log_declared(self, t: float) -> None:
+        """From ``t`` on: the rotor labels, and the declared rotor (if any) ringed, pinned and
+        labelled DAMAGED in red. They change only at the decision layer's events, so they are
+        logged there, not per window."""
+        rec = self._require()
+        rec.set_time(ent.TIMELINE, duration=t)
+        declared = self._declared
+        labels = list(self._labels)
+        colors = [_MARK_RGB] * len(labels)
+        if declared is not None:
+            labels[declared] = f"{labels[declared]} DAMAGED"
+            colors[declared] = _DECLARED_RGB
+        rec.log(ent.ROTOR_LABELS, rr.Points3D.from_fields(labels=labels, colors=colors))
+        if declared is None:
+            rec.log(ent.LOCATED, rr.LineStrips3D.from_fields(strips=[]))
+            return
+        marks = located_marks(self._centers[declared], self._radius)
+        rec.log(ent.LOCATED, rr.LineStrips3D(marks, colors=[_DECLARED_RGB] * len(marks), radii=0.06 * self._radius))
 
     def _log_windows(self, index: list[rr.TimeColumn], window_index: np.ndarray, features: np.ndarray) -> None:
         """Band spectra, torque statistics and the spectrogram cursor of each window."""
@@ -564,16 +550,13 @@ class FlightRecording:
         stats = config.torque_stats(features)
         if stats is not None:
             moments = standardised_moments(stats)  # (W, 3 axes, 4)
-            for j, s in enumerate(ent.TORQUE_STATS):
-                rec.send_columns(ent.torque_stat_entity(s), indexes=index, columns=rr.Scalars.columns(scalars=moments[:, :, j]))
+            # one entity, stat-major: one row id and timestamp per window for all twelve series
+            columns = moments.transpose(0, 2, 1).reshape(len(moments), -1)
+            rec.send_columns(ent.TORQUE_MOMENTS, indexes=index, columns=[scalars_column(columns)])
         top = pixel_rows(len(config.channels), config.n_bands) * self._band_height
         x = window_index.astype(np.float32) + 0.5
         strips = [np.array([[xi, 0.0], [xi, top]]) for xi in x]
-        rec.send_columns(
-            ent.SPECTROGRAM_CURSOR,
-            indexes=index,
-            columns=rr.LineStrips2D.columns(strips=strips, colors=np.full(len(x), pack_rgba(np.array([255, 255, 255]))), radii=np.full(len(x), 0.6, np.float32)),
-        )
+        rec.send_columns(ent.SPECTROGRAM_CURSOR, indexes=index, columns=rr.LineStrips2D.columns(strips=strips))
 
     def _log_spectrogram(self) -> None:
         config = self._config
@@ -581,8 +564,8 @@ class FlightRecording:
             return
         rec = self._require()
         energies = np.concatenate(self._energies)
-        image, step = spectrogram(energies)
-        rec.log(ent.SPECTROGRAM_IMAGE, rr.Image(image, color_model="RGB"), static=True)
+        levels, step = spectrogram_levels(energies)
+        rec.log(ent.SPECTROGRAM_IMAGE, rr.EncodedImage(contents=palette_png(levels), media_type="image/png"), static=True)
         rec.log(ent.SPECTROGRAM_IMAGE, rr.Transform3D(scale=[float(step), self._band_height, 1.0]), static=True)
         rec.log(
             ent.SPECTROGRAM_LABELS,
@@ -611,8 +594,10 @@ def _markdown(text: str) -> rr.TextDocument:
     return rr.TextDocument.from_fields(text=text)
 
 
-def _torque_lines() -> rr.SeriesLines:
-    return rr.SeriesLines(names=[ent.channel_suffix(c) for c in SIGNAL_CHANNELS["torque"]], colors=AXIS_RGB)
+def _torque_lines(repeat: int = 1) -> rr.SeriesLines:
+    """Roll red, pitch green, yaw blue (``repeat`` times over, for several statistics)."""
+    names = [ent.channel_suffix(c) for c in SIGNAL_CHANNELS["torque"]]
+    return rr.SeriesLines(names=names * repeat, colors=np.tile(AXIS_RGB, (repeat, 1)))
 
 
 def _mm(row: np.ndarray) -> str:

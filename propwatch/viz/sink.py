@@ -15,8 +15,9 @@ if TYPE_CHECKING:
     from propwatch.models.cascade import Cascade
     from propwatch.replay.events import Estimate, Event, Summary
 
-#: Estimates are sent in batches of this many windows to a file (bounded memory, bulk sends)...
-FILE_BATCH = 256
+#: Estimates are sent in batches of this many windows to a file (bounded memory, bulk sends; a
+#: 75 s flight's ~500 windows in one chunk per view, each chunk carrying its own schema)...
+FILE_BATCH = 1024
 #: ... and one at a time to a live viewer, so it follows the replay.
 LIVE_BATCH = 1
 

@@ -6,6 +6,9 @@ feature vectors through ``FeatureConfig.band_energies`` / ``torque_stats``.
 
 from __future__ import annotations
 
+import struct
+import zlib
+
 import numpy as np
 
 from propwatch.viz.colors import viridis_rgb
@@ -14,6 +17,10 @@ from propwatch.viz.colors import viridis_rgb
 MAX_SPECTROGRAM_COLUMNS = 4096
 #: Empty pixel rows between two channels' blocks in the spectrogram.
 BLOCK_GAP = 1
+#: The spectrogram's 256 colours: 255 viridis levels, then the gap's dark grey. As a palette PNG
+#: the image takes a third of the space of raw RGB, less after deflate.
+PALETTE = np.vstack([viridis_rgb(np.linspace(0.0, 1.0, 255)), [[24, 24, 24]]]).astype(np.uint8)
+_GAP = 255
 
 
 def band_layout(bands: tuple[tuple[float, float], ...], n_axes: int) -> tuple[list[np.ndarray], float]:
@@ -40,12 +47,21 @@ def standardised_moments(stats: np.ndarray) -> np.ndarray:
 
 
 def spectrogram(energies: np.ndarray) -> tuple[np.ndarray, int]:
-    """RGB image of band energies (W, n_bands, C) over the flight and the column step.
+    """RGB image of band energies (W, n_bands, C) over the flight and the column step: the
+    colours of :func:`spectrogram_levels`."""
+    levels, step = spectrogram_levels(energies)
+    return PALETTE[levels], step
+
+
+def spectrogram_levels(energies: np.ndarray) -> tuple[np.ndarray, int]:
+    """Palette indices (rows, columns) of the band energies (W, n_bands, C) over the flight and
+    the column step.
 
     One block of ``n_bands`` pixel rows per channel (channel 0 at the top, low frequencies at
     the bottom of each block), one column per window (``step`` windows averaged per column when
     the flight has more than MAX_SPECTROGRAM_COLUMNS windows). Values are the model's per-channel
-    normalised energies (largest band = 1), on a square-root scale so weak bands stay visible.
+    normalised energies (largest band = 1), on a square-root scale so weak bands stay visible,
+    in 255 levels.
     """
     w, nb, c = energies.shape
     step = max(1, -(-w // MAX_SPECTROGRAM_COLUMNS))
@@ -53,13 +69,28 @@ def spectrogram(energies: np.ndarray) -> tuple[np.ndarray, int]:
     e = np.full((cols * step, nb, c), np.nan, dtype=np.float32)
     e[:w] = energies
     e = np.nanmean(e.reshape(cols, step, nb, c), axis=1)  # (cols, nb, c)
-    blocks = np.sqrt(np.clip(e, 0.0, None))[:, ::-1, :].transpose(2, 1, 0)  # (c, nb, cols)
-    height = c * nb + (c - 1) * BLOCK_GAP
-    rgb = np.full((height, cols, 3), 24, dtype=np.uint8)
+    blocks = np.sqrt(np.clip(np.nan_to_num(e), 0.0, 1.0))[:, ::-1, :].transpose(2, 1, 0)  # (c, nb, cols)
+    levels = np.full((pixel_rows(c, nb), cols), _GAP, dtype=np.uint8)
     for k in range(c):
         top = k * (nb + BLOCK_GAP)
-        rgb[top : top + nb] = viridis_rgb(blocks[k])
-    return rgb, step
+        levels[top : top + nb] = np.round(blocks[k] * (_GAP - 1)).astype(np.uint8)
+    return levels, step
+
+
+def palette_png(levels: np.ndarray, palette: np.ndarray = PALETTE) -> bytes:
+    """An 8-bit palette PNG of ``levels`` (rows, columns) uint8 indices into ``palette`` (256, 3)."""
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    h, w = levels.shape
+    rows = np.column_stack([np.zeros(h, np.uint8), levels])  # filter type 0 on every row
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 3, 0, 0, 0))
+        + chunk(b"PLTE", np.ascontiguousarray(palette, np.uint8).tobytes())
+        + chunk(b"IDAT", zlib.compress(rows.tobytes(), 9))
+        + chunk(b"IEND", b"")
+    )
 
 
 def pixel_rows(n_channels: int, n_bands: int) -> int:

@@ -15,8 +15,9 @@ from propwatch.vehicle import Vehicle
 
 #: Rotor discs sit this far above the arms (FRD: up is -z), metres.
 ROTOR_HEIGHT = 0.03
-#: Attitude is logged at most at this rate (the viewer interpolates nothing; 50 Hz looks smooth).
-ATTITUDE_RATE_HZ = 50.0
+#: Attitude is logged at about this rate (the viewer interpolates nothing): a film's frame rate,
+#: smooth at real time for manoeuvres of a few hertz, and half the space of 50 Hz.
+ATTITUDE_RATE_HZ = 25.0
 
 
 def rotor_radius(vehicle: Vehicle) -> float:
@@ -52,7 +53,7 @@ def label_positions(vehicle: Vehicle) -> np.ndarray:
     c = rotor_centers(vehicle)
     x, y = c[:, 0], c[:, 1]
     side = np.abs(x) < 0.3 * np.hypot(x, y)
-    step = 1.3 * rotor_radius(vehicle)
+    step = 1.6 * rotor_radius(vehicle)
     return np.column_stack([x + np.where(side, 0.0, np.sign(x) * step), y + np.where(side, np.sign(y) * step, 0.0), c[:, 2]])
 
 

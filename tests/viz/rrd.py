@@ -92,3 +92,14 @@ def blueprint_components(path: Path) -> dict[str, dict[str, object]]:
                 v = values[-1]
                 out.setdefault(chunk.entity_path, {})[k] = v[0] if isinstance(v, list) and len(v) == 1 else v
     return out
+
+
+def signal(entities: dict[str, Entity], flight, name: str) -> tuple[np.ndarray, np.ndarray, dict]:
+    """One raw signal of ``flight`` read back: its times, its (N, width) values and its entity's
+    static components (the entity may hold other signals logged at the same instants)."""
+    from propwatch.viz.entities import signal_slots
+
+    slot = signal_slots(flight.streams())[name]
+    e = entities[slot.entity]
+    rows = np.array(e.column("Scalars:scalars"), dtype=np.float64)
+    return e.t, rows[:, slot.start : slot.start + slot.width], e.static

@@ -83,9 +83,11 @@ def test_the_verdict_and_the_flight_description_have_views(bp):
     assert views[ent.VERDICT] == "Verdict" and views[ent.FLIGHT_INFO] == "Flight"
 
 
-def test_rotors_have_distinct_colours_the_same_in_every_view(rrd):
+def test_rotors_have_distinct_colours_the_same_in_every_view(rrd, replayed):
+    from .rrd import signal
+
     probs = rrd[ent.ROTOR_PROBS].static["SeriesLines:colors"]
-    motors = rrd[ent.signal_entity("motors")].static["SeriesLines:colors"]
+    motors = signal(rrd, replayed["flight"], "motors")[2]["SeriesLines:colors"][-4:]  # motors come last
     assert probs == motors
     rgb = rotor_rgb(4).astype(float)
     assert np.linalg.norm(rgb[0] - rgb[2]) > 150  # rotor 1 and 3 apart
@@ -95,7 +97,7 @@ def test_rotors_have_distinct_colours_the_same_in_every_view(rrd):
 
 def test_legend_names_are_short(rrd):
     assert rrd[ent.TYPE_PROBS].static["SeriesLines:names"] == ["none", "sym/asym", "longit."]
-    assert rrd[ent.torque_stat_entity("mean")].static["SeriesLines:names"] == ["roll", "pitch", "yaw"]
+    assert rrd[ent.TORQUE_MOMENTS].static["SeriesLines:names"] == ["roll", "pitch", "yaw"] * 4
 
 
 def test_the_cut_axis_stops_near_the_trained_range_which_is_drawn(bp, rrd, replayed):
@@ -129,7 +131,7 @@ def test_spectra_mark_the_vehicles_hover_rotor_frequency(tmp_path, tiny_model):
     expected = [k * f for k in (1, 2) if k * f < top]
     np.testing.assert_allclose(bars["BarChart:abscissa"][0]["buffer"], expected, rtol=1e-6)
     names = [c.get("ViewBlueprint:display_name") or "" for c in blueprint_components(tmp_path / "f.rrd").values()]
-    assert f"Gyro bands (Hz), 1/rev {f:.0f} white" in names
+    assert f"Gyro bands Hz, 1/rev {f:.0f} white" in names
 
 
 def test_a_vehicle_without_rotor_speed_gets_no_marker(rrd):
@@ -156,8 +158,8 @@ def test_titles_show_whole_so_the_colour_keys_are_read(bp):
     assert len(VEHICLE_TITLE) <= PLOT_TITLE_CHARS + 10  # the left column is wider
     tabs = next(c for c in bp.values() if c.get("ContainerBlueprint:container_kind") == TABS)
     names = [bp[f"/view/{v.split('/')[-1]}"]["ViewBlueprint:display_name"] for v in tabs["ContainerBlueprint:contents"]]
-    assert names[0] == "Torque mean: roll red, pitch green, yaw blue"
-    assert sum(map(len, names)) <= 2 * PLOT_TITLE_CHARS  # the tab strip shows every tab
+    assert names[0] == "Torque mean: r red p green y blue"
+    assert sum(map(len, names)) <= 80  # the tab strip shows every tab
 
 
 def test_the_spectrogram_has_time_labels_and_a_frame_that_holds_every_label(bp, rrd, replayed):
@@ -188,7 +190,7 @@ def test_the_vehicle_is_drawn_without_its_heading_so_the_front_stays_up(tmp_path
 
     from propwatch.flight import Stream
 
-    flight = tone_flight("none", duration=2.0)
+    flight = tone_flight("none", duration=2.0, motors=False)
     t = np.linspace(flight.t_start, flight.t_end, 101)
     euler = np.column_stack([np.linspace(0.0, 3.0, t.size), 0.2 * np.sin(t), -0.1 * np.cos(t)])  # yaw turns 3 rad
     xyzw = Rotation.from_euler("ZYX", euler).as_quat()
@@ -197,8 +199,9 @@ def test_the_vehicle_is_drawn_without_its_heading_so_the_front_stays_up(tmp_path
     rec.start(flight)
     rec.finish()
     shown = np.array([row[0] for row in read(tmp_path / "f.rrd")[ent.VEHICLE].column("Transform3D:quaternion")])
-    assert len(shown) == t.size
-    np.testing.assert_allclose(Rotation.from_quat(shown).as_euler("ZYX"), euler * [0, 1, 1], atol=1e-5)
+    step = round(50.0 / 25.0)  # the 50 Hz attitude thinned to 25 Hz
+    assert len(shown) == len(t[::step])
+    np.testing.assert_allclose(Rotation.from_quat(shown).as_euler("ZYX"), euler[::step] * [0, 1, 1], atol=1e-5)
 
 
 @pytest.mark.parametrize("preset", ["paper-quad", "crazyflie"])

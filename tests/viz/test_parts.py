@@ -52,10 +52,10 @@ def test_attitude_uses_the_log_quaternion_reordered_to_xyzw():
     np.testing.assert_allclose(q[0], [math.sin(0.2), 0.0, 0.0, math.cos(0.2)], atol=1e-6)
 
 
-def test_attitude_is_thinned_to_at_most_50_hz():
+def test_attitude_is_thinned_to_about_25_hz():
     t = np.arange(2220) / 222.0
     ts, q, _ = attitude(_flight(np.zeros((t.size, 3)), t))
-    assert 2220 / 5 - 1 <= len(ts) <= 2220 / 4 + 1  # every 4th sample: 55.5 Hz -> 222/4
+    assert len(ts) == -(-2220 // 9)  # every 9th sample: 24.7 Hz
     assert q.shape == (len(ts), 4)
 
 
@@ -143,4 +143,4 @@ def test_rotor_labels_sit_off_their_discs(preset):
 
     v = PRESETS[preset]
     d = np.linalg.norm(label_positions(v)[:, :2] - rotor_centers(v)[:, :2], axis=1)
-    np.testing.assert_allclose(d, 1.3 * rotor_radius(v))
+    np.testing.assert_allclose(d, 1.6 * rotor_radius(v))

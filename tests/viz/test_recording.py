@@ -11,7 +11,7 @@ from propwatch.labels import FAMILIES
 from propwatch.viz import entities as ent
 from propwatch.viz.colors import pack_rgba
 
-from .rrd import blueprint_texts, read
+from .rrd import blueprint_texts, read, signal
 
 
 @pytest.fixture(scope="module")
@@ -37,23 +37,53 @@ def test_every_entity_exists(rrd, replayed):
         ent.ROTOR_NUMBERS, ent.ROTOR_LABELS,
         ent.TYPE_PROBS, ent.ROTOR_PROBS, ent.CUT_SUM, ent.CUT_DIFF,
         ent.SPECTROGRAM_IMAGE, ent.SPECTROGRAM_LABELS, ent.SPECTROGRAM_CURSOR,
-        *(ent.signal_entity(s) for s in ("acc", "gyro", "torque", "thrust", "motors")),
+        *(slot.entity for slot in ent.signal_slots(replayed["flight"].streams()).values()),
         *(ent.spectrum_entity(c) for c in cfg.channels),
-        *(ent.torque_stat_entity(s) for s in ent.TORQUE_STATS),
+        ent.TORQUE_MOMENTS,
     }
     assert expected <= set(rrd), sorted(expected - set(rrd))
 
 
-def test_raw_series_have_one_row_per_sample_with_the_flight_values(rrd, replayed):
+def test_raw_series_have_one_row_per_sample_with_the_flight_values_in_float32(rrd, replayed):
     flight = replayed["flight"]
     for name, stream in flight.streams().items():
-        e = rrd[ent.signal_entity(name)]
-        rows = np.array(e.column("Scalars:scalars"))
-        assert rows.shape == stream.values.shape, name
-        np.testing.assert_allclose(rows, stream.values)
-        np.testing.assert_allclose(e.t, stream.t, atol=1e-9)  # ns resolution
-    names = rrd[ent.signal_entity("motors")].static["SeriesLines:names"]
-    assert names == ["motor 1", "motor 2", "motor 3", "motor 4"]
+        t, rows, _ = signal(rrd, flight, name)
+        assert rows.shape == stream.values.reshape(len(stream.t), -1).shape, name
+        np.testing.assert_allclose(rows, stream.values.reshape(rows.shape), rtol=1e-6, atol=1e-30)
+        np.testing.assert_array_equal(rows, stream.values.reshape(rows.shape).astype(np.float32))
+        np.testing.assert_allclose(t, stream.t, atol=1e-9)  # ns resolution
+    slot = ent.signal_slots(flight.streams())["motors"]
+    names = signal(rrd, flight, "motors")[2]["SeriesLines:names"]
+    assert names[slot.start : slot.start + slot.width] == ["motor 1", "motor 2", "motor 3", "motor 4"]
+
+
+def test_signals_logged_at_the_same_instants_share_one_entity_and_each_plot_shows_its_own(tmp_path):
+    import dataclasses
+
+    from propwatch.flight import Stream
+    from propwatch.viz import FlightRecording
+
+    from .conftest import tone_flight
+    from .rrd import blueprint_components
+
+    flight = tone_flight("none", duration=2.0)
+    later = {k: Stream(s.t + 0.001, s.values) for k, s in flight.streams().items() if k in ("torque", "thrust", "motors")}
+    flight = dataclasses.replace(flight, **later)  # the commands logged 1 ms after the IMU
+    rec = FlightRecording(tmp_path / "f.rrd")
+    rec.start(flight)
+    rec.finish()
+    got = read(tmp_path / "f.rrd")
+    assert {e for e in got if e.startswith(ent.SIGNALS_ROOT)} == {"/signals/acc_gyro", "/signals/torque_thrust_motors"}
+    for name, stream in flight.streams().items():
+        t, values, _ = signal(got, flight, name)
+        np.testing.assert_allclose(t, stream.t, atol=1e-9)
+        np.testing.assert_allclose(values, stream.values.reshape(values.shape), rtol=1e-6)
+    shown = [c["SeriesLines:visible_series"] for path, c in blueprint_components(tmp_path / "f.rrd").items()
+             if "SeriesLines:visible_series" in c and "/signals/" in path]
+    assert sorted(shown) == sorted([
+        [True] * 3 + [False] * 3, [False] * 3 + [True] * 3,  # acc, gyro
+        [True] * 3 + [False] * 5, [False] * 3 + [True] * 5,  # torque; thrust and motors
+    ])
 
 
 def _nan(v):
@@ -78,7 +108,7 @@ def test_estimate_series_have_one_row_per_window_equal_to_the_json_lines(rrd, re
         np.testing.assert_allclose(got[:, 0], [_nan(line[key]) for line in lines])
         finite = ~np.isnan(got[:, 0])
         assert np.all(got[finite, 1] <= got[finite, 0] + 1e-9) or np.all(got[finite, 1] <= got[finite, 2])
-    for path in [ent.ROTORS, ent.ROTOR_LABELS, ent.LOCATED, ent.SPECTROGRAM_CURSOR, *(ent.spectrum_entity(c) for c in ("acc_x", "thrust"))]:
+    for path in [ent.ROTORS, ent.SPECTROGRAM_CURSOR, *(ent.spectrum_entity(c) for c in ("acc_x", "thrust"))]:
         assert len(rrd[path].t) >= len(lines), path
 
 
@@ -91,7 +121,8 @@ def test_spectra_are_the_model_band_energies(rrd, replayed):
     k = cfg.channels.index("gyro_z")
     got = np.array([row[0]["buffer"] for row in bars])
     assert bars[0][0]["shape"] == [cfg.n_bands]
-    np.testing.assert_allclose(got, cfg.band_energies(features)[:, :, k], rtol=1e-4, atol=1e-5)
+    expected = cfg.band_energies(features)[:, :, k]
+    np.testing.assert_allclose(got, expected, rtol=1e-3, atol=1e-6)  # float16 bars: three digits
 
 
 def test_rotor_colours_follow_the_damage_probabilities(rrd, replayed):
@@ -116,17 +147,24 @@ def declared_rotor_at(replayed, t: float) -> int | None:
     return rotor
 
 
+def latest_at(rows: dict[float, list], t: float) -> list:
+    """What the viewer shows at t: the row logged last at or before t."""
+    return rows[max(k for k in rows if k <= t + 1e-9)]
+
+
 def test_the_declared_rotor_is_ringed_pinned_and_labelled_in_red_between_its_events(rrd, replayed):
     lines = estimate_lines(replayed)
     labels = rrd[ent.ROTOR_LABELS].latest("Points3D:labels")
     label_colors = rrd[ent.ROTOR_LABELS].latest("Points3D:colors")
     marks = rrd[ent.LOCATED].latest("LineStrips3D:strips")
+    events = [line["t"] for line in replayed["lines"] if line["kind"] == "event"]
+    assert sorted(labels) == sorted(marks) == pytest.approx([replayed["flight"].t_start, *events], abs=1e-9)  # at changes
     states = [declared_rotor_at(replayed, line["t"]) for line in lines]
-    assert any(s is not None for s in states) and any(s is None for s in states), "fixture: declare and clear"
+    assert any(s is not None for s in states) and any(s is None for s in states), "fixture: healthy, then declared"
     red = pack_rgba(np.array([230, 50, 35]))
     for line, state in zip(lines, states):
         t = line["t"]
-        names, strips, colors = at(labels, t), at(marks, t) or [], at(label_colors, t)
+        names, strips, colors = latest_at(labels, t), latest_at(marks, t) or [], latest_at(label_colors, t)
         assert len(strips) == (2 if state is not None else 0), t  # the ring and the pin
         declared = [state == k + 1 for k in range(len(names))]
         assert [("DAMAGED" in n) for n in names] == declared, (t, names)
@@ -160,9 +198,9 @@ def test_default_blueprint_is_in_the_file(replayed):
     for view in ("Vehicle, front up (heading held): rotor colour = P(damaged)", "Events", "Verdict", "Flight",
                  "Type: none green, sym/asym red, longit. purple",
                  "Spectrogram, 5 Hz bands from each block's foot",
-                 "Acc m/s²: x red, y green, z blue",
-                 "Acc bands (Hz)", "Torque statistics",
-                 "Torque mean: roll red, pitch green, yaw blue", "trim less healthy"):
+                 "Acc m/s²: x red y green z blue",
+                 "Acc bands Hz", "Torque statistics",
+                 "Torque mean: r red p green y blue", "trim less healthy"):
         assert view in texts, view
 
 
@@ -178,13 +216,40 @@ def test_trim_history_is_the_models_one_window_per_row(rrd, replayed):
     assert e.static["SeriesLines:names"] == ["roll", "pitch", "yaw"]
 
 
+def read_palette_png(data: bytes) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
+    """(width, height), palette (256, 3) and indices (height, width) of an unfiltered 8-bit
+    palette PNG, as the recording writes it."""
+    import struct
+    import zlib
+
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    chunks, pos = {}, 8
+    while pos < len(data):
+        (n,) = struct.unpack(">I", data[pos : pos + 4])
+        kind, body = data[pos + 4 : pos + 8], data[pos + 8 : pos + 8 + n]
+        assert struct.unpack(">I", data[pos + 8 + n : pos + 12 + n])[0] == zlib.crc32(kind + body)
+        chunks[kind] = chunks.get(kind, b"") + body
+        pos += 12 + n
+    w, h, depth, colour, _, _, _ = struct.unpack(">IIBBBBB", chunks[b"IHDR"])
+    assert (depth, colour) == (8, 3)
+    rows = np.frombuffer(zlib.decompress(chunks[b"IDAT"]), np.uint8).reshape(h, w + 1)
+    assert np.all(rows[:, 0] == 0)
+    return (w, h), np.frombuffer(chunks[b"PLTE"], np.uint8).reshape(-1, 3), rows[:, 1:]
+
+
 def test_spectrogram_covers_every_window_and_channel(rrd, replayed):
     cfg = replayed["model"].feature_config
+    from propwatch.viz.spectra import PALETTE, spectrogram_levels
+
     image = rrd[ent.SPECTROGRAM_IMAGE].static
-    fmt = image["Image:format"][0] if isinstance(image["Image:format"], list) else image["Image:format"]
+    assert image["EncodedImage:media_type"] == ["image/png"]
+    size, palette, levels = read_palette_png(bytes(image["EncodedImage:blob"][0]))
     n_windows = len(estimate_lines(replayed))
     rows = len(cfg.channels) * (cfg.n_bands + 1) - 1
-    assert (fmt["width"], fmt["height"]) == (n_windows, rows)
+    assert size == (n_windows, rows)
+    np.testing.assert_array_equal(palette, PALETTE)
+    expected, _ = spectrogram_levels(cfg.band_energies(cfg.flight_features(replayed["flight"])[1]))
+    assert np.mean(np.abs(levels.astype(int) - expected) <= 1) > 0.999  # the replay's windows, streamed
     labels = rrd[ent.SPECTROGRAM_LABELS].static["Points2D:labels"]
     assert labels == list(cfg.channels)
     cursor = rrd[ent.SPECTROGRAM_CURSOR].column("LineStrips2D:strips")
@@ -201,5 +266,5 @@ def test_a_flight_without_an_imu_is_viewable(tmp_path):
     motors = np.column_stack([np.full(400, 0.5), np.full(400, 0.5), np.full(400, 0.7), np.full(400, 0.5)])
     src = write_flight(Flight(motors=Stream(t, motors), thrust=Stream(t, motors.mean(axis=1))), tmp_path / "m.mcap")
     entities = read(flight_rrd(src, tmp_path / "m.rrd"))
-    assert len(entities[ent.signal_entity("motors")].t) == 400
-    assert ent.signal_entity("acc") not in entities and ent.signal_entity("gyro") not in entities
+    assert len(entities[ent.signal_entity("thrust_motors")].t) == 400
+    assert not any("acc" in e or "gyro" in e for e in entities)

@@ -69,7 +69,7 @@ def test_finish_before_start_is_an_error(tmp_path):
 def test_a_flight_alone_records_signals_and_vehicle_without_estimate_views(tmp_path):
     from propwatch.viz import entities as ent
 
-    from .rrd import blueprint_texts, read
+    from .rrd import blueprint_texts, read, signal
 
     out = tmp_path / "f.rrd"
     flight = tone_flight("none", duration=3.0, motors=False)
@@ -77,11 +77,11 @@ def test_a_flight_alone_records_signals_and_vehicle_without_estimate_views(tmp_p
     rec.start(flight)
     assert rec.finish() == out
     got = read(out)
-    assert ent.signal_entity("acc") in got and ent.VEHICLE in got and ent.ROTORS in got
-    assert ent.signal_entity("motors") not in got and ent.TYPE_PROBS not in got
-    assert len(got[ent.signal_entity("gyro")].t) == len(flight.gyro)
+    assert len(signal(got, flight, "acc")[0]) == len(flight.acc) and ent.VEHICLE in got and ent.ROTORS in got
+    assert not any("motors" in e for e in got) and ent.TYPE_PROBS not in got
+    assert len(signal(got, flight, "gyro")[0]) == len(flight.gyro)
     texts = blueprint_texts(out)
-    assert "Gyro rad/s: x red, y green, z blue" in texts and "Flight" in texts
+    assert "Gyro rad/s: x red y green z blue" in texts and "Flight" in texts
     assert not any(t.startswith("Type: ") for t in texts)
 
 
@@ -104,25 +104,28 @@ def test_view_records_a_flight_file_with_signals_and_vehicle(tmp_path):
     from propwatch.viz import entities as ent
     from propwatch.viz.viewer import flight_rrd
 
-    from .rrd import read
+    from .rrd import read, signal
 
     flight = tone_flight("asymmetric:0:15@1", duration=3.0)
     src = write_flight(flight, tmp_path / "f.mcap")
     got = read(flight_rrd(src, tmp_path / "f.rrd"))
-    assert len(got[ent.signal_entity("acc")].t) == len(flight.acc)
+    assert len(signal(got, flight, "acc")[0]) == len(flight.acc)
     assert ent.ROTORS in got and ent.TYPE_PROBS not in got
 
 
 def test_a_real_px4_log_records_with_its_own_attitude(tmp_path):
     from conftest import data_file
 
+    from propwatch.converters import read_log
     from propwatch.viz import entities as ent
     from propwatch.viz.viewer import flight_rrd
 
-    from .rrd import read
+    from .rrd import read, signal
 
-    got = read(flight_rrd(data_file("ulog/f450_prop13_asym_0_15mm.ulg"), tmp_path / "f450.rrd"))
-    n_acc = len(got[ent.signal_entity("acc")].t)
-    assert n_acc > 10_000 and len(got[ent.signal_entity("torque")].t) > 10_000
+    path = data_file("ulog/f450_prop13_asym_0_15mm.ulg")
+    got = read(flight_rrd(path, tmp_path / "f450.rrd"))
+    flight = read_log(path)
+    n_acc = len(signal(got, flight, "acc")[0])
+    assert n_acc > 10_000 and len(signal(got, flight, "torque")[0]) > 10_000
     q = got[ent.VEHICLE].column("Transform3D:quaternion")
     assert len(q) > 1000 and len({tuple(row[0]) for row in q[:: len(q) // 10]}) > 5  # it moves
