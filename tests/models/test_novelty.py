@@ -191,3 +191,15 @@ def test_cli_trains_a_healthy_only_model_and_refuses_a_rotor_question(capsys, mo
     code, _, err = run_cli(capsys, monkeypatch, "evaluate", model, tmp_path / "d.mcap", "--logo", "20-20")
     assert code == 2
     one_error(err, "healthy-only model", "no size")
+
+
+def test_a_damage_seen_only_on_unfamiliar_windows_names_no_rotor() -> None:
+    layer = DecisionLayer(4)
+    for i in range(30):
+        layer.update(Estimate(0.1 * i, i, {"none": 0.05, "sym_asym": 0.9, "longitudinal": 0.05}, 12.0, 3.0,
+                              [0.9, 0.0, 0.0, 0.0], 0.0, np.zeros(1), unfamiliar=True, change="vibration: acc_z 66-71 Hz higher (5.0 sd)"))
+    s = layer.summary()
+    assert s.verdict == "damaged" and s.rotor is None and s.family is None and s.cut_sum_mm is None
+    text = s.sentence()
+    assert text.startswith("damage detected (the damaged windows were all unlike") and "None" not in text
+    assert "100% of windows unlike the model's training flights" in text and "acc_z 66-71 Hz higher" in text
