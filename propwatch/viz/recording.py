@@ -257,7 +257,8 @@ class FlightRecording:
         return None
 
     def moment(self) -> Moment:
-        """Where the viewer opens: the first damage declared, else the flight's middle."""
+        """Where the viewer opens: the first damage declared (with a rotor or not), else the
+        flight's middle."""
         t0, t1 = self._span
         return Moment(t0, t1, self._first_declared if self._first_declared is not None else (t0 + t1) / 2)
 
@@ -465,7 +466,7 @@ class FlightRecording:
         rec.log(ent.VERDICT, _markdown(f"**{event_text(e)}** at {e.t:.1f} s"))
         self._damage_on = e.event == "damage_declared"
         declared = e.rotor - 1 if e.event == "damage_declared" and e.rotor is not None else None
-        if declared is not None and self._first_declared is None:
+        if self._damage_on and self._first_declared is None:  # with or without a rotor
             self._first_declared = e.t
         self._declared_family = e.family if declared is not None else None
         if declared != self._declared:
@@ -474,7 +475,8 @@ class FlightRecording:
 
     def _verdict_text(self, e: Estimate, cut_sum: np.ndarray, cut_diff: np.ndarray) -> str:
         """Markdown of the state at one window: healthy, or the declared rotor, family and cuts
-        (estimate and running mean ± std, ``[estimate, mean - std, mean + std]`` rows)."""
+        (estimate and running mean ± std, ``[estimate, mean - std, mean + std]`` rows), or a damage
+        declared without them (a healthy-only model, or unfamiliar windows)."""
         p = f"P(damage) {e.damage_prob:.2f}"
         if e.unfamiliar:
             p += "; **unfamiliar** window: unlike the model's training flights" + (f" ({e.change})" if e.change else "")
@@ -484,6 +486,9 @@ class FlightRecording:
             where = f"\n\nlargest change: {e.change}" if e.change else ""
             return (f"**DAMAGE DECLARED** at {e.t:.1f} s (a healthy-only model: type, size and rotor not available)"
                     f"{where}\n\n{p}")
+        if self._declared is None and self._damage_on:  # declared on unfamiliar windows, which do not vote
+            return (f"**DAMAGE DECLARED** at {e.t:.1f} s (rotor, type and size not given: the windows are unlike "
+                    f"the model's training flights)\n\n{p}")
         if self._declared is None:
             return f"**healthy**: no damage declared at {e.t:.1f} s\n\n{p}, most likely rotor {e.rotor}"
         family = FAMILY_TITLES.get(self._declared_family or "", self._declared_family or "damage")

@@ -236,3 +236,32 @@ def test_the_front_and_the_rotor_labels_read_on_light_and_dark_themes_and_scale_
     first = rrd[ent.ROTOR_LABELS].column("Points3D:labels")[0]
     assert first == ["1 ccw", "2 cw", "3 ccw", "4 cw"]
     assert rrd[ent.ROTOR_LABELS].column("Points3D:colors")[0] == [pack_rgba(mark)] * 4
+
+
+def test_a_damage_declared_without_a_rotor_opens_the_recording_and_is_the_verdict(tmp_path, tiny_model):
+    """Unfamiliar windows do not vote on rotor or type: the decision layer declares the damage
+    without them. The recording opens there and the verdict says so, not "healthy"."""
+    import math
+
+    from propwatch.replay.events import Estimate, Event
+
+    cfg = tiny_model.feature_config
+    flight = tone_flight("asymmetric:0:15@1", duration=5.0)
+    t, features = cfg.flight_features(flight)
+    estimates = [
+        Estimate(float(ti), i, {"none": 0.1, "sym_asym": 0.8, "longitudinal": 0.1}, math.nan, math.nan,
+                 [0.4, 0.2, 0.2, 0.1], 1.0, f, unfamiliar=True)
+        for i, (ti, f) in enumerate(zip(t, features))
+    ]
+    k = len(estimates) // 2
+    rec = FlightRecording(tmp_path / "f.rrd")
+    rec.start(flight, cfg)
+    rec.add_estimates(estimates[:k])
+    rec.add_event(Event(estimates[k - 1].t, "damage_declared", None, None, None, None))
+    rec.add_estimates(estimates[k:])
+    rec.finish()
+    sel = blueprint_components(tmp_path / "f.rrd")["/time_panel"]["TimePanelBlueprint:time_selection"]
+    assert sel["min"] == round(estimates[k - 1].t * NS)
+    texts = read(tmp_path / "f.rrd")[ent.VERDICT].latest("TextDocument:text")
+    assert all(at(texts, e.t)[0].startswith("**DAMAGE DECLARED** at") for e in estimates[k:])
+    assert all(at(texts, e.t)[0].startswith("**healthy**") for e in estimates[: k - 1])

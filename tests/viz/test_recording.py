@@ -268,3 +268,35 @@ def test_a_flight_without_an_imu_is_viewable(tmp_path):
     entities = read(flight_rrd(src, tmp_path / "m.rrd"))
     assert len(entities[ent.signal_entity("thrust_motors")].t) == 400
     assert not any("acc" in e or "gyro" in e for e in entities)
+
+
+def test_a_healthy_only_models_recording_has_no_rotor_stage(tmp_path):
+    """A model fitted on healthy flights only: P(none), P(damaged); every rotor coloured by
+    P(damage); a damage declared rings no rotor and labels none DAMAGED."""
+    from propwatch.models.cascade import Cascade
+    from propwatch.replay.engine import Replayer
+    from propwatch.viz import RerunSink
+
+    from .conftest import tone_flight
+
+    model = Cascade().fit([tone_flight("none", seed=s, duration=20.0) for s in (1, 2, 3)])
+    assert model.detection_only
+    out = tmp_path / "h.rrd"
+    summary = Replayer(tone_flight("asymmetric:0:15@1", seed=5, duration=8.0), model, speed="max",
+                       sinks=[RerunSink(out)]).run()
+    got = read(out)
+    assert got[ent.TYPE_PROBS].static["SeriesLines:names"] == ["none", "damaged (type unknown)"]
+    assert ent.ROTOR_PROBS not in got or "Scalars:scalars" not in got[ent.ROTOR_PROBS].columns
+    p_damage = [row[1] for row in got[ent.TYPE_PROBS].column("Scalars:scalars")]
+    colors = got[ent.ROTORS].column("Cylinders3D:colors")[1:]  # after the healthy look at the start
+    assert len(colors) == len(p_damage) and all(len(set(row)) == 1 for row in colors)  # one colour for all rotors
+    assert summary.verdict == "damaged"  # declared, yet no rotor is marked
+    assert all(not row for row in got[ent.LOCATED].column("LineStrips3D:strips"))
+    assert not any("DAMAGED" in label for row in got[ent.ROTOR_LABELS].column("Points3D:labels") for label in row)
+    assert any("DAMAGE DECLARED" in row[0] for row in got[ent.VERDICT].column("TextDocument:text"))
+    from .rrd import blueprint_components
+
+    declared = next(t for t, row in zip(got[ent.EVENTS].times, got[ent.EVENTS].columns["TextLog:text"])
+                    if "DECLARED" in row[0])
+    sel = blueprint_components(out)["/time_panel"]["TimePanelBlueprint:time_selection"]
+    assert sel["min"] == pytest.approx(declared * 1e9, abs=1)  # opens at the damage
