@@ -57,9 +57,6 @@ from propwatch.vehicle import Vehicle, rotor_map
 
 log = logging.getLogger(__name__)
 
-#: The share of a calibration's healthy windows that may read as damaged before ``calibrate``
-#: biases P(damage) down (in-sample on the calibration flights).
-CALIBRATION_FALSE_ALARM = 0.05
 #: Estimator outputs per damage family.
 ESTIMATES: dict[str, tuple[str, ...]] = {"sym_asym": ("sum", "diff"), "longitudinal": ("sum",)}
 
@@ -143,7 +140,6 @@ class Cascade:
     novelty_: NoveltyStage | None = None  # None in models of format 8 and older
     healthy_profile_: np.ndarray | None = None  # median novelty inputs of the healthy training windows
     adapter_: FeatureAdapter | None = None  # set by calibrate: this vehicle's features onto the training vehicle's
-    damage_bias_: float = 0.0  # set by calibrate: added to the log-odds of P(damage), at most 0
 
     @property
     def fitted(self) -> bool:
@@ -307,8 +303,7 @@ class Cascade:
         energies, torque spreads and trims: :mod:`propwatch.models.transfer`). The same vehicle
         gets the ratio 1 and only the levels. Flights labelled damaged are refused; unlabelled
         ones are taken as healthy. Returns self, with what was measured and changed in
-        ``summary_["calibration"]``. Where more than ``CALIBRATION_FALSE_ALARM`` of the calibration
-        windows still read as damaged, P(damage) gets a log-odds bias that brings them to it.
+        ``summary_["calibration"]``.
         """
         self._check_fitted()
         if not flights:
@@ -351,12 +346,7 @@ class Cascade:
             features.append(config.flight_features(flight)[1])
         f = np.concatenate(features)
         self.adapter_ = fit_adapter(config, self.novelty_.blocks, self.healthy_profile_, f)
-        self.damage_bias_ = 0.0
         p_damage = [1.0 - self.predict(fl).type_probs[:, 0] for fl in flights]
-        q = float(np.quantile(np.concatenate(p_damage), 1.0 - CALIBRATION_FALSE_ALARM))
-        if q > 0.5:  # this vehicle's healthy windows read as damaged more often than they should
-            self.damage_bias_ = -float(np.log(q / (1.0 - q)))
-            p_damage = [1.0 - self.predict(fl).type_probs[:, 0] for fl in flights]
         self.summary_["calibration"] = {
             "flights": len(flights),
             "windows": int(f.shape[0]),
@@ -369,7 +359,6 @@ class Cascade:
             "torque_scale": None if self.adapter_.torque_scale is None else self.adapter_.torque_scale.tolist(),
             "band_shift_max": float(np.max(np.abs(self.adapter_.band_shift))),
             "damaged_windows": [float(np.mean(p >= 0.5)) if p.size else 0.0 for p in p_damage],
-            "damage_bias": self.damage_bias_,
         }
         return self
 
@@ -622,7 +611,7 @@ class Cascade:
         n = f.shape[0]
         inputs = StageInputs(self.feature_config, f, trim)
         ratio = self._novelty_ratio(inputs.stack(self.novelty_.blocks), history, runs)
-        p = self._biased(self.novelty_.p_novel(ratio))
+        p = self.novelty_.p_novel(ratio)
         novel = p >= 0.5
         change = [""] * n
         if novel.any():
@@ -633,13 +622,6 @@ class Cascade:
         cut = np.where(p < 0.5, 0.0, np.nan)
         return Predictions(t_end, np.column_stack([1.0 - p, p]), cut, cut.copy(), np.zeros((n, 0)), f, trim,
                            classes=DETECTION, novelty=ratio, change=tuple(change))
-
-    def _biased(self, p_damage: np.ndarray) -> np.ndarray:
-        """P(damage) with the calibration's log-odds bias."""
-        if not self.damage_bias_:
-            return p_damage
-        p = np.clip(p_damage, 1e-12, 1.0 - 1e-12)
-        return 1.0 / (1.0 + (1.0 - p) / p * np.exp(-self.damage_bias_))
 
     def _predict(
         self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None, perm: np.ndarray | None,
@@ -656,11 +638,6 @@ class Cascade:
             p = self.type_model_.predict_proba(inputs.stack(self.design.type_inputs))
             for j, c in enumerate(self.type_model_.classes):
                 probs[:, int(c)] = p[:, j]
-        if self.damage_bias_ and n:
-            damaged = 1.0 - probs[:, 0]
-            biased = self._biased(damaged)
-            probs[:, 1:] *= (biased / np.maximum(damaged, 1e-12))[:, None]
-            probs[:, 0] = 1.0 - biased
         best = np.argmax(probs, axis=1)
         cut_sum = np.full(n, np.nan)
         cut_diff = np.full(n, np.nan)

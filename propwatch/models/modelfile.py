@@ -97,7 +97,6 @@ def save_model(cascade: Cascade, path: str | Path) -> Path:
         "rotor_models": {k: (v if isinstance(v, int) else f"rotor/{k}/") for k, v in cascade.rotor_models_.items()},
         "summary": cascade.summary_,
         "novelty_blocks": None if cascade.novelty_ is None else list(cascade.novelty_.blocks),
-        "damage_bias": cascade.damage_bias_,
     }
     arrays: dict[str, np.ndarray] = {} if cascade.type_model_ is None else dict(cascade.type_model_.to_arrays("type/"))
     if cascade.novelty_ is not None:
@@ -165,7 +164,6 @@ def load_model(path: str | Path) -> Cascade:
                 cascade.novelty_ = NoveltyStage.from_arrays(arrays, "novelty/", blocks)
                 if "profile/healthy" in arrays:
                     cascade.healthy_profile_ = np.asarray(arrays["profile/healthy"], dtype=np.float64).reshape(cascade.novelty_.mean.shape)
-            cascade.damage_bias_ = float(_finite(np.asarray(meta.get("damage_bias", 0.0), dtype=np.float64).reshape(1))[0])
             if any(k.startswith("adapter/") for k in arrays):
                 cascade.adapter_ = FeatureAdapter.from_arrays(arrays, "adapter/", config)
             if cascade.families == ("none",):
