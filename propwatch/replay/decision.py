@@ -6,8 +6,9 @@ windows falls to ``clear_prob``; each change of state starts the count afresh. (
 than "every window above": per-window estimates are noisy, and one low window should not
 reset a detection.) While declared, the layer keeps running means of the rotor probabilities,
 the family probabilities and the cut estimates (with their spread), from the windows that are
-not unfamiliar (a cascade's window unlike its training windows still votes on P(damage), not
-on where or what); a flight mostly unfamiliar is never called healthy.
+not unfamiliar (a cascade's window unlike its training windows still votes on P(damage)); when
+every declared window is unfamiliar they come from those, and the summary says so. A flight
+mostly unfamiliar is never called healthy.
 """
 
 from __future__ import annotations
@@ -44,24 +45,17 @@ class DecisionConfig:
             raise InvalidValueError("declare_windows and clear_windows must be >= 1")
 
 
-class _Running:
-    """Sums over the windows that vote for damage: rotor and family probabilities, cuts."""
+class _Votes:
+    """Sums over windows that vote for damage: rotor and family probabilities, cuts."""
 
     def __init__(self, n_rotors: int) -> None:
         self.n = 0
-        self.voters = 0  # windows that vote for rotor, family and size (not unfamiliar ones)
-        self.changes: dict[str, int] = {}  # where novel windows moved most, and how often
         self.rotor = np.zeros(n_rotors)
         self.family = dict.fromkeys(DAMAGE_FAMILIES, 0.0)
         self.cuts: dict[str, list[tuple[float, float]]] = {f: [] for f in DAMAGE_FAMILIES}
 
     def add(self, e: Estimate) -> None:
         self.n += 1
-        if e.change:
-            self.changes[e.change.split(" (")[0]] = self.changes.get(e.change.split(" (")[0], 0) + 1
-        if e.unfamiliar:  # its type, rotor and size are a guess outside the training data
-            return
-        self.voters += 1
         if self.rotor.size:
             self.rotor += np.asarray(e.rotor_probs, dtype=np.float64)
         for f in DAMAGE_FAMILIES:
@@ -69,19 +63,51 @@ class _Running:
         if e.family in DAMAGE_FAMILIES:  # the window's cut estimates belong to its best family
             self.cuts[e.family].append((float(e.cut_sum_mm), float(e.cut_diff_mm)))
 
+
+class _Running:
+    """The votes of the windows spent declared (or of a declaring streak): those of familiar
+    windows when there are any, else of every window (the estimate then rests on windows unlike
+    the training flights, and says so), and where novel windows moved most."""
+
+    def __init__(self, n_rotors: int) -> None:
+        self.n = 0
+        self.changes: dict[str, int] = {}  # where novel windows moved most, and how often
+        self.familiar = _Votes(n_rotors)
+        self.every = _Votes(n_rotors)
+
+    def add(self, e: Estimate) -> None:
+        self.n += 1
+        if e.change:
+            key = e.change.split(" (")[0]
+            self.changes[key] = self.changes.get(key, 0) + 1
+        self.every.add(e)
+        if not e.unfamiliar:
+            self.familiar.add(e)
+
     def extend(self, others: list[Estimate]) -> None:
         for e in others:
             self.add(e)
 
     @property
+    def votes(self) -> _Votes:
+        return self.familiar if self.familiar.n else self.every
+
+    @property
+    def from_unfamiliar(self) -> bool:
+        """True when every window that voted was unfamiliar."""
+        return self.every.n > 0 and self.familiar.n == 0
+
+    @property
     def best_rotor(self) -> int | None:
-        return int(np.argmax(self.rotor)) + 1 if self.rotor.size and self.voters else None
+        v = self.votes
+        return int(np.argmax(v.rotor)) + 1 if v.rotor.size and v.n else None
 
     @property
     def best_family(self) -> str | None:
-        if not any(self.family.values()):
+        v = self.votes
+        if not any(v.family.values()):
             return None
-        return max(DAMAGE_FAMILIES, key=lambda f: self.family[f])
+        return max(DAMAGE_FAMILIES, key=lambda f: v.family[f])
 
     @property
     def change(self) -> str | None:
@@ -92,7 +118,7 @@ class _Running:
         """Mean and std of cut sum and difference over the windows of the best family."""
         if self.best_family is None:
             return None, None, None, None
-        values = np.asarray(self.cuts[self.best_family], dtype=np.float64).reshape(-1, 2)
+        values = np.asarray(self.votes.cuts[self.best_family], dtype=np.float64).reshape(-1, 2)
         out: list[float | None] = []
         for col in (0, 1):
             v = values[:, col]
@@ -183,7 +209,8 @@ class DecisionLayer:
             verdict = "healthy" if enough and 2 * self._n_unfamiliar <= self._n else "inconclusive"
         else:
             verdict = "damaged" if 2 * self._n_declared >= self._n_after_first else "inconclusive"
-        extra = {"detection_only": self.n_rotors == 0, "unfamiliar_fraction": unfamiliar, "change": self._stats.change}
+        extra = {"detection_only": self.n_rotors == 0, "unfamiliar_fraction": unfamiliar, "change": self._stats.change,
+                 "from_unfamiliar": self._stats.from_unfamiliar}
         if self._stats.n == 0:
             return Summary(verdict, None, None, None, None, None, None, self.first_detected_s, self._n, frac, **extra)
         cut_sum, sum_std, cut_diff, diff_std = self._stats.cut()

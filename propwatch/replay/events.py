@@ -141,6 +141,7 @@ class Summary:
     detection_only: bool = False  # a healthy-only model: no type, size or rotor
     unfamiliar_fraction: float = 0.0  # share of windows unlike the cascade's training windows
     change: str | None = None  # where the windows that voted for damage moved most
+    from_unfamiliar: bool = False  # rotor, family and cuts rest on windows unlike the training flights
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
@@ -164,6 +165,7 @@ class Summary:
             "detection_only": self.detection_only,
             "unfamiliar_fraction": float(self.unfamiliar_fraction),
             "change": self.change,
+            "from_unfamiliar": self.from_unfamiliar,
         }
 
     @property
@@ -212,4 +214,6 @@ class Summary:
             parts.append(f"difference {self.cut_diff_mm:.1f} mm (std {self.cut_diff_std or 0.0:.1f})")
         if self.first_detected_s is not None:
             parts.append(f"first detected at {self.first_detected_s:.1f} s")
-        return ", ".join(parts) + unfamiliar
+        caution = ("; every damaged window was unlike the model's training flights: take type, size and rotor with caution"
+                   if self.from_unfamiliar else "")
+        return ", ".join(parts) + (caution or unfamiliar)

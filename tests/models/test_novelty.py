@@ -193,13 +193,22 @@ def test_cli_trains_a_healthy_only_model_and_refuses_a_rotor_question(capsys, mo
     one_error(err, "healthy-only model", "no size")
 
 
-def test_a_damage_seen_only_on_unfamiliar_windows_names_no_rotor() -> None:
+def test_a_damage_seen_only_on_unfamiliar_windows_says_so() -> None:
+    def est(i: int, unfamiliar: bool, rotor: int) -> Estimate:
+        probs = [0.0] * 4
+        probs[rotor - 1] = 0.9
+        return Estimate(0.1 * i, i, {"none": 0.05, "sym_asym": 0.9, "longitudinal": 0.05}, 12.0, 3.0, probs, 0.0,
+                        np.zeros(1), unfamiliar=unfamiliar, change="vibration: acc_z 66-71 Hz higher (5.0 sd)")
+
     layer = DecisionLayer(4)
     for i in range(30):
-        layer.update(Estimate(0.1 * i, i, {"none": 0.05, "sym_asym": 0.9, "longitudinal": 0.05}, 12.0, 3.0,
-                              [0.9, 0.0, 0.0, 0.0], 0.0, np.zeros(1), unfamiliar=True, change="vibration: acc_z 66-71 Hz higher (5.0 sd)"))
+        layer.update(est(i, True, 1))
     s = layer.summary()
-    assert s.verdict == "damaged" and s.rotor is None and s.family is None and s.cut_sum_mm is None
-    text = s.sentence()
-    assert text.startswith("damage detected (the damaged windows were all unlike") and "None" not in text
-    assert "100% of windows unlike the model's training flights" in text and "acc_z 66-71 Hz higher" in text
+    assert s.verdict == "damaged" and s.rotor == 1 and s.family == "sym_asym" and s.from_unfamiliar
+    assert "unlike the model's training flights: take type, size and rotor with caution" in s.sentence()
+    # familiar windows, where there are any, outvote unfamiliar ones
+    layer = DecisionLayer(4)
+    for i in range(30):
+        layer.update(est(i, i % 3 != 0, 1 if i % 3 else 2))
+    s = layer.summary()
+    assert s.rotor == 2 and not s.from_unfamiliar and "caution" not in s.sentence()

@@ -17,7 +17,7 @@ from .helpers import estimate, irregular_flight
 
 ESTIMATE_KEYS = {"kind", "t", "index", "type_probs", "cut_sum_mm", "cut_diff_mm", "rotor_probs", "latency_ms", "unfamiliar", "change"}
 EVENT_KEYS = {"kind", "t", "event", "rotor", "family", "cut_sum_mm", "cut_diff_mm"}
-SUMMARY_KEYS = {"kind", "verdict", "rotor", "family", "cut_sum_mm", "cut_sum_std", "cut_diff_mm", "cut_diff_std", "first_detected_s", "n_windows", "damaged_fraction", "cut_sum_trained_max_mm", "detection_only", "unfamiliar_fraction", "change"}
+SUMMARY_KEYS = {"kind", "verdict", "rotor", "family", "cut_sum_mm", "cut_sum_std", "cut_diff_mm", "cut_diff_std", "first_detected_s", "n_windows", "damaged_fraction", "cut_sum_trained_max_mm", "detection_only", "unfamiliar_fraction", "change", "from_unfamiliar"}
 
 
 def drive(sink, flight, probs, model=None):
