@@ -36,7 +36,7 @@ from propwatch.models.augment import AUGMENTS
 from propwatch.models.balance import kmeans_balance
 from propwatch.models.blas import single_thread
 from propwatch.models.dataset import Dataset, build_dataset, check_vehicles, flight_name
-from propwatch.models.features import MIN_RATE_FRACTION, FeatureConfig
+from propwatch.models.features import MIN_RATE_FRACTION, FeatureConfig, slowest_rate
 from propwatch.models.inputs import StageInputs, column_names
 from propwatch.models.linear import LinearProb, fit_linear_svm
 from propwatch.models.mlp import MLPAverage, train_mlps
@@ -334,11 +334,11 @@ class Cascade:
         if abs(ratio - 1.0) <= SAME_ROTOR_HZ:
             ratio = 1.0
         # the training rate scaled as the bands are (the same geometry below Nyquist), where the logs allow it
-        rates = [s.nominal_rate_hz for f in flights for k, s in f.streams().items() if k in trained_config.streams]
+        slowest = slowest_rate(flights, trained_config.streams)
         rate = trained_config.fs if ratio == 1.0 else float(np.floor(trained_config.fs * ratio))
-        if min(rates) < MIN_RATE_FRACTION * rate:
-            rate = float(np.floor(min(rates) * (1 + 1e-3)))
-        config = scaled_config(trained_config, ratio, rate) if (ratio != 1.0 or rate != trained_config.fs) else trained_config
+        if slowest < MIN_RATE_FRACTION * rate:
+            rate = slowest
+        config = scaled_config(trained_config, ratio, rate)
         self.feature_config, self.adapter_ = config, None
         features = []
         for name, flight in zip(names, flights, strict=True):
@@ -583,22 +583,26 @@ class Cascade:
         return out
 
     def _novelty(
-        self, inputs: StageInputs, history: FlightHistory | None, runs: np.ndarray | None, novel: np.ndarray | None = None
+        self, inputs: StageInputs, history: FlightHistory | None, runs: np.ndarray | None
     ) -> tuple[np.ndarray | None, tuple[str, ...] | None]:
-        """(W,) novelty ratios and, for the windows ``novel`` marks (default: ratio above 1),
-        where each moved most; (None, None) without a novelty stage."""
+        """(W,) novelty ratios and, for the windows above 1, where each moved most; (None, None)
+        without a novelty stage."""
         if self.novelty_ is None:
             return None, None
         x = inputs.stack(self.novelty_.blocks)
         ratio = self._novelty_ratio(x, history, runs)
-        mark = ratio > 1.0 if novel is None else novel
-        names = self.novelty_names
-        change = [""] * inputs.n
+        return ratio, self._changes(x, ratio > 1.0)
+
+    def _changes(self, x: np.ndarray, mark: np.ndarray) -> tuple[str, ...]:
+        """Per window of novelty inputs ``x``, where it moved most for the windows ``mark`` marks,
+        "" for the others."""
+        change = [""] * x.shape[0]
         if mark.any():
+            names = self.novelty_names
             col, z = self.novelty_.change(x[mark], self.feature_config.n_bands, len(self.feature_config.channels))
             for i, c, v in zip(np.flatnonzero(mark), col, z, strict=True):
                 change[i] = describe_change(names, int(c), float(v))
-        return ratio, tuple(change)
+        return tuple(change)
 
     @property
     def novelty_names(self) -> tuple[str, ...]:
@@ -609,19 +613,12 @@ class Cascade:
         self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None, history: FlightHistory | None, runs: np.ndarray | None
     ) -> Predictions:
         n = f.shape[0]
-        inputs = StageInputs(self.feature_config, f, trim)
-        ratio = self._novelty_ratio(inputs.stack(self.novelty_.blocks), history, runs)
+        x = StageInputs(self.feature_config, f, trim).stack(self.novelty_.blocks)
+        ratio = self._novelty_ratio(x, history, runs)
         p = self.novelty_.p_novel(ratio)
-        novel = p >= 0.5
-        change = [""] * n
-        if novel.any():
-            x = inputs.stack(self.novelty_.blocks)[novel]
-            col, z = self.novelty_.change(x, self.feature_config.n_bands, len(self.feature_config.channels))
-            for i, c, v in zip(np.flatnonzero(novel), col, z, strict=True):
-                change[i] = describe_change(self.novelty_names, int(c), float(v))
         cut = np.where(p < 0.5, 0.0, np.nan)
         return Predictions(t_end, np.column_stack([1.0 - p, p]), cut, cut.copy(), np.zeros((n, 0)), f, trim,
-                           classes=DETECTION, novelty=ratio, change=tuple(change))
+                           classes=DETECTION, novelty=ratio, change=self._changes(x, p >= 0.5))
 
     def _predict(
         self, f: np.ndarray, t_end: np.ndarray, trim: np.ndarray | None, perm: np.ndarray | None,

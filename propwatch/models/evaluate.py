@@ -58,26 +58,17 @@ def _fractions(p: Predictions) -> dict[str, float | None]:
     return {f: _num(counts[i] / max(len(p), 1)) for i, f in enumerate(p.classes)}
 
 
-def _verdict(p: Predictions, n_rotors: int) -> str:
-    """The replay's verdict on a flight's predictions."""
-    from propwatch.replay.decision import DecisionLayer
-    from propwatch.replay.engine import estimates_from_predictions
-
-    layer = DecisionLayer(0 if p.detection_only else n_rotors)
-    for e in estimates_from_predictions(p, p.t_end):
-        layer.update(e)
-    return layer.summary().verdict
-
-
-def detection(predictions: Sequence[Predictions], labels: Sequence[DamageLabel], names: Sequence[str], n_rotors: int) -> dict[str, Any]:
+def detection(predictions: Sequence[Predictions], labels: Sequence[DamageLabel], names: Sequence[str]) -> dict[str, Any]:
     """Healthy against damaged, whatever the type: per window (P(damage) >= 0.5) and per flight
     (the replay's verdict), each as balanced accuracy (the mean of the healthy and the damaged
     flights' rates, so neither class outweighs the other)."""
+    from propwatch.replay.engine import summarise
+
     rows = []
     for p, lab, name in zip(predictions, labels, names, strict=True):
         damaged = 1.0 - p.type_probs[:, 0] >= 0.5
         rows.append({"flight": name, "label": str(lab), "damaged": lab.damaged, "windows": len(p),
-                     "damaged_windows": _num(damaged.mean()) if len(p) else None, "verdict": _verdict(p, n_rotors)})
+                     "damaged_windows": _num(damaged.mean()) if len(p) else None, "verdict": summarise(p).verdict})
 
     def rate(want: bool, key: str) -> float | None:
         mine = [r for r in rows if r["damaged"] == want and r["windows"]]
@@ -182,7 +173,7 @@ def report(
             "mae_sum_all_mm": _num(np.abs(np.concatenate(err_all)).mean()) if err_all else None,
             "per_flight": per_est,
         },
-        "detection": detection(predictions, labels, names, n_rotors),
+        "detection": detection(predictions, labels, names),
     }
 
 

@@ -31,8 +31,7 @@ import numpy as np
 
 from propwatch.errors import InvalidValueError
 from propwatch.models.features import FeatureConfig
-from propwatch.models.inputs import StageInputs, available, column_names
-from propwatch.models.trim import RunningMean
+from propwatch.models.inputs import StageInputs, available
 
 #: The stated false-alarm rate: the share of held-out healthy windows above the threshold.
 FALSE_ALARM = 0.01
@@ -170,7 +169,3 @@ def describe_change(names: Sequence[str], column: int, z: float) -> str:
         ch, moment = name[4:-1].split(":")
         return f"control: {ch} {'variance' if moment == 'm2' else 'fourth moment'} {way} ({abs(z):.1f} sd)"
     return f"{name} {way} ({abs(z):.1f} sd)"
-
-
-def input_names(config: FeatureConfig, blocks: Sequence[str]) -> tuple[str, ...]:
-    return column_names(blocks, config)

@@ -18,7 +18,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -55,9 +55,6 @@ class RotorHz:
             return cls(None, "unknown")
         return cls(float(d["hz"]), str(d.get("how", "?")))
 
-    def __str__(self) -> str:
-        return f"{self.hz:.1f} Hz ({self.how})" if self.hz else "unknown"
-
 
 def parameter_rotor_hz(vehicle: Vehicle) -> dict[str, Any]:
     hz = vehicle.hover_rotor_hz
@@ -68,11 +65,9 @@ def _spectrum(flight: Flight) -> tuple[np.ndarray, np.ndarray] | None:
     """Frequencies and the product over logged IMU axes of each axis's Welch spectrum over its
     median (a line common to the axes stands out, one axis's resonance less)."""
     logs = []
-    fs = None
     for s in (flight.acc, flight.gyro):
         if s is None or s.t.size < 64:
             continue
-        fs = fs or s.nominal_rate_hz
         v = np.asarray(s.values, dtype=np.float64)
         for c in range(v.shape[1]):
             x = v[:, c]
@@ -183,7 +178,6 @@ def scaled_config(config: FeatureConfig, ratio: float, rate_hz: float) -> Featur
             "train a healthy-only model on these flights (propwatch train FLIGHTS -o MODEL)"
         )
     if rate_hz == config.fs:
-        return FeatureConfig(config.extractor, config.fs, config.window, config.stride, bands, config.signals,
-                             config.rank, config.cross, config.anti_alias)
+        return replace(config, bands=bands)
     return FeatureConfig.at_rate(rate_hz, bands=bands, extractor=config.extractor, signals=config.signals,
                                  rank=config.rank, cross=config.cross, anti_alias=config.anti_alias)

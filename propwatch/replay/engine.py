@@ -158,6 +158,17 @@ def _abort(sinks: list[Sink]) -> None:
             log.exception("sink %r failed to abort", s)
 
 
+def summarise(
+    p: Predictions, decision: DecisionConfig | None = None, trained_max_sum_mm: dict[str, float] | None = None
+) -> Summary:
+    """The decision layer's summary of one flight's batch predictions (its rotor count is the
+    predictions', none for a healthy-only model's)."""
+    layer = DecisionLayer(p.rotor_probs.shape[1], decision, trained_max_sum_mm)
+    for e in estimates_from_predictions(p, p.t_end):
+        layer.update(e)
+    return layer.summary()
+
+
 def estimates_from_predictions(
     p: Predictions, t_end: np.ndarray, first_index: int = 0, latency_ms: float = 0.0
 ) -> list[Estimate]:

@@ -197,15 +197,13 @@ class Summary:
             pct = 100.0 * self.damaged_fraction
             word = "no damage detected" if self.verdict == "healthy" else "inconclusive"
             return f"{word} ({pct:.0f}% of {self.n_windows} windows looked damaged{unfamiliar})"
-        if self.detection_only or (self.rotor is None and self.family is None):
-            why = ("a healthy-only model: type, size and rotor not available" if self.detection_only
-                   else "the damaged windows were all unlike the model's training flights: no rotor, type or size")
-            parts = [f"damage detected ({why})"]
+        if self.detection_only:
+            parts = ["damage detected (a healthy-only model: type, size and rotor not available)"]
             if self.first_detected_s is not None:
                 parts.append(f"first detected at {self.first_detected_s:.1f} s")
             if self.change:
                 parts.append(f"largest change: {self.change}")
-            return ", ".join(parts) + ("" if self.detection_only else unfamiliar)
+            return ", ".join(parts)
         parts = [f"rotor {self.rotor}: {self.damage_type} damage"]
         if _num(self.cut_sum_mm) is not None:
             beyond = f"; {self.beyond_training}" if self.extrapolated else ""

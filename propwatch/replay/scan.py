@@ -26,8 +26,8 @@ from propwatch.converters.discover import log_paths
 from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
 from propwatch.pool import process_pool
 from propwatch.progress import Progress, notify
-from propwatch.replay.decision import DecisionConfig, DecisionLayer
-from propwatch.replay.engine import estimates_from_predictions
+from propwatch.replay.decision import DecisionConfig
+from propwatch.replay.engine import summarise
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -75,10 +75,7 @@ COLUMNS = tuple(f.name for f in fields(ScanRow))
 def analyse_flight(flight: Flight, model: Cascade, decision: DecisionConfig | None = None) -> ScanRow:
     """Batch-predict one flight and summarise it as a row."""
     pred = model.predict(flight)
-    layer = DecisionLayer(model.n_rotors_out(flight.vehicle), decision, model.trained_max_sum_mm)
-    for e in estimates_from_predictions(pred, pred.t_end):
-        layer.update(e)
-    s = layer.summary()
+    s = summarise(pred, decision, model.trained_max_sum_mm)
     p_none = np.asarray(pred.type_probs)[:, 0]
     confidence = float(np.mean(1.0 - p_none) if s.verdict == "damaged" else np.mean(p_none))
     return ScanRow(
