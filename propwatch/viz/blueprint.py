@@ -126,7 +126,7 @@ def default_blueprint(
         ),
         rrb.Spatial2DView(
             origin="/spectrogram",
-            name="Spectrogram, 5 Hz bands from each block's foot",
+            name=f"Spectrogram by channel{f', dashed white 1/rev {rotor_hz:.0f} Hz' if rotor_hz else ''}",
             visual_bounds=rrb.VisualBounds2D(x_range=spectrogram_bounds[0], y_range=spectrogram_bounds[1])
             if spectrogram_bounds else None,
         ),

@@ -16,9 +16,9 @@ import sys
 import time
 import uuid
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import rerun as rr
@@ -27,6 +27,7 @@ from propwatch.atomic import AtomicFile
 from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import SIGNAL_CHANNELS, Flight
 from propwatch.labels import FAMILIES
+from propwatch.models.transfer import RotorHz, rotor_frequency
 from propwatch.paths import check_outputs
 from propwatch.viz import entities as ent
 from propwatch.viz.arrow import bar_chart_column, scalars_column
@@ -36,8 +37,11 @@ from propwatch.viz.spectra import (
     band_height,
     band_layout,
     block_label_positions,
+    frequency_labels,
     palette_png,
     pixel_rows,
+    rotor_dashes,
+    rotor_harmonics,
     spectrogram_bounds,
     spectrogram_levels,
     standardised_moments,
@@ -71,6 +75,8 @@ VIEWER_PORT = 9876
 SPAWN_TIMEOUT_S = 20.0
 #: Longest wait for a live viewer to take the last data at the end of a replay.
 LIVE_FLUSH_TIMEOUT_S = 10.0
+#: A live viewer gets the spectrogram so far at most this often (wall-clock seconds).
+LIVE_SPECTROGRAM_S = 1.0
 FAMILY_TITLES = {"none": "none", "sym_asym": "symmetric/asymmetric", "longitudinal": "longitudinal"}
 #: Legend names of the damage type series.
 _FAMILY_SHORT = {"none": "none", "sym_asym": "sym/asym", "longitudinal": "longit.", "damaged": "damaged (type unknown)"}
@@ -170,6 +176,11 @@ class FlightRecording:
         self._declared_family: str | None = None
         self._classes: tuple[str, ...] = FAMILIES  # the type_probs of the model's estimates
         self._damage_on = False  # between a damage_declared and a damage_cleared event
+        self._rotor = RotorHz(None, "unknown")
+        # rows of the raw signals and attitude not sent yet (a live viewer gets them up to the
+        # replay's clock, a file all at the start)
+        self._unsent: list[_Rows] = []
+        self._spectrogram_sent = 0.0  # monotonic time a live viewer last got the spectrogram
 
     # ---- lifecycle ----------------------------------------------------------------------------
     def start(
@@ -187,12 +198,13 @@ class FlightRecording:
         self._trim_history = trim_history and config is not None
         self._span = (flight.t_start, flight.t_end)
         self._slots = ent.signal_slots(flight.streams())
+        self._rotor = flight_rotor_hz(flight)
         self._layout = {
             "signals": self._slots,
             "spectra": config.streams if config is not None else (),
             "estimates": config is not None,
             "trim_history": self._trim_history,
-            "rotor_hz": flight.vehicle.hover_rotor_hz,
+            "rotor_hz": self._rotor.hz,
             "cut_max_mm": cut_max_mm,
             "n_rotors": flight.vehicle.n_rotors,
             "vehicle_extent": extent(flight.vehicle),
@@ -218,7 +230,12 @@ class FlightRecording:
                 # the spectrogram's vertical scale is fixed now, from the windows the flight gives
                 windows = max(1, int((flight.duration * config.fs - config.window) // config.stride) + 1)
                 self._band_height = band_height(windows, len(config.channels), config.n_bands)
-                self._log_static_views(config, flight.vehicle.hover_rotor_hz, cut_max_mm)
+                self._log_static_views(config, self._rotor.hz, cut_max_mm)
+                if self.live:  # the frame the spectrogram grows into
+                    ends = flight.t_start + (config.window + config.stride * np.arange(windows)) / config.fs
+                    self._log_spectrogram_frame(ends)
+            if not self.live:
+                self._send_rows(math.inf)
         except BaseException:
             self.abort()
             raise
@@ -239,11 +256,14 @@ class FlightRecording:
     def finish(self, summary: Summary | None = None) -> Path | None:
         """Write what is left (spectrogram, summary), close, and move the file into place."""
         rec = self._require()
+        self._send_rows(math.inf)
         if summary is not None:
             rec.set_time(ent.TIMELINE, duration=self._t_last)
             rec.log(ent.EVENTS, rr.TextLog(f"summary: {summary.sentence()}", level=rr.TextLogLevel.INFO), static=False)
             rec.log(ent.VERDICT, _markdown(f"**Verdict over the flight:** {summary.sentence()}"))
-        self._log_spectrogram()
+        if self._energies:
+            self._log_spectrogram_image(static=True)
+            self._log_spectrogram_frame(np.concatenate(self._window_t))
         rec.send_blueprint(default_blueprint(**self._layout, moment=self.moment()), make_active=True, make_default=True)
         # a live viewer that went away must not hang the end of a replay
         rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S if self.live else 1e38)
@@ -287,6 +307,9 @@ class FlightRecording:
             f"**label** {label}",
             f"**duration** {flight.duration:.1f} s",
         ]
+        if self._rotor.hz:
+            how = "the vehicle parameters' hover speed" if self._rotor.how == "vehicle parameters" else "measured, the flight's 1/rev line"
+            lines.append(f"**rotor 1/rev** {self._rotor.hz:.1f} Hz ({how})")
         lines += [f"**warning** {w}" for w in flight.warnings]
         rec.log(ent.FLIGHT_INFO, rr.TextDocument("\n\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
         rec.set_time(ent.TIMELINE, duration=flight.t_start)
@@ -316,8 +339,7 @@ class FlightRecording:
                     colors.append(AXIS_RGB[: len(axes)] if len(axes) > 1 else np.array([[235, 235, 235]], np.uint8))
             values = np.column_stack([streams[name].values for name in group])
             rec.log(path, rr.SeriesLines(names=names, colors=np.concatenate(colors), widths=1.0), static=True)
-            t = streams[group[0]].t
-            rec.send_columns(path, indexes=[rr.TimeColumn(ent.TIMELINE, duration=t)], columns=[scalars_column(values)])
+            self._unsent.append(_Rows(path, streams[group[0]].t, lambda a, b, v=values: [scalars_column(v[a:b])]))
 
     def _log_vehicle(self, flight: Flight) -> None:
         rec = self._require()
@@ -355,12 +377,21 @@ class FlightRecording:
         rec.log(ent.ROTORS, rr.Cylinders3D.from_fields(colors=np.tile(damage_rgb(np.zeros(1)), (v.n_rotors, 1))))
         self._log_declared(flight.t_start)
         t, q, origin = attitude(flight)
-        rec.send_columns(
-            ent.VEHICLE,
-            indexes=[rr.TimeColumn(ent.TIMELINE, duration=t)],
-            columns=rr.Transform3D.columns(quaternion=heading_free(q)),
-        )
+        q = heading_free(q)
+        self._unsent.append(_Rows(ent.VEHICLE, t, lambda a, b: rr.Transform3D.columns(quaternion=q[a:b])))
         log.debug("attitude from %s, %d samples", origin, len(t))
+
+    def _send_rows(self, until: float) -> None:
+        """Send the raw signals' and attitude's rows up to flight time ``until``."""
+        rec = self._require()
+        for rows in self._unsent:
+            end = int(np.searchsorted(rows.t, until, side="right"))
+            if end > rows.sent:
+                rec.send_columns(
+                    rows.path, indexes=[rr.TimeColumn(ent.TIMELINE, duration=rows.t[rows.sent : end])],
+                    columns=rows.columns(rows.sent, end),
+                )
+                rows.sent = end
 
     def _log_static_views(self, config: FeatureConfig, rotor_hz: float | None, cut_max_mm: float | None) -> None:
         rec = self._require()
@@ -415,15 +446,15 @@ class FlightRecording:
             self._log_rotor_lines(signal, config.bands, rotor_hz)
 
     def _log_rotor_lines(self, signal: str, bands: tuple[tuple[float, float], ...], rotor_hz: float | None) -> None:
-        """Thin white bars at the vehicle's hover 1/rev and 2/rev, where they fall inside the bands."""
-        top = max(b[1] for b in bands)
-        lines = [k * rotor_hz for k in (1, 2) if rotor_hz and k * rotor_hz < top]
-        if not lines:
+        """Thin white bars at the rotor's 1/rev (full height) and its harmonics (lower), where
+        they fall inside the bands."""
+        lines = rotor_harmonics(rotor_hz, bands)
+        if len(lines) == 0:
             return
+        heights = np.where(np.arange(len(lines)) == 0, 1.0, 0.6).astype(np.float32)
         self._require().log(
             ent.rotor_line_entity(signal),
-            rr.BarChart(np.array([1.0, 0.6][: len(lines)], np.float32), abscissa=np.array(lines, np.float32),
-                        widths=[0.4], color=[255, 255, 255]),
+            rr.BarChart(heights, abscissa=lines.astype(np.float32), widths=[0.4], color=[255, 255, 255]),
             static=True,
         )
 
@@ -436,6 +467,7 @@ class FlightRecording:
         t = np.array([e.t for e in estimates], dtype=np.float64)
         self._t_last = float(t[-1])
         self._window_t.append(t)
+        self._send_rows(self._t_last)
         index = [rr.TimeColumn(ent.TIMELINE, duration=t)]
         type_probs = np.array([[e.type_probs[f] for f in self._classes] for e in estimates], dtype=np.float64)
         rec.send_columns(ent.TYPE_PROBS, indexes=index, columns=rr.Scalars.columns(scalars=type_probs))
@@ -456,11 +488,15 @@ class FlightRecording:
             rec.send_columns(ent.TRIM_HISTORY, indexes=index, columns=[scalars_column(trim)])
         self._log_rotors(index, rotor_probs)
         self._log_windows(index, np.array([e.index for e in estimates]), np.stack([e.features for e in estimates]))
+        if self.live and self._energies and time.monotonic() - self._spectrogram_sent >= LIVE_SPECTROGRAM_S:
+            self._log_spectrogram_image(static=False)
+            self._spectrogram_sent = time.monotonic()
 
     def add_event(self, e: Event) -> None:
         """One damage declared / cleared line in the event log, at warning level; the declared
         rotor is ringed from this window on (until the damage is cleared)."""
         rec = self._require()
+        self._send_rows(e.t)
         rec.set_time(ent.TIMELINE, duration=e.t)
         rec.log(ent.EVENTS, rr.TextLog(event_text(e), level=rr.TextLogLevel.WARN))
         rec.log(ent.VERDICT, _markdown(f"**{event_text(e)}** at {e.t:.1f} s"))
@@ -563,35 +599,63 @@ class FlightRecording:
         strips = [np.array([[xi, 0.0], [xi, top]]) for xi in x]
         rec.send_columns(ent.SPECTROGRAM_CURSOR, indexes=index, columns=rr.LineStrips2D.columns(strips=strips))
 
-    def _log_spectrogram(self) -> None:
-        config = self._config
-        if config is None or not self._energies:
-            return
+    def _log_spectrogram_image(self, static: bool) -> None:
+        """The spectrogram of the windows so far: static at the end, at the replay's clock while
+        a live viewer watches it grow (the static one then hides those)."""
         rec = self._require()
-        energies = np.concatenate(self._energies)
-        levels, step = spectrogram_levels(energies)
-        rec.log(ent.SPECTROGRAM_IMAGE, rr.EncodedImage(contents=palette_png(levels), media_type="image/png"), static=True)
-        rec.log(ent.SPECTROGRAM_IMAGE, rr.Transform3D(scale=[float(step), self._band_height, 1.0]), static=True)
+        levels, step = spectrogram_levels(np.concatenate(self._energies))
+        if not static:
+            rec.set_time(ent.TIMELINE, duration=self._t_last)
+        rec.log(ent.SPECTROGRAM_IMAGE, rr.EncodedImage(contents=palette_png(levels), media_type="image/png"), static=static)
+        rec.log(ent.SPECTROGRAM_IMAGE, rr.Transform3D(scale=[float(step), self._band_height, 1.0]), static=static)
+
+    def _log_spectrogram_frame(self, window_t: np.ndarray) -> None:
+        """Around the spectrogram of windows ending at ``window_t``: channel labels at the left,
+        frequencies at the right, flight times under it, dashed lines at the rotor frequency and
+        its harmonics, and the view bounds that hold them."""
+        config = self._config
+        assert config is not None
+        rec = self._require()
+        n, c = len(window_t), len(config.channels)
+        height = pixel_rows(c, config.n_bands) * self._band_height
+        labelled = {"colors": _LABEL_RGB, "radii": 0.5, "show_labels": True}
         rec.log(
             ent.SPECTROGRAM_LABELS,
-            rr.Points2D(
-                block_label_positions(len(config.channels), config.n_bands, self._band_height, energies.shape[0]),
-                labels=list(config.channels),
-                colors=_LABEL_RGB,
-                radii=0.5,
-                show_labels=True,
-            ),
+            rr.Points2D(block_label_positions(c, config.n_bands, self._band_height, n), labels=list(config.channels), **labelled),
             static=True,
         )
-        height = pixel_rows(len(config.channels), config.n_bands) * self._band_height
-        x, labels = time_ticks(np.concatenate(self._window_t))
+        points, labels = frequency_labels(c, config.bands, self._band_height, n)
+        rec.log(ent.SPECTROGRAM_FREQUENCY, rr.Points2D(points, labels=labels, **labelled), static=True)
+        x, labels = time_ticks(window_t)
         rec.log(
             ent.SPECTROGRAM_TIME,
-            rr.Points2D(np.column_stack([x, np.full(len(x), 1.04 * height)]), labels=labels, colors=_LABEL_RGB,
-                        radii=0.5, show_labels=True),
+            rr.Points2D(np.column_stack([x, np.full(len(x), 1.04 * height)]), labels=labels, **labelled),
             static=True,
         )
-        self._layout["spectrogram_bounds"] = spectrogram_bounds(energies.shape[0], height)
+        dashes = rotor_dashes(c, config.bands, self._band_height, n, rotor_harmonics(self._rotor.hz, config.bands))
+        if dashes:
+            rec.log(ent.SPECTROGRAM_ROTOR, rr.LineStrips2D(dashes, colors=[255, 255, 255], radii=0.25 * self._band_height), static=True)
+        self._layout["spectrogram_bounds"] = spectrogram_bounds(n, height)
+
+
+class _Rows:
+    """One entity's rows (times ``t``; ``columns(a, b)`` the send_columns columns of rows a..b)
+    and how many of them are sent."""
+
+    def __init__(self, path: str, t: np.ndarray, columns: Callable[[int, int], Any]) -> None:
+        self.path = path
+        self.t = np.asarray(t, dtype=np.float64)
+        self.columns = columns
+        self.sent = 0
+
+
+def flight_rotor_hz(flight: Flight) -> RotorHz:
+    """The rotor frequency the spectra mark: the flight's 1/rev line near the vehicle's hover
+    speed where the IMU shows one, else the vehicle parameters' hover speed; none for a vehicle
+    without the parameters (the strongest line alone could as well be a frame resonance)."""
+    if not flight.vehicle.hover_rotor_hz:
+        return RotorHz(None, "unknown")
+    return rotor_frequency([flight], flight.vehicle)
 
 
 def _markdown(text: str) -> rr.TextDocument:

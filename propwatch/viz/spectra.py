@@ -128,5 +128,64 @@ def time_ticks(window_t: np.ndarray) -> tuple[np.ndarray, list[str]]:
 
 def spectrogram_bounds(n_windows: int, height: float) -> tuple[tuple[float, float], tuple[float, float]]:
     """View bounds (x, y ranges) that hold the image of ``n_windows`` columns and ``height`` view
-    units, the channel labels at its left and the time labels under it."""
-    return (-0.17 * n_windows, 1.02 * n_windows), (-0.03 * height, 1.1 * height)
+    units, the channel labels at its left, the frequency labels at its right and the time labels
+    under it."""
+    return (-0.17 * n_windows, 1.13 * n_windows), (-0.03 * height, 1.1 * height)
+
+
+#: Frequency tick spacings (Hz) the spectrogram chooses from, and the most ticks per block.
+_FREQ_STEPS_HZ = (5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
+MAX_FREQ_TICKS = 3
+#: Dashes of the rotor lines across the spectrogram: this many per line, half of each drawn.
+ROTOR_DASHES = 40
+
+
+def frequency_rows(f: np.ndarray, bands: tuple[tuple[float, float], ...]) -> np.ndarray:
+    """Where frequencies ``f`` (Hz) sit in a channel's block, in pixel rows from its top: the
+    highest band's upper edge at 0, the lowest band's lower edge at ``n_bands``, linear in each
+    band (the image's rows are bands, low frequencies at the foot)."""
+    edges = np.array([b[0] for b in bands] + [bands[-1][1]], dtype=np.float64)
+    return len(bands) - np.interp(np.asarray(f, dtype=np.float64), edges, np.arange(len(edges), dtype=np.float64))
+
+
+def frequency_ticks(bands: tuple[tuple[float, float], ...]) -> np.ndarray:
+    """Round frequencies (Hz) inside the bands, at most MAX_FREQ_TICKS of them."""
+    lo, hi = bands[0][0], bands[-1][1]
+    step = next((s for s in _FREQ_STEPS_HZ if (hi - lo) / s <= MAX_FREQ_TICKS), _FREQ_STEPS_HZ[-1])
+    return np.arange(np.ceil(lo / step) * step, hi, step)
+
+
+def frequency_labels(
+    n_channels: int, bands: tuple[tuple[float, float], ...], height: float, n_windows: int
+) -> tuple[np.ndarray, list[str]]:
+    """Points right of the image and their labels (``100 Hz``): :func:`frequency_ticks` in every
+    channel's block."""
+    ticks = frequency_ticks(bands)
+    rows = frequency_rows(ticks, bands)
+    tops = np.arange(n_channels) * (len(bands) + BLOCK_GAP)
+    y = ((tops[:, None] + rows[None, :]) * height).ravel()
+    x = np.full(len(y), 1.065 * n_windows)
+    return np.column_stack([x, y]).astype(np.float32), [f"{t:g} Hz" for t in ticks] * n_channels
+
+
+def rotor_harmonics(rotor_hz: float | None, bands: tuple[tuple[float, float], ...]) -> np.ndarray:
+    """The rotor frequency and its harmonics (Hz) that fall inside the bands."""
+    if not rotor_hz or rotor_hz <= 0:
+        return np.zeros(0)
+    k = np.arange(1, int(bands[-1][1] // rotor_hz) + 1)
+    f = k * rotor_hz
+    return f[(f >= bands[0][0]) & (f < bands[-1][1])]
+
+
+def rotor_dashes(
+    n_channels: int, bands: tuple[tuple[float, float], ...], height: float, n_windows: int, harmonics: np.ndarray
+) -> list[np.ndarray]:
+    """Dashed horizontal strips across every channel's block at each of ``harmonics`` (Hz)."""
+    if len(harmonics) == 0:
+        return []
+    rows = frequency_rows(harmonics, bands)
+    tops = np.arange(n_channels) * (len(bands) + BLOCK_GAP)
+    ys = ((tops[:, None] + rows[None, :]) * height).ravel()
+    starts = np.arange(ROTOR_DASHES) * n_windows / ROTOR_DASHES
+    length = 0.5 * n_windows / ROTOR_DASHES
+    return [np.array([[x, y], [x + length, y]], dtype=np.float32) for y in ys for x in starts]

@@ -117,21 +117,43 @@ def test_no_grid_has_an_empty_cell_and_torque_statistics_share_one_tab_view(bp):
     assert len(tabs) == 1 and len(tabs[0]["ContainerBlueprint:contents"]) == 5  # 4 moments + trim history
 
 
-def test_spectra_mark_the_vehicles_hover_rotor_frequency(tmp_path, tiny_model):
+def _rotor_bars(tmp_path, flight, config) -> np.ndarray:
+    rec = FlightRecording(tmp_path / "f.rrd")
+    rec.start(flight, config)
+    rec.finish()
+    return np.array(read(tmp_path / "f.rrd")[ent.rotor_line_entity("gyro")].static["BarChart:abscissa"][0]["buffer"])
+
+
+def test_spectra_mark_the_measured_1_rev_line_and_its_harmonics(tmp_path, tiny_model):
     from propwatch.sim import sim_vehicle
 
     vehicle = sim_vehicle("f450")[0]
-    flight = dataclasses.replace(tone_flight("none", duration=3.0), vehicle=vehicle)
-    rec = FlightRecording(tmp_path / "f.rrd")
-    rec.start(flight, tiny_model.feature_config)
-    rec.finish()
-    bars = read(tmp_path / "f.rrd")[ent.rotor_line_entity("gyro")].static
-    f = vehicle.hover_rotor_hz
+    flight = dataclasses.replace(tone_flight("none", duration=6.0), vehicle=vehicle)
+    # the tone flight's rotors turn near 83.5 Hz, the F450's parameters say another hover speed
+    bars = _rotor_bars(tmp_path, flight, tiny_model.feature_config)
     top = max(b[1] for b in tiny_model.feature_config.bands)
-    expected = [k * f for k in (1, 2) if k * f < top]
-    np.testing.assert_allclose(bars["BarChart:abscissa"][0]["buffer"], expected, rtol=1e-6)
+    assert bars[0] == pytest.approx(83.5, abs=0.6) and abs(bars[0] - vehicle.hover_rotor_hz) > 0.05
+    np.testing.assert_allclose(bars, [k * bars[0] for k in range(1, len(bars) + 1)], rtol=1e-5)
+    assert bars[-1] < top <= (len(bars) + 1) * bars[0]
+    info = read(tmp_path / "f.rrd")[ent.FLIGHT_INFO].static["TextDocument:text"][0]
+    assert f"{bars[0]:.1f} Hz (measured" in str(info)
     names = [c.get("ViewBlueprint:display_name") or "" for c in blueprint_components(tmp_path / "f.rrd").values()]
-    assert f"Gyro bands Hz, 1/rev {f:.0f} white" in names
+    assert f"Gyro bands Hz, 1/rev {bars[0]:.0f} white" in names
+
+
+def test_without_a_1_rev_line_the_vehicle_parameters_mark_the_spectra(tmp_path, tiny_model):
+    from propwatch.sim import sim_vehicle
+
+    vehicle = sim_vehicle("f450")[0]
+    flight = tone_flight("none", duration=6.0)
+    rng = np.random.default_rng(3)
+    noise = {s: dataclasses.replace(getattr(flight, s), values=rng.normal(0, 0.1, getattr(flight, s).values.shape))
+             for s in ("acc", "gyro")}
+    flight = dataclasses.replace(flight, vehicle=vehicle, **noise)
+    bars = _rotor_bars(tmp_path, flight, tiny_model.feature_config)
+    assert bars[0] == pytest.approx(vehicle.hover_rotor_hz, rel=1e-6)
+    info = read(tmp_path / "f.rrd")[ent.FLIGHT_INFO].static["TextDocument:text"][0]
+    assert "parameters' hover speed" in str(info)
 
 
 def test_a_vehicle_without_rotor_speed_gets_no_marker(rrd):
@@ -265,3 +287,51 @@ def test_a_damage_declared_without_a_rotor_opens_the_recording_and_is_the_verdic
     texts = read(tmp_path / "f.rrd")[ent.VERDICT].latest("TextDocument:text")
     assert all(at(texts, e.t)[0].startswith("**DAMAGE DECLARED** at") for e in estimates[k:])
     assert all(at(texts, e.t)[0].startswith("**healthy**") for e in estimates[: k - 1])
+
+
+PAPER_BANDS = tuple((1.0 + 5 * k, 6.0 + 5 * k) for k in range(21))
+
+
+def test_frequency_rows_put_the_lowest_band_at_the_foot_of_each_block():
+    from propwatch.viz.spectra import frequency_rows
+
+    rows = frequency_rows(np.array([1.0, 3.5, 8.5, 106.0]), PAPER_BANDS)
+    # 21 bands: 1 Hz is the foot (row 21), the first band's centre half a row up, the second's
+    # centre one and a half, 106 Hz the block's top
+    np.testing.assert_allclose(rows, [21.0, 20.5, 19.5, 0.0])
+
+
+def test_frequency_ticks_are_round_and_few():
+    from propwatch.viz.spectra import MAX_FREQ_TICKS, frequency_ticks
+
+    assert list(frequency_ticks(PAPER_BANDS)) == [50.0, 100.0]
+    wide = tuple((1.0 + 5 * k, 6.0 + 5 * k) for k in range(99))  # 1 kHz logs: up to 496 Hz
+    ticks = frequency_ticks(wide)
+    assert 1 <= len(ticks) <= MAX_FREQ_TICKS and all(t % 100 == 0 for t in ticks)
+
+
+def test_the_spectrogram_marks_frequencies_and_dashes_the_rotor_line(tmp_path, tiny_model):
+    from propwatch.sim import sim_vehicle
+    from propwatch.viz.spectra import BLOCK_GAP, frequency_rows
+
+    config = tiny_model.feature_config
+    flight = dataclasses.replace(tone_flight("none", duration=6.0), vehicle=sim_vehicle("f450")[0])
+    rec = FlightRecording(tmp_path / "f.rrd")
+    rec.start(flight, config)
+    windows = range(20)
+    for w in windows:  # the frame is drawn around the windows the recording got
+        rec._window_t.append(np.array([flight.t_start + 1.2 + 0.144 * w]))
+        rec._energies.append(np.ones((1, config.n_bands, len(config.channels)), np.float32))
+    rec.finish()
+    rrd = read(tmp_path / "f.rrd")
+    labels = rrd[ent.SPECTROGRAM_FREQUENCY].static["Points2D:labels"]
+    assert labels.count("100 Hz") == len(config.channels)
+    hz = rrd[ent.rotor_line_entity("gyro")].static["BarChart:abscissa"][0]["buffer"][0]
+    strips = rrd[ent.SPECTROGRAM_ROTOR].static["LineStrips2D:strips"]
+    ys = sorted({round(float(s[0][1]), 3) for s in strips})
+    top = config.bands[-1][1]
+    harmonics = np.array([k * hz for k in range(1, 10) if k * hz < top])
+    blocks = np.arange(len(config.channels))[:, None] * (config.n_bands + BLOCK_GAP)
+    expected = np.sort(((blocks + frequency_rows(harmonics, config.bands)[None, :]) * rec._band_height).ravel())
+    np.testing.assert_allclose(ys, expected, atol=2e-3)
+    assert max(s[1][0] for s in strips) <= len(windows)

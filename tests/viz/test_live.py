@@ -1,0 +1,66 @@
+"""--live: the viewer gets each signal up to the replay's clock and a spectrogram that grows."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+import pytest
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from propwatch.viz import FlightRecording, RerunSink, recording
+from propwatch.viz import entities as ent
+
+from .conftest import tone_flight
+from .rrd import TIMELINE, read
+
+
+@pytest.fixture(scope="module")
+def live(tiny_model, tmp_path_factory):
+    """A replay streamed as to a live viewer, the stream caught in a file in the order it is sent."""
+    from propwatch.replay.engine import Replayer
+
+    out = tmp_path_factory.mktemp("live") / "live.rrd"
+    flight = tone_flight("asymmetric:0:15@1", seed=2, duration=6.0)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(FlightRecording, "_live_sink", staticmethod(lambda rec: rr.FileSink(out)))
+        mp.setattr(recording, "LIVE_SPECTROGRAM_S", 0.0)
+        Replayer(flight, tiny_model, speed="max", sinks=[RerunSink(live=True)]).run()
+    return flight, out
+
+
+def _times(chunk) -> np.ndarray:
+    return np.array([td.total_seconds() for td in chunk.to_record_batch().to_pydict()[TIMELINE]])
+
+
+def test_signals_are_sent_up_to_the_replay_clock_not_the_whole_flight_first(live):
+    flight, out = live
+    signals = ent.signal_slots(flight.streams())["acc"].entity
+    sent, checked = 0, 0
+    for chunk in RrdReader(out).stream():
+        if chunk.is_static:
+            continue
+        if chunk.entity_path == signals:
+            sent += chunk.num_rows
+        elif chunk.entity_path == ent.TYPE_PROBS:
+            t = _times(chunk).max()
+            # every sample up to this estimate has been sent, none after it
+            assert sent == np.searchsorted(flight.acc.t, t + 1e-6, side="right")  # times stored in ns
+            checked += 1
+    assert checked > 10
+    assert sent == len(flight.acc.t)
+
+
+def test_the_spectrogram_grows_with_the_flight(live):
+    _, out = live
+    widths = []
+    for chunk in RrdReader(out).stream():
+        if chunk.entity_path != ent.SPECTROGRAM_IMAGE or chunk.is_static:
+            continue
+        blobs = chunk.to_record_batch().to_pydict().get("EncodedImage:blob", [])
+        widths += [struct.unpack(">I", bytes(b[0][16:20]))[0] for b in blobs if b]
+    assert len(widths) > 5
+    assert widths == sorted(widths) and widths[-1] > widths[0]
+    final = read(out)[ent.SPECTROGRAM_IMAGE].static["EncodedImage:blob"][0]
+    assert struct.unpack(">I", bytes(final[16:20]))[0] >= widths[-1]
