@@ -1,22 +1,29 @@
-"""Replay engine speed, pacing and memory, and fleet scan throughput.
+"""Replay engine latency, pacing and memory, and acceptance on simulated flights.
 
-Every figure is printed with a baseline measured in the same run:
+Every figure is printed with a baseline measured in the same run; the machine, cores and load
+come first:
 
-- latency: per-window processing p50/p99 during a ``--speed max`` replay of a simulated
-  damaged flight (target p99 <= 2 ms); baseline: the same windows predicted in one batch
-  (``Cascade.predict``), per window.
+- latency, from sample arrival to estimate out: a simulated damaged flight replayed at
+  ``--speed max`` with its samples handed to the engine one grid step at a time (as a live feed
+  delivers them), pinned to one core with one BLAS thread. A window's latency is the wall time
+  from the arrival of the sample that completes it to its estimate reaching the last sink: buffer,
+  resampling, features, cascade, decision layer and the sinks (a JSON lines file and the
+  recorder) - p50/p99, target p99 <= 2 ms. Baseline: the same windows predicted in one batch
+  (``Cascade.predict``) on the same core, per window. The cascade call alone (``Estimate
+  .latency_ms``) is printed beside it.
 - real-time factor at ``--speed max`` (flight seconds per wall second); baseline: real time (1).
 - drift at ``--speed 1`` with the real clock over a 30 s simulated flight (target < 50 ms);
   baseline: a naive pacer that sleeps one stride between windows (``time.sleep``).
 - peak memory of a 1-hour simulated flight replayed from its .mcap file at ``--speed max``
   (target <= 400 MB); baseline: reading the whole file and predicting in one batch. Each in a
   fresh process (peak resident set size).
-- scan files/s with ``--jobs 2``; baseline: ``--jobs 1``.
 - acceptance: simulated flights of known damage (seeds not used in training) replayed; the
   verdict should name the right rotor and type, and declare nothing on healthy flights.
 
-    python benchmarks/bench_replay.py [--model MODEL] [--hour-minutes 60] [--scan-files 8]
-                                      [--only latency,drift,memory,scan,acceptance]
+Scan throughput (``--jobs``) is benchmarks/bench_scan.py's.
+
+    python benchmarks/bench_replay.py [--model MODEL] [--hour-minutes 60]
+                                      [--only latency,drift,memory,acceptance] [--write docs/results.md]
 
 The 1-hour flight is simulated once (30 batched 2-minute flights, seeds 0-29, joined end to
 end) and cached in the bench/ folder of propwatch's cache (propwatch.models.default.cache_dir).
@@ -25,7 +32,6 @@ end) and cached in the bench/ folder of propwatch's cache (propwatch.models.defa
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -34,14 +40,13 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from machine import Report, one_core
 
 from propwatch.flight import Flight, Stream
 from propwatch.flightfile import write_flight
 from propwatch.labels import DamageLabel
 from propwatch.models.default import cache_dir
-from propwatch.replay import FakeClock, RealClock, Replayer
-from propwatch.replay.scan import scan
+from propwatch.replay import FakeClock, JsonlSink, RealClock, Replayer
 from propwatch.sim import FlightSpec, simulate, simulate_batch
 
 LABEL = "asymmetric:0:15@1"
@@ -52,27 +57,31 @@ class Recorder:
 
     needs_samples = False
 
-    def __init__(self) -> None:
+    def __init__(self, arrivals: list[float] | None = None) -> None:
         self.t: list[float] = []
         self.wall: list[float] = []
         self.latency: list[float] = []
+        self.arrivals = arrivals
+        self.arrived: list[float] = []  # wall time the block that completed each window arrived
 
-    def open(self, flight, model) -> None:  # noqa: ANN001
+    def open(self, flight, model) -> None:
         pass
 
-    def estimate(self, e) -> None:  # noqa: ANN001
+    def estimate(self, e) -> None:
         self.wall.append(time.perf_counter())
         self.t.append(e.t)
         self.latency.append(e.latency_ms)
+        if self.arrivals:
+            self.arrived.append(self.arrivals[-1])
 
-    def event(self, e) -> None:  # noqa: ANN001
+    def event(self, e) -> None:
         pass
 
-    def close(self, summary) -> None:  # noqa: ANN001
+    def close(self, summary) -> None:
         pass
 
 
-def load(model_path: str | None):  # noqa: ANN201
+def load(model_path: str | None):
     if model_path:
         from propwatch.models.modelfile import load_model
 
@@ -82,34 +91,56 @@ def load(model_path: str | None):  # noqa: ANN201
     return default_model()
 
 
-def bench_latency(model) -> None:  # noqa: ANN001
+def arriving(replayer: Replayer, step_s: float) -> list[float]:
+    """Hand the replay's samples over ``step_s`` seconds at a time (a live feed's arrivals); the
+    returned list gets the wall time each block is handed to the engine."""
+    arrivals: list[float] = []
+    replayer.source.block_s = step_s
+    blocks = replayer.source.blocks
+
+    def stamped():
+        for block in blocks():
+            arrivals.append(time.perf_counter())
+            yield block
+
+    replayer.source.blocks = stamped
+    return arrivals
+
+
+def bench_latency(model, out: Report) -> None:
     flight = simulate(label=LABEL, duration=120.0, seed=11)
-    rec = Recorder()
-    t0 = time.perf_counter()
-    summary = Replayer(flight, model, clock=FakeClock(), speed="max", sinks=[rec]).run()
-    wall = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    batch = model.predict(flight)
-    batch_wall = time.perf_counter() - t1
-    lat = np.array(rec.latency)
-    per_window_batch = 1e3 * batch_wall / len(batch)
-    # the same per-window work timed in thread CPU time: what is left when the machine is shared
     cfg = model.feature_config
-    cpu = []
-    with threadpool_limits(limits=1):
-        for w in cfg.windows(flight)[1]:
-            c0 = time.thread_time()
-            model.predict_windows(w[None])
-            cpu.append(1e3 * (time.thread_time() - c0))
-    print(f"latency  windows {lat.size}: wall p50 {np.percentile(lat, 50):.3f} ms, p99 {np.percentile(lat, 99):.3f} ms, "
-          f"max {lat.max():.3f} ms (target p99 <= 2 ms); thread CPU time p50 {np.percentile(cpu, 50):.3f} ms, "
-          f"p99 {np.percentile(cpu, 99):.3f} ms; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"         baseline batch predict (Cascade.predict, default thread pools): {per_window_batch:.3f} ms/window; "
-          f"replay mean {lat.mean():.3f} ms/window -> {lat.mean() / per_window_batch:.2f}x")
-    print(f"rtf      --speed max: {flight.duration:.0f} s of flight in {wall:.2f} s = {flight.duration / wall:.0f}x real time "
-          f"(baseline real time 1x)")
-    print(f"verdict  {summary.sentence()} (truth {LABEL}); detection delay after the first window: "
-          f"{(summary.first_detected_s or float('nan')) - rec.t[0]:.3f} s")
+    with one_core() as core, tempfile.TemporaryDirectory() as d:
+        rec = Recorder()
+        replayer = Replayer(flight, model, clock=FakeClock(), speed="max", sinks=[JsonlSink(Path(d) / "r.jsonl"), rec])
+        rec.arrivals = arriving(replayer, 1.0 / cfg.fs)
+        t0 = time.perf_counter()
+        summary = replayer.run()
+        live_wall = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        Replayer(flight, model, clock=FakeClock(), speed="max", sinks=[JsonlSink(Path(d) / "s.jsonl")]).run()
+        wall = time.perf_counter() - t0
+        model.predict(flight)  # warm
+        t1 = time.perf_counter()
+        batch = model.predict(flight)
+        batch_wall = time.perf_counter() - t1
+    lat = 1e3 * (np.array(rec.wall) - np.array(rec.arrived))
+    model_ms = np.array(rec.latency)
+    per_window_batch = 1e3 * batch_wall / len(batch)
+    out.line(f"latency  pinned to core {core}, one BLAS thread; {lat.size} windows, samples arriving one grid step "
+             f"({1e3 / cfg.fs:.1f} ms of flight) at a time, sinks: JSON lines file + recorder")
+    out.line(f"         sample arrival -> estimate at the last sink: p50 {np.percentile(lat, 50):.3f} ms, "
+             f"p99 {np.percentile(lat, 99):.3f} ms, max {lat.max():.3f} ms (target p99 <= 2 ms)")
+    out.line(f"         of which the cascade call (Estimate.latency_ms): p50 {np.percentile(model_ms, 50):.3f} ms, "
+             f"p99 {np.percentile(model_ms, 99):.3f} ms")
+    out.line(f"         baseline batch predict (Cascade.predict) on the same core: {per_window_batch:.3f} ms/window; "
+             f"replay latency mean {lat.mean():.3f} ms/window -> {lat.mean() / per_window_batch:.2f}x")
+    out.line(f"rtf      --speed max on one core: {flight.duration:.0f} s of flight in {wall:.2f} s = "
+             f"{flight.duration / wall:.0f}x real time with 10 s blocks, {flight.duration / live_wall:.0f}x with samples "
+             f"arriving one grid step at a time (baseline real time 1x)")
+    out.line(f"verdict  {summary.sentence()} (truth {LABEL}); detection delay after the first window: "
+             f"{(summary.first_detected_s or float('nan')) - rec.t[0]:.3f} s")
+    out.line(f"ratio    latency p99 / target: {np.percentile(lat, 99) / 2.0:.2f} (<= 1 holds)")
 
 
 class TargetClock(RealClock):
@@ -123,7 +154,7 @@ class TargetClock(RealClock):
         super().sleep_until(wall)
 
 
-def bench_drift(model) -> None:  # noqa: ANN001
+def bench_drift(model, out: Report) -> None:
     flight = simulate(label=LABEL, duration=30.0, seed=12)
     rec = Recorder()
     clock = TargetClock()
@@ -139,10 +170,10 @@ def bench_drift(model) -> None:  # noqa: ANN001
         time.sleep(cfg.stride / cfg.fs)
         model.predict_windows(w[None])
     naive_end = (time.perf_counter() - start) - len(windows) * cfg.stride / cfg.fs
-    print(f"drift    --speed 1, {t[-1] - t[0]:.1f} s: at the end {1e3 * err[-1]:.2f} ms late; per window p50 "
+    out.line(f"drift    --speed 1, {t[-1] - t[0]:.1f} s: at the end {1e3 * err[-1]:.2f} ms late; per window p50 "
           f"{1e3 * np.median(err):.2f} ms, p99 {1e3 * np.percentile(err, 99):.2f} ms, max {1e3 * err.max():.2f} ms "
           f"(target < 50 ms at the end)")
-    print(f"         baseline naive sleep-per-stride pacer: end drift {1e3 * naive_end:.1f} ms -> "
+    out.line(f"         baseline naive sleep-per-stride pacer: end drift {1e3 * naive_end:.1f} ms -> "
           f"{abs(naive_end) / max(abs(err[-1]), 1e-6):.0f}x the replay's")
 
 
@@ -151,7 +182,7 @@ def hour_flight(minutes: float) -> Path:
     path = cache / f"sim_{minutes:g}min_{LABEL.replace(':', '_').replace('@', 'r')}.mcap"
     if path.is_file():
         return path
-    n = max(1, int(round(minutes / 2)))
+    n = max(1, round(minutes / 2))
     print(f"simulating {n} x 2 min for the {minutes:g}-minute flight (cached in {path}) ...", flush=True)
     parts: list[Flight] = []
     for i in range(0, n, 10):
@@ -203,37 +234,15 @@ def peak(mode: str, model_path: str | None, path: Path) -> tuple[float, float, i
     return float(out[0]), float(out[1]), int(out[2])
 
 
-def bench_memory(model_path: str | None, minutes: float) -> None:
+def bench_memory(model_path: str | None, minutes: float, out: Report) -> None:
     path = hour_flight(minutes)
     rss, wall, n = peak("replay", model_path, path)
     base_rss, base_wall, _ = peak("batch", model_path, path)
     dur = minutes * 60
-    print(f"memory   {minutes:g}-minute flight ({path.stat().st_size / 1e6:.0f} MB file), --speed max replay: peak RSS "
+    out.line(f"memory   {minutes:g}-minute flight ({path.stat().st_size / 1e6:.0f} MB file), --speed max replay: peak RSS "
           f"{rss:.0f} MB (target <= 400 MB), {n} windows in {wall:.1f} s = {dur / wall:.0f}x real time")
-    print(f"         baseline read whole + batch predict: peak RSS {base_rss:.0f} MB in {base_wall:.1f} s -> "
+    out.line(f"         baseline read whole + batch predict: peak RSS {base_rss:.0f} MB in {base_wall:.1f} s -> "
           f"replay uses {rss / base_rss:.2f}x the memory")
-
-
-def bench_scan(model_path: str | None, n_files: int) -> None:
-    with tempfile.TemporaryDirectory() as d:
-        root = Path(d)
-        labels = [LABEL if i % 2 else "none" for i in range(n_files)]
-        flights = simulate_batch("f450", [FlightSpec(DamageLabel.parse(lab), 100 + i, {}) for i, lab in enumerate(labels)], 60.0, False, None)
-        for i, f in enumerate(flights):
-            write_flight(f, root / f"flight_{i:02d}.mcap")
-        (root / "corrupt.mcap").write_bytes((root / "flight_00.mcap").read_bytes()[:5000])
-        (root / "notes.txt").write_text("not a log\n")
-        total = n_files + 2
-        scan([root / "flight_00.mcap"], model=model_path, jobs=1)  # load the model once, untimed
-        rates = {1: 0.0, 2: 0.0}
-        for _ in range(2):  # best of two, alternating
-            for jobs in (1, 2):
-                t0 = time.perf_counter()
-                rows = scan([root], model=model_path, jobs=jobs)
-                rates[jobs] = max(rates[jobs], total / (time.perf_counter() - t0))
-                ok = sum(r.ok for r in rows)
-        print(f"scan     {total} files ({ok} good, {total - ok} bad, 60 s each): --jobs 2 {rates[2]:.2f} files/s; "
-              f"baseline --jobs 1 {rates[1]:.2f} files/s -> {rates[2] / rates[1]:.2f}x (on {os.cpu_count()} cores)")
 
 
 ACCEPTANCE = (
@@ -242,7 +251,7 @@ ACCEPTANCE = (
 )
 
 
-def bench_acceptance(model) -> None:  # noqa: ANN001
+def bench_acceptance(model, out: Report) -> None:
     """Replay simulated flights of known damage (seeds unseen in training); verdict vs truth."""
     flights = simulate_batch("f450", [FlightSpec(DamageLabel.parse(lab), 500 + i, {}) for i, lab in enumerate(ACCEPTANCE)], 40.0, False, None)
     right = 0
@@ -255,34 +264,35 @@ def bench_acceptance(model) -> None:  # noqa: ANN001
             want = "longitudinal" if truth.type == "longitudinal" else truth.type
             ok = s.verdict == "damaged" and s.rotor == truth.rotor and s.damage_type == want
         right += ok
-        print(f"accept   {lab:22s} {'ok  ' if ok else 'MISS'} {s.verdict:12s} {s.sentence()}")
-    print(f"accept   {right}/{len(ACCEPTANCE)} right (rotor and type for damaged flights, nothing declared for healthy); "
+        out.line(f"accept   {lab:22s} {'ok  ' if ok else 'MISS'} {s.verdict:12s} {s.sentence()}")
+    out.line(f"accept   {right}/{len(ACCEPTANCE)} right (rotor and type for damaged flights, nothing declared for healthy); "
           f"baseline: chance for the rotor alone is 1/4")
 
 
-SECTIONS = ("latency", "drift", "memory", "scan", "acceptance")
+SECTIONS = ("latency", "drift", "memory", "acceptance")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", default=None, help="model file (default: the default model)")
     ap.add_argument("--hour-minutes", type=float, default=60.0, help="length of the long flight")
-    ap.add_argument("--scan-files", type=int, default=8)
     ap.add_argument("--only", default=",".join(SECTIONS), help=f"comma-separated subset of {','.join(SECTIONS)}")
+    ap.add_argument("--write", type=Path, default=None, help="write the lines as a section of this results file")
     args = ap.parse_args()
     only = set(args.only.split(","))
+    out = Report()
     model = load(args.model)
     model_path = str(Path(args.model).resolve()) if args.model else None
-    if "latency" in only:
-        bench_latency(model)
     if "drift" in only:
-        bench_drift(model)
+        bench_drift(model, out)
     if "memory" in only:
-        bench_memory(model_path, args.hour_minutes)
-    if "scan" in only:
-        bench_scan(model_path, args.scan_files)
+        bench_memory(model_path, args.hour_minutes, out)
     if "acceptance" in only:
-        bench_acceptance(model)
+        bench_acceptance(model, out)
+    if "latency" in only:  # last: its ratio closes the report
+        bench_latency(model, out)
+    out.write(args.write, "bench_replay" + ("" if only == set(SECTIONS) else "_" + "_".join(sorted(only))),
+              "Replay latency, pacing and memory (bench_replay.py)")
 
 
 if __name__ == "__main__":

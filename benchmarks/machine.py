@@ -1,0 +1,88 @@
+"""The machine a benchmark runs on, one-core runs for equal-core ratios, and its printed report.
+
+``describe()`` is the line every benchmark prints first (machine, usable cores, load);
+``one_core()`` pins this process (and the children it starts) to one core with one-thread
+BLAS/OpenMP, for the side of a ratio that runs on one core; ``Report`` prints lines and keeps them
+for ``docs/results.md`` (``results_md.write_section``).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from threadpoolctl import threadpool_limits
+
+#: Thread counts for a child process that should use one core (its libraries read these at import).
+ONE_THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS")}
+
+
+def cores() -> int:
+    """Cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def load() -> str:
+    """The 1, 5 and 15-minute load averages."""
+    return "/".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def describe() -> str:
+    """Machine, usable cores and load average (1/5/15 min) now."""
+    return (f"machine: {platform.machine()} {cpu_model()}, {os.cpu_count()} CPUs, {cores()} usable; "
+            f"load average {load()}")
+
+
+@contextmanager
+def one_core() -> Iterator[int]:
+    """Run the block on one core (the lowest usable) with one BLAS/OpenMP thread; child
+    processes started inside inherit the core and get ``ONE_THREAD_ENV``. Yields the core."""
+    before = os.sched_getaffinity(0)
+    core = min(before)
+    saved = {k: os.environ.get(k) for k in ONE_THREAD_ENV}
+    os.sched_setaffinity(0, {core})
+    os.environ.update(ONE_THREAD_ENV)
+    try:
+        with threadpool_limits(limits=1):
+            yield core
+    finally:
+        os.sched_setaffinity(0, before)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+class Report:
+    """Prints lines and keeps them, to write them as a section of ``docs/results.md``."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self.line(describe())
+
+    def line(self, text: str) -> None:
+        print(text, flush=True)
+        self.lines.append(text)
+
+    def write(self, path: Path | None, name: str, title: str, note: str = "") -> None:
+        """Write the kept lines as section ``name`` of ``path`` (nothing when ``path`` is None)."""
+        if path is None:
+            return
+        import results_md
+
+        body = [f"## {title}", "", results_md.stamp(), ""] + ([note, ""] if note else [])
+        results_md.write_section(Path(path), name, "\n".join([*body, "```", *self.lines, "```"]))
