@@ -177,6 +177,7 @@ class FlightRecording:
         self._classes: tuple[str, ...] = FAMILIES  # the type_probs of the model's estimates
         self._damage_on = False  # between a damage_declared and a damage_cleared event
         self._rotor = RotorHz(None, "unknown")
+        self._cut_max: float | None = None
         # rows of the raw signals and attitude not sent yet (a live viewer gets them up to the
         # replay's clock, a file all at the start)
         self._unsent: list[_Rows] = []
@@ -218,7 +219,7 @@ class FlightRecording:
             if self.path is not None:
                 self._out = AtomicFile(self.path)
                 sinks.append(rr.FileSink(self._out.tmp))
-            rr.set_sinks(*sinks, default_blueprint=default_blueprint(**self._layout) if live else None, recording=rec)
+            rr.set_sinks(*sinks, recording=rec)
             self.rec = rec
             if self.name:
                 rec.send_recording_name(self.name)
@@ -234,7 +235,9 @@ class FlightRecording:
                 if self.live:  # the frame the spectrogram grows into
                     ends = flight.t_start + (config.window + config.stride * np.arange(windows)) / config.fs
                     self._log_spectrogram_frame(ends)
-            if not self.live:
+            if self.live:  # a file gets its blueprint at finish, when the moment to open at is known
+                rec.send_blueprint(default_blueprint(**self._layout), make_active=True, make_default=True)
+            else:
                 self._send_rows(math.inf)
         except BaseException:
             self.abort()
@@ -411,11 +414,8 @@ class FlightRecording:
         rec.log(ent.SPECTROGRAM_CURSOR, rr.LineStrips2D.from_fields(colors=[255, 255, 255], radii=0.6), static=True)
         if cut_max_mm is not None:
             rec.log(ent.CUT_TRAINED_MAX, rr.SeriesLines(names=["trained max"], colors=[[150, 150, 150]], widths=1.0), static=True)
-            rec.send_columns(
-                ent.CUT_TRAINED_MAX,
-                indexes=[rr.TimeColumn(ent.TIMELINE, duration=np.array(self._span))],
-                columns=rr.Scalars.columns(scalars=np.full(2, cut_max_mm)),
-            )
+            self._cut_max = cut_max_mm
+            self._log_trained_max(self._span[0])
         for path, what, color in ((ent.CUT_SUM, "cut sum", [230, 126, 34]), (ent.CUT_DIFF, "cut difference", [52, 152, 219])):
             rec.log(
                 path,
@@ -444,6 +444,15 @@ class FlightRecording:
                     static=True,
                 )
             self._log_rotor_lines(signal, config.bands, rotor_hz)
+
+    def _log_trained_max(self, t: float) -> None:
+        """The trained-max line's point at ``t``: the line runs from the flight's start to the
+        newest window, not to the flight's end, so a live viewer following the newest data is
+        not taken to the end of the flight."""
+        if self._cut_max is not None:
+            rec = self._require()
+            rec.set_time(ent.TIMELINE, duration=t)
+            rec.log(ent.CUT_TRAINED_MAX, rr.Scalars(self._cut_max))
 
     def _log_rotor_lines(self, signal: str, bands: tuple[tuple[float, float], ...], rotor_hz: float | None) -> None:
         """Thin white bars at the rotor's 1/rev (full height) and its harmonics (lower), where
@@ -486,6 +495,7 @@ class FlightRecording:
         if self._trim_history and estimates[0].trim is not None:
             trim = np.array([e.trim for e in estimates], dtype=np.float64)
             rec.send_columns(ent.TRIM_HISTORY, indexes=index, columns=[scalars_column(trim)])
+        self._log_trained_max(self._t_last)
         self._log_rotors(index, rotor_probs)
         self._log_windows(index, np.array([e.index for e in estimates]), np.stack([e.features for e in estimates]))
         if self.live and self._energies and time.monotonic() - self._spectrogram_sent >= LIVE_SPECTROGRAM_S:

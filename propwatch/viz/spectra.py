@@ -158,14 +158,13 @@ def frequency_ticks(bands: tuple[tuple[float, float], ...]) -> np.ndarray:
 def frequency_labels(
     n_channels: int, bands: tuple[tuple[float, float], ...], height: float, n_windows: int
 ) -> tuple[np.ndarray, list[str]]:
-    """Points right of the image and their labels (``100 Hz``): :func:`frequency_ticks` in every
-    channel's block."""
+    """Points right of the image and their labels (``100 Hz``): :func:`frequency_ticks` beside the
+    lowest channel's block (every block has the same bands; labels beside each would crowd
+    blocks a few pixels tall)."""
     ticks = frequency_ticks(bands)
-    rows = frequency_rows(ticks, bands)
-    tops = np.arange(n_channels) * (len(bands) + BLOCK_GAP)
-    y = ((tops[:, None] + rows[None, :]) * height).ravel()
+    y = ((n_channels - 1) * (len(bands) + BLOCK_GAP) + frequency_rows(ticks, bands)) * height
     x = np.full(len(y), 1.065 * n_windows)
-    return np.column_stack([x, y]).astype(np.float32), [f"{t:g} Hz" for t in ticks] * n_channels
+    return np.column_stack([x, y]).astype(np.float32), [f"{t:g} Hz" for t in ticks]
 
 
 def rotor_harmonics(rotor_hz: float | None, bands: tuple[tuple[float, float], ...]) -> np.ndarray:

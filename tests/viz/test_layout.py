@@ -103,7 +103,10 @@ def test_legend_names_are_short(rrd):
 def test_the_cut_axis_stops_near_the_trained_range_which_is_drawn(bp, rrd, replayed):
     top = max(replayed["model"].trained_max_sum_mm.values())
     line = np.array(rrd[ent.CUT_TRAINED_MAX].column("Scalars:scalars")).ravel()
-    np.testing.assert_allclose(line, [top, top])
+    np.testing.assert_allclose(line, np.full(len(line), top))
+    windows = [ln["t"] for ln in replayed["lines"] if ln["kind"] == "estimate"]
+    t = rrd[ent.CUT_TRAINED_MAX].t  # from the flight's start to the last window, not past it
+    assert t[0] == pytest.approx(replayed["flight"].t_start) and t[-1] == pytest.approx(windows[-1], abs=1e-6)
     axes = [c["ScalarAxis:range"] for c in bp.values() if "ScalarAxis:range" in c]
     assert [0.0, pytest.approx(1.3 * top)] in [list(r) for r in axes]
 
@@ -325,7 +328,11 @@ def test_the_spectrogram_marks_frequencies_and_dashes_the_rotor_line(tmp_path, t
     rec.finish()
     rrd = read(tmp_path / "f.rrd")
     labels = rrd[ent.SPECTROGRAM_FREQUENCY].static["Points2D:labels"]
-    assert labels.count("100 Hz") == len(config.channels)
+    assert labels == ["50 Hz", "100 Hz"]
+    points = rrd[ent.SPECTROGRAM_FREQUENCY].static["Points2D:positions"]
+    bottom = (len(config.channels) - 1) * (config.n_bands + BLOCK_GAP)
+    expected_y = (bottom + frequency_rows(np.array([50.0, 100.0]), config.bands)) * rec._band_height
+    np.testing.assert_allclose([p[1] for p in points], expected_y, rtol=1e-5)
     hz = rrd[ent.rotor_line_entity("gyro")].static["BarChart:abscissa"][0]["buffer"][0]
     strips = rrd[ent.SPECTROGRAM_ROTOR].static["LineStrips2D:strips"]
     ys = sorted({round(float(s[0][1]), 3) for s in strips})

@@ -64,3 +64,18 @@ def test_the_spectrogram_grows_with_the_flight(live):
     assert widths == sorted(widths) and widths[-1] > widths[0]
     final = read(out)[ent.SPECTROGRAM_IMAGE].static["EncodedImage:blob"][0]
     assert struct.unpack(">I", bytes(final[16:20]))[0] >= widths[-1]
+
+
+def test_nothing_reaches_past_the_window_being_sent(live):
+    """A viewer following the newest data stays at the replay's clock: no entity sends rows
+    beyond the next window's estimate (the flight's end would drag the time cursor there)."""
+    _, out = live
+    chunks = [(c.entity_path, _times(c).max()) for c in RrdReader(out).stream() if not c.is_static and c.num_rows]
+    estimates = [t for path, t in chunks if path == ent.TYPE_PROBS]
+    bound, seen = estimates[0], 0
+    for path, t in chunks:
+        if path == ent.TYPE_PROBS:
+            seen += 1
+            bound = estimates[seen] if seen < len(estimates) else np.inf  # the flight's tail at the end
+            continue
+        assert t <= bound + 1e-6, path
