@@ -6,6 +6,7 @@ import logging
 import os
 import signal
 import sys
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Annotated
@@ -290,8 +291,10 @@ def scan(
     if model is None:
         _load_model_or_default(None)  # caches the default model for the workers
         console.print(_DEFAULT_NOTE)
+    t0 = time.perf_counter()
     with _bars({"scan": "scanning"}) as progress:
         rows = run_scan(files, model=model, jobs=jobs, cluster=cluster, progress=progress)
+    seconds = time.perf_counter() - t0
     good = [r for r in rows if r.ok]
     if good:  # piped output is not cut to 80 columns: one report line per flight
         (console if console.is_terminal else Console(width=200)).print(rows_table(rows))
@@ -299,7 +302,8 @@ def scan(
         if not r.ok:
             reason = r.error if r.path in (r.error or "") else f"{r.path}: {r.error}"
             console.print(f"failed: {reason}", markup=False, highlight=False, soft_wrap=True)
-    console.print(f"{len(good)} analysed, {len(rows) - len(good)} failed")
+    console.print(f"{len(good)} analysed, {len(rows) - len(good)} failed in {seconds:.1f} s "
+                  f"({len(rows) / max(seconds, 1e-9):.1f} files/s, {'cluster' if cluster else f'--jobs {jobs}'})")
     if csv_out:
         write_csv(rows, csv_out)
     if not good:

@@ -33,7 +33,6 @@ rotors apart where the energies cannot (see ``CROSS_PAIRS``).
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
@@ -46,7 +45,7 @@ import scipy.signal
 
 from propwatch.errors import IncompatibleFlightError, InvalidValueError, ModelError
 from propwatch.flight import SIGNAL_CHANNELS, SIGNALS, Flight, merge_gaps, spans_gap
-from propwatch.models.blas import single_thread
+from propwatch.models.blas import single_thread, threads
 
 EXTRACTORS = ("fast", "reference")
 #: The paper's vehicle's log rate and its window and stride there (samples); a model at another
@@ -509,11 +508,11 @@ def window_times(t: np.ndarray, window: int, stride: int) -> np.ndarray:
 
 
 def _in_chunks(n: int, work: Callable[[int, int], None]) -> None:
-    """``work(lo, hi)`` over chunks of ``CHUNK_WINDOWS`` windows, one thread per core (numpy's
-    products and ufuncs release the GIL), each with one-thread BLAS: OpenBLAS's own threads
-    spin while they wait for a core on a busy machine."""
+    """``work(lo, hi)`` over chunks of ``CHUNK_WINDOWS`` windows, a thread per usable core up to
+    ``blas.threads()`` (numpy's products and ufuncs release the GIL), each with one-thread BLAS:
+    OpenBLAS's own threads spin while they wait for a core on a busy machine."""
     spans = [(lo, min(lo + CHUNK_WINDOWS, n)) for lo in range(0, n, CHUNK_WINDOWS)]
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    cores = threads()
     with single_thread():
         if len(spans) == 1 or cores == 1:
             for lo, hi in spans:

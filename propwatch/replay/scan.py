@@ -24,6 +24,7 @@ from threadpoolctl import threadpool_limits
 from propwatch.atomic import atomic_write
 from propwatch.converters.discover import log_paths
 from propwatch.errors import InputNotFoundError, InvalidValueError, PropwatchError
+from propwatch.models import blas
 from propwatch.pool import process_pool
 from propwatch.progress import Progress, notify
 from propwatch.replay.decision import DecisionConfig
@@ -132,9 +133,15 @@ def scan_file(path: str, model: str | None = None) -> ScanRow:
         return replace(row, path=path)
     except PropwatchError as exc:
         return ScanRow(path=path, error=str(exc))
-    except Exception as exc:  # noqa: BLE001 - a scan lists every failure and goes on
+    except Exception as exc:
         log.debug("scan of %s failed", path, exc_info=True)
         return ScanRow(path=path, error=f"internal error: {type(exc).__name__}: {exc}")
+
+
+def _scan_file_one_thread(path: str, model: str | None = None) -> ScanRow:
+    """``scan_file`` with the detector on one thread: a Dask worker runs a task per thread."""
+    with blas.threads_at_most(1):
+        return scan_file(path, model)
 
 
 def _in_order(paths: list[str], done: Iterator[tuple[int, ScanRow]], progress: Progress | None) -> list[ScanRow]:
@@ -180,7 +187,7 @@ def _on_pool(files: list[str], spec: str | None, jobs: int) -> Iterator[tuple[in
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     workers = min(jobs, len(files))
-    threads = max(1, (os.cpu_count() or 1) // workers)  # BLAS threads per worker: no oversubscription
+    threads = max(1, blas.threads() // workers)  # each worker its share of the cores: no oversubscription
     with process_pool(workers, mp_context=ctx, initializer=_limit_threads, initargs=(threads,)) as pool:
         futures = {pool.submit(scan_file, f, spec): i for i, f in enumerate(files)}
         for fut in as_completed(futures):
@@ -188,8 +195,9 @@ def _on_pool(files: list[str], spec: str | None, jobs: int) -> Iterator[tuple[in
 
 
 def _limit_threads(n: int) -> None:
-    """Pool worker initialiser: at most ``n`` BLAS/OpenMP threads in this process."""
+    """Pool worker initialiser: at most ``n`` BLAS/OpenMP and feature threads in this process."""
     threadpool_limits(limits=n)
+    blas.limit_threads(n)
 
 
 def _on_dask(files: list[str], spec: str | None, address: str) -> Iterator[tuple[int, ScanRow]]:
@@ -204,7 +212,7 @@ def _on_dask(files: list[str], spec: str | None, address: str) -> Iterator[tuple
         raise InvalidValueError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     try:
         # workers may run elsewhere: send absolute paths, report the paths as given
-        futures = client.map(scan_file, [str(Path(f).resolve()) for f in files], model=spec, pure=False)
+        futures = client.map(_scan_file_one_thread, [str(Path(f).resolve()) for f in files], model=spec, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in dask_completed(futures):
             i = index[fut.key]
@@ -238,7 +246,7 @@ def rows_table(rows: list[ScanRow]) -> Table:
     table.add_column("file", overflow="fold", min_width=24)
     for name in ("verdict", "rotor", "family", "sum mm", "diff mm", "conf", "damaged", "warnings"):
         table.add_column(name, no_wrap=True, justify="left" if name in ("verdict", "family") else "right")
-    num = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
+    num = lambda v: "-" if v is None else f"{v:.1f}"
     for r in good:
         table.add_row(
             r.path, r.verdict, "-" if r.rotor is None else str(r.rotor), r.family or ("?" if r.verdict == "damaged" else "-"),
