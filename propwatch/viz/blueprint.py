@@ -126,7 +126,7 @@ def default_blueprint(
         ),
         rrb.Spatial2DView(
             origin="/spectrogram",
-            name=f"Spectrogram by channel{f', dashed white 1/rev {rotor_hz:.0f} Hz' if rotor_hz else ''}",
+            name=f"Spectrogram by channel{f', white ticks 1/rev {rotor_hz:.0f} Hz' if rotor_hz else ''}",
             visual_bounds=rrb.VisualBounds2D(x_range=spectrogram_bounds[0], y_range=spectrogram_bounds[1])
             if spectrogram_bounds else None,
         ),
@@ -136,6 +136,7 @@ def default_blueprint(
     bars = [
         rrb.BarChartView(
             origin=f"{ent.SPECTRA_ROOT}/{s}",
+            contents=["$origin/**", ent.ROTOR_LINES],
             name=f"{_SPECTRUM_TITLES[s]} bands Hz{line}",
             plot_legend=hidden,
         )

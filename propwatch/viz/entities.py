@@ -19,12 +19,12 @@ FLIGHT_INFO = "/flight"  # markdown: source, vehicle, label (static)
 VERDICT = "/verdict"  # markdown per window: the decision layer's state, then the summary
 SIGNALS_ROOT = "/signals"  # raw signals, one entity per sampling: /signals/acc_gyro ... (signal_slots)
 SPECTRA_ROOT = "/spectra"  # band spectrum of the current window: /spectra/acc/x ...
+ROTOR_LINES = "/spectra/rotor"  # bars at the rotor frequency and its harmonics, in every spectrum view (static)
 SPECTROGRAM_IMAGE = "/spectrogram/image"  # band energy over the whole flight (static)
 SPECTROGRAM_LABELS = "/spectrogram/labels"  # one labelled box per channel block (static)
 SPECTROGRAM_CURSOR = "/spectrogram/cursor"  # vertical line at the current window
 SPECTROGRAM_TIME = "/spectrogram/time"  # flight-time labels under the image (static)
-SPECTROGRAM_FREQUENCY = "/spectrogram/frequency"  # frequency labels right of each channel's block (static)
-SPECTROGRAM_ROTOR = "/spectrogram/rotor"  # dashed lines at the rotor frequency and its harmonics (static)
+SPECTROGRAM_FREQUENCY = "/spectrogram/frequency"  # frequency labels beside the lowest block, rotor ticks (static)
 TORQUE_MOMENTS = "/torque_stats/moments"  # per window: TORQUE_STATS of roll, pitch, yaw (12 series, stat-major)
 TRIM_HISTORY = "/torque_stats/trim_history"  # the model's trim history less its healthy trim (if it has one)
 ESTIMATES_ROOT = "/estimates"
@@ -95,11 +95,6 @@ def signal_of(channel: str) -> str:
         if channel in channels:
             return signal
     raise KeyError(channel)
-
-
-def rotor_line_entity(signal: str) -> str:
-    """``/spectra/<signal>/rotor``: bars at the rotor frequency and its harmonic (static)."""
-    return f"{SPECTRA_ROOT}/{signal}/rotor"
 
 
 def spectrum_entity(channel: str) -> str:

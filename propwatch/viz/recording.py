@@ -40,7 +40,7 @@ from propwatch.viz.spectra import (
     frequency_labels,
     palette_png,
     pixel_rows,
-    rotor_dashes,
+    rotor_ticks,
     rotor_harmonics,
     spectrogram_bounds,
     spectrogram_levels,
@@ -311,8 +311,7 @@ class FlightRecording:
             f"**duration** {flight.duration:.1f} s",
         ]
         if self._rotor.hz:
-            how = "the vehicle parameters' hover speed" if self._rotor.how == "vehicle parameters" else "measured, the flight's 1/rev line"
-            lines.append(f"**rotor 1/rev** {self._rotor.hz:.1f} Hz ({how})")
+            lines.append(f"**rotor 1/rev** {self._rotor.hz:.1f} Hz ({rotor_source(self._rotor, flight.vehicle.hover_rotor_hz)})")
         lines += [f"**warning** {w}" for w in flight.warnings]
         rec.log(ent.FLIGHT_INFO, rr.TextDocument("\n\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
         rec.set_time(ent.TIMELINE, duration=flight.t_start)
@@ -422,6 +421,7 @@ class FlightRecording:
                 rr.SeriesLines(names=[what, f"{what} -1σ", f"{what} +1σ"], colors=[color, color, color], widths=[2.0, 0.5, 0.5]),
                 static=True,
             )
+        self._log_rotor_lines(config.bands, rotor_hz)
         if config.has_torque:
             rec.log(ent.TORQUE_MOMENTS, _torque_lines(len(ent.TORQUE_STATS)), static=True)
         if self._trim_history:
@@ -443,7 +443,6 @@ class FlightRecording:
                     ],
                     static=True,
                 )
-            self._log_rotor_lines(signal, config.bands, rotor_hz)
 
     def _log_trained_max(self, t: float) -> None:
         """The trained-max line's point at ``t``: the line runs from the flight's start to the
@@ -454,15 +453,15 @@ class FlightRecording:
             rec.set_time(ent.TIMELINE, duration=t)
             rec.log(ent.CUT_TRAINED_MAX, rr.Scalars(self._cut_max))
 
-    def _log_rotor_lines(self, signal: str, bands: tuple[tuple[float, float], ...], rotor_hz: float | None) -> None:
+    def _log_rotor_lines(self, bands: tuple[tuple[float, float], ...], rotor_hz: float | None) -> None:
         """Thin white bars at the rotor's 1/rev (full height) and its harmonics (lower), where
-        they fall inside the bands."""
+        they fall inside the bands: one entity that every spectrum view shows."""
         lines = rotor_harmonics(rotor_hz, bands)
         if len(lines) == 0:
             return
         heights = np.where(np.arange(len(lines)) == 0, 1.0, 0.6).astype(np.float32)
         self._require().log(
-            ent.rotor_line_entity(signal),
+            ent.ROTOR_LINES,
             rr.BarChart(heights, abscissa=lines.astype(np.float32), widths=[0.4], color=[255, 255, 255]),
             static=True,
         )
@@ -621,8 +620,8 @@ class FlightRecording:
 
     def _log_spectrogram_frame(self, window_t: np.ndarray) -> None:
         """Around the spectrogram of windows ending at ``window_t``: channel labels at the left,
-        frequencies at the right, flight times under it, dashed lines at the rotor frequency and
-        its harmonics, and the view bounds that hold them."""
+        frequencies at the right, flight times under it, ticks on both sides at the rotor
+        frequency and its harmonics, and the view bounds that hold them."""
         config = self._config
         assert config is not None
         rec = self._require()
@@ -635,16 +634,17 @@ class FlightRecording:
             static=True,
         )
         points, labels = frequency_labels(c, config.bands, self._band_height, n)
-        rec.log(ent.SPECTROGRAM_FREQUENCY, rr.Points2D(points, labels=labels, **labelled), static=True)
+        ticks = rotor_ticks(c, config.bands, self._band_height, n, rotor_harmonics(self._rotor.hz, config.bands))
+        marks: list = [rr.Points2D(points, labels=labels, **labelled)]
+        if ticks:
+            marks.append(rr.LineStrips2D(ticks, colors=[255, 255, 255], radii=0.3 * self._band_height))
+        rec.log(ent.SPECTROGRAM_FREQUENCY, *marks, static=True)
         x, labels = time_ticks(window_t)
         rec.log(
             ent.SPECTROGRAM_TIME,
             rr.Points2D(np.column_stack([x, np.full(len(x), 1.04 * height)]), labels=labels, **labelled),
             static=True,
         )
-        dashes = rotor_dashes(c, config.bands, self._band_height, n, rotor_harmonics(self._rotor.hz, config.bands))
-        if dashes:
-            rec.log(ent.SPECTROGRAM_ROTOR, rr.LineStrips2D(dashes, colors=[255, 255, 255], radii=0.25 * self._band_height), static=True)
         self._layout["spectrogram_bounds"] = spectrogram_bounds(n, height)
 
 
@@ -660,12 +660,20 @@ class _Rows:
 
 
 def flight_rotor_hz(flight: Flight) -> RotorHz:
-    """The rotor frequency the spectra mark: the flight's 1/rev line near the vehicle's hover
-    speed where the IMU shows one, else the vehicle parameters' hover speed; none for a vehicle
-    without the parameters (the strongest line alone could as well be a frame resonance)."""
-    if not flight.vehicle.hover_rotor_hz:
-        return RotorHz(None, "unknown")
+    """The rotor frequency the spectra mark, as calibrate measures it: the flight's 1/rev line
+    (near the vehicle parameters' hover speed, or the clearest line above
+    ``transfer.SEARCH_WITHOUT_PARAMS_HZ`` for a vehicle without them), else the parameters'
+    hover speed; none where neither exists."""
     return rotor_frequency([flight], flight.vehicle)
+
+
+def rotor_source(rotor: RotorHz, parameters_hz: float | None) -> str:
+    """How the marked rotor frequency was found, for the flight panel."""
+    if rotor.how == "vehicle parameters":
+        return "the vehicle parameters' hover speed: the IMU shows no clear line near it"
+    if parameters_hz:
+        return "measured: the flight's 1/rev line near the parameters' hover speed"
+    return "measured: the flight's clearest line; the vehicle has no rotor parameters to check it against"
 
 
 def _markdown(text: str) -> rr.TextDocument:

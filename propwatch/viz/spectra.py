@@ -136,8 +136,8 @@ def spectrogram_bounds(n_windows: int, height: float) -> tuple[tuple[float, floa
 #: Frequency tick spacings (Hz) the spectrogram chooses from, and the most ticks per block.
 _FREQ_STEPS_HZ = (5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
 MAX_FREQ_TICKS = 3
-#: Dashes of the rotor lines across the spectrogram: this many per line, half of each drawn.
-ROTOR_DASHES = 40
+#: Length of the rotor-frequency ticks beside the spectrogram, in image widths.
+ROTOR_TICK = 0.035
 
 
 def frequency_rows(f: np.ndarray, bands: tuple[tuple[float, float], ...]) -> np.ndarray:
@@ -176,15 +176,16 @@ def rotor_harmonics(rotor_hz: float | None, bands: tuple[tuple[float, float], ..
     return f[(f >= bands[0][0]) & (f < bands[-1][1])]
 
 
-def rotor_dashes(
+def rotor_ticks(
     n_channels: int, bands: tuple[tuple[float, float], ...], height: float, n_windows: int, harmonics: np.ndarray
 ) -> list[np.ndarray]:
-    """Dashed horizontal strips across every channel's block at each of ``harmonics`` (Hz)."""
+    """Short horizontal ticks outside both edges of every channel's block at each of
+    ``harmonics`` (Hz): they mark the rotor lines without covering the bands they mark."""
     if len(harmonics) == 0:
         return []
     rows = frequency_rows(harmonics, bands)
     tops = np.arange(n_channels) * (len(bands) + BLOCK_GAP)
     ys = ((tops[:, None] + rows[None, :]) * height).ravel()
-    starts = np.arange(ROTOR_DASHES) * n_windows / ROTOR_DASHES
-    length = 0.5 * n_windows / ROTOR_DASHES
-    return [np.array([[x, y], [x + length, y]], dtype=np.float32) for y in ys for x in starts]
+    tick = ROTOR_TICK * n_windows
+    edges = ((-tick, 0.0), (float(n_windows), n_windows + tick))
+    return [np.array([[a, y], [b, y]], dtype=np.float32) for y in ys for a, b in edges]

@@ -124,7 +124,7 @@ def _rotor_bars(tmp_path, flight, config) -> np.ndarray:
     rec = FlightRecording(tmp_path / "f.rrd")
     rec.start(flight, config)
     rec.finish()
-    return np.array(read(tmp_path / "f.rrd")[ent.rotor_line_entity("gyro")].static["BarChart:abscissa"][0]["buffer"])
+    return np.array(read(tmp_path / "f.rrd")[ent.ROTOR_LINES].static["BarChart:abscissa"][0]["buffer"])
 
 
 def test_spectra_mark_the_measured_1_rev_line_and_its_harmonics(tmp_path, tiny_model):
@@ -159,8 +159,23 @@ def test_without_a_1_rev_line_the_vehicle_parameters_mark_the_spectra(tmp_path, 
     assert "parameters' hover speed" in str(info)
 
 
-def test_a_vehicle_without_rotor_speed_gets_no_marker(rrd):
-    assert ent.rotor_line_entity("gyro") not in rrd
+def test_a_vehicle_without_rotor_parameters_gets_its_clearest_line_marked(rrd, replayed):
+    bars = np.array(rrd[ent.ROTOR_LINES].static["BarChart:abscissa"][0]["buffer"])
+    assert replayed["flight"].vehicle.hover_rotor_hz is None
+    assert 83.0 < bars[0] < 90.0  # the tone flight's rotors (the damaged one a little faster)
+    info = str(rrd[ent.FLIGHT_INFO].static["TextDocument:text"][0])
+    assert "no rotor parameters" in info
+
+
+def test_without_parameters_or_a_clear_line_there_is_no_marker(tmp_path, tiny_model):
+    flight = tone_flight("none", duration=6.0)
+    rng = np.random.default_rng(4)
+    noise = {s: dataclasses.replace(getattr(flight, s), values=rng.normal(0, 0.1, getattr(flight, s).values.shape))
+             for s in ("acc", "gyro")}
+    rec = FlightRecording(tmp_path / "f.rrd")
+    rec.start(dataclasses.replace(flight, **noise), tiny_model.feature_config)
+    rec.finish()
+    assert ent.ROTOR_LINES not in read(tmp_path / "f.rrd")
 
 
 def test_no_legend_covers_a_plot_the_titles_name_the_colours(bp):
@@ -313,7 +328,7 @@ def test_frequency_ticks_are_round_and_few():
     assert 1 <= len(ticks) <= MAX_FREQ_TICKS and all(t % 100 == 0 for t in ticks)
 
 
-def test_the_spectrogram_marks_frequencies_and_dashes_the_rotor_line(tmp_path, tiny_model):
+def test_the_spectrogram_marks_frequencies_and_ticks_the_rotor_lines(tmp_path, tiny_model):
     from propwatch.sim import sim_vehicle
     from propwatch.viz.spectra import BLOCK_GAP, frequency_rows
 
@@ -333,12 +348,15 @@ def test_the_spectrogram_marks_frequencies_and_dashes_the_rotor_line(tmp_path, t
     bottom = (len(config.channels) - 1) * (config.n_bands + BLOCK_GAP)
     expected_y = (bottom + frequency_rows(np.array([50.0, 100.0]), config.bands)) * rec._band_height
     np.testing.assert_allclose([p[1] for p in points], expected_y, rtol=1e-5)
-    hz = rrd[ent.rotor_line_entity("gyro")].static["BarChart:abscissa"][0]["buffer"][0]
-    strips = rrd[ent.SPECTROGRAM_ROTOR].static["LineStrips2D:strips"]
+    hz = rrd[ent.ROTOR_LINES].static["BarChart:abscissa"][0]["buffer"][0]
+    strips = rrd[ent.SPECTROGRAM_FREQUENCY].static["LineStrips2D:strips"]
     ys = sorted({round(float(s[0][1]), 3) for s in strips})
     top = config.bands[-1][1]
     harmonics = np.array([k * hz for k in range(1, 10) if k * hz < top])
     blocks = np.arange(len(config.channels))[:, None] * (config.n_bands + BLOCK_GAP)
     expected = np.sort(((blocks + frequency_rows(harmonics, config.bands)[None, :]) * rec._band_height).ravel())
     np.testing.assert_allclose(ys, expected, atol=2e-3)
-    assert max(s[1][0] for s in strips) <= len(windows)
+    # outside the image (0 to one column per window), on both sides
+    xs = np.array([[p[0] for p in s] for s in strips])
+    assert np.all((xs.max(axis=1) <= 0) | (xs.min(axis=1) >= len(windows)))
+    assert (xs.max(axis=1) <= 0).sum() == (xs.min(axis=1) >= len(windows)).sum() == len(expected)
