@@ -69,18 +69,29 @@ def _targets(rng: np.random.Generator, k: int, fs: float, phase: np.ndarray) -> 
     return out
 
 
+#: Samples smoothed at a time (the filters' states carried), so no whole-flight temporaries pile up.
+_SMOOTH_BLOCK = 1 << 16
+
+
 def setpoints(rngs: list[np.random.Generator], k: int, fs: float) -> Setpoints:
     """Setpoints for one flight per generator, ``k`` samples at ``fs`` Hz."""
     phase = phase_index(k)
-    rows = []
-    for rng in rngs:
+    arr = np.empty((4, len(rngs), k))
+    for b, rng in enumerate(rngs):
         raw = _targets(rng, k, fs, phase)
-        smooth = np.empty_like(raw)
-        # Smoothing time constant per phase: filter with each and pick per sample.
+        # Smoothing time constant per phase: each phase's samples come from its own filter, run
+        # from rest at the flight's start up to the phase's end.
         for p_i, ph in enumerate(PHASES):
+            where = np.flatnonzero(phase == p_i)
+            if where.size == 0:
+                continue
+            lo, hi = int(where[0]), int(where[-1]) + 1
             a = np.exp(-1.0 / (ph.smooth_s * fs))
-            y = signal.lfilter([(1 - a) ** 2], [1.0, -2 * a, a * a], raw, axis=1)
-            smooth[:, phase == p_i] = y[:, phase == p_i]
-        rows.append(smooth)
-    arr = np.stack(rows, axis=1)  # (4, B, k)
+            num, den = [(1 - a) ** 2], [1.0, -2 * a, a * a]
+            zi = np.zeros((4, 2))
+            for s0 in range(0, hi, _SMOOTH_BLOCK):
+                s1 = min(hi, s0 + _SMOOTH_BLOCK)
+                y, zi = signal.lfilter(num, den, raw[:, s0:s1], axis=1, zi=zi)
+                if s1 > lo:
+                    arr[:, b, max(lo, s0) : s1] = y[:, max(lo, s0) - s0 :]
     return Setpoints(arr[0], arr[1], arr[2], arr[3])

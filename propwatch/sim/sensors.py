@@ -45,6 +45,7 @@ parameters) is logged by :class:`LowPassSampler` instead.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -148,31 +149,88 @@ def vibration_model(vehicle: Vehicle, p: SimParams, rotors: RotorSet) -> Vibrati
     return VibrationModel(acc1, gyro1, acc_f, gyro_f, acc2, gyro2 / 2, p.frame_mode_hz, p.frame_damping)
 
 
-def flap_envelope(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Unit-rms complex narrowband envelope of ``n`` internal samples (first-order, FLAP_BANDWIDTH_HZ)."""
-    a = np.exp(-2 * np.pi * FLAP_BANDWIDTH_HZ / PHYS_HZ)
-    white = rng.standard_normal((n, 2)).view(np.complex128)[:, 0]
-    env = signal.lfilter([np.sqrt(1 - a * a)], [1.0, -a], white / np.sqrt(2))
-    return env
+class FlapEnvelope:
+    """Unit-rms complex narrowband envelope (first-order, FLAP_BANDWIDTH_HZ) at the internal rate,
+    handed out block after block (the filter's state carried, so the blocks join into the
+    envelope one call over the whole flight would give)."""
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        a = np.exp(-2 * np.pi * FLAP_BANDWIDTH_HZ / PHYS_HZ)
+        self._b, self._a = [np.sqrt(1 - a * a)], [1.0, -a]
+        self._zi = np.zeros(1, np.complex128)
+
+    def next(self, n: int) -> np.ndarray:
+        """The next ``n`` internal samples, (n,) complex."""
+        white = self.rng.standard_normal((n, 2)).view(np.complex128)[:, 0]
+        env, self._zi = signal.lfilter(self._b, self._a, white / np.sqrt(2), zi=self._zi)
+        return env
 
 
-def broadband(rng: np.random.Generator, n: int, p: SimParams) -> np.ndarray:
-    """Broadband airframe vibration at hover, (n, 6): acc xyz (m/s^2) then gyro xyz (rad/s).
+#: Internal samples the broadband generator draws at a time while it measures the flight's rms.
+_STATS_BLOCK = 1 << 16
+
+
+class Broadband:
+    """Broadband airframe vibration at hover, (n, 6) float32 for a flight of ``n`` internal
+    samples: acc xyz (m/s^2) then gyro xyz (rad/s), handed out block after block.
 
     Two parts (prop wash and motor ripple): a flat floor, white noise low-passed at
     ``broadband_cutoff_hz``, and the frame's response to it, white noise through a damped mode at
-    ``broadband_mode_hz`` (the real log's spectrum rises from 30 Hz towards the rotor peaks).
+    ``broadband_mode_hz`` (the real log's spectrum rises from 30 Hz towards the rotor peaks). Each
+    part is scaled to its rms over the whole flight, so the generator runs through the flight's
+    random numbers twice first (means, then variances, summed row after row as ``np.std`` sums),
+    then a third time as it hands the blocks out: memory stays a block's, the values are those of
+    the whole flight generated at once.
     """
-    flat_rms = np.array([p.broadband_acc_m_s2] * 2 + [p.broadband_acc_z_m_s2] + [p.broadband_gyro_rad_s] * 3)
-    # the frame's vertical response is stronger (acc z) and its yaw response far weaker (gyro z),
-    # as in the real log's spectra
-    mode_rms = np.array([1.0, 1.0, 2.0, 1.0, 1.0, 0.15]) * np.repeat([p.broadband_mode_acc_m_s2, p.broadband_mode_gyro_rad_s], 3)
-    a = np.exp(-2 * np.pi * p.broadband_cutoff_hz / PHYS_HZ)
-    flat = signal.lfilter([np.sqrt(1 - a * a)], [1.0, -a], rng.standard_normal((n, 6)), axis=0)
-    wn = 2 * np.pi * p.broadband_mode_hz
-    b, a2 = signal.bilinear([2 * p.broadband_mode_damping * wn, 0.0], [1.0, 2 * p.broadband_mode_damping * wn, wn * wn], fs=PHYS_HZ)
-    mode = signal.lfilter(b, a2, rng.standard_normal((n, 6)), axis=0)
-    return flat * (flat_rms / flat.std(axis=0)) + mode * (mode_rms / mode.std(axis=0))
+
+    def __init__(self, rng: np.random.Generator, n: int, p: SimParams) -> None:
+        self.n = int(n)
+        self._flat_rms = np.array([p.broadband_acc_m_s2] * 2 + [p.broadband_acc_z_m_s2] + [p.broadband_gyro_rad_s] * 3)
+        # the frame's vertical response is stronger (acc z) and its yaw response far weaker (gyro z),
+        # as in the real log's spectra
+        self._mode_rms = np.array([1.0, 1.0, 2.0, 1.0, 1.0, 0.15]) * np.repeat(
+            [p.broadband_mode_acc_m_s2, p.broadband_mode_gyro_rad_s], 3
+        )
+        a = np.exp(-2 * np.pi * p.broadband_cutoff_hz / PHYS_HZ)
+        wn = 2 * np.pi * p.broadband_mode_hz
+        mode = signal.bilinear([2 * p.broadband_mode_damping * wn, 0.0], [1.0, 2 * p.broadband_mode_damping * wn, wn * wn], fs=PHYS_HZ)
+        self._filters = (([np.sqrt(1 - a * a)], [1.0, -a]), mode)
+        # the mode part's draws follow all of the flat part's in the generator's stream
+        start = copy.deepcopy(rng)
+        flat_sum = self._sum(rng, 0, None)
+        middle = copy.deepcopy(rng)
+        mode_sum = self._sum(rng, 1, None)  # leaves ``rng`` where one whole draw would
+        flat_std = np.sqrt(self._sum(copy.deepcopy(start), 0, flat_sum / self.n) / self.n)
+        mode_std = np.sqrt(self._sum(copy.deepcopy(middle), 1, mode_sum / self.n) / self.n)
+        self._scale = (self._flat_rms / flat_std, self._mode_rms / mode_std)
+        self._rngs = (start, middle)
+        self._zi = [np.zeros((len(f[1]) - 1, 6)) for f in self._filters]
+        self._at = 0
+
+    def _sum(self, rng: np.random.Generator, part: int, mean: np.ndarray | None) -> np.ndarray:
+        """Sum over the flight of part ``part``'s filtered noise (``mean`` None) or of its squared
+        deviations from ``mean``, row after row."""
+        b, a = self._filters[part]
+        zi = np.zeros((len(a) - 1, 6))
+        total = np.zeros(6)
+        for lo in range(0, self.n, _STATS_BLOCK):
+            y, zi = signal.lfilter(b, a, rng.standard_normal((min(_STATS_BLOCK, self.n - lo), 6)), axis=0, zi=zi)
+            if mean is not None:
+                y = y - mean
+                y = y * y
+            total = np.add.reduce(np.concatenate([total[None], y]), axis=0)
+        return total
+
+    def next(self, n: int) -> np.ndarray:
+        """The next ``n`` internal samples, (n, 6) float32."""
+        n = min(int(n), self.n - self._at)
+        out = []
+        for part, (b, a) in enumerate(self._filters):
+            y, self._zi[part] = signal.lfilter(b, a, self._rngs[part].standard_normal((n, 6)), axis=0, zi=self._zi[part])
+            out.append(y)
+        self._at += n
+        return (out[0] * self._scale[0] + out[1] * self._scale[1]).astype(np.float32)
 
 
 def sensor_noise(rng: np.random.Generator, n: int, p: SimParams) -> np.ndarray:

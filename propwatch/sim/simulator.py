@@ -1,16 +1,19 @@
-"""The simulation loop: B flights at once, then the PX4-style log.
+"""The simulation loop: B flights at once, logged PX4-style chunk after chunk.
 
 Rates: rotors and body rates advance at ``PHYS_HZ`` (1998 Hz, 9 per logged sample); the rate
 controller runs every ``CTRL_DIV`` internal steps (666 Hz, the paper's "high logging rate"),
 the attitude loop at 333 Hz, the vertical loop at 111 Hz (as PX4 runs them at different rates);
-the attitude advances at 666 Hz, the velocity at 111 Hz. After the loop the recorded states are
-brought back to the internal rate (linear interpolation inside a 1.5 ms controller step), the
-vibration, broadband and sensor noise are added there, and ``sensor_combined`` is the mean over
-each 1/222 s (aliasing included). Commands (torque, thrust, motor outputs) and the attitude are
-sampled every ``CMD_DIV`` controller steps (333 Hz, like the real log's 290-330 Hz). A vehicle
-with a low-pass logger (``imu_lpf_*_hz``, the Crazyflie) logs the filtered IMU's newest sample at
-each logging instant and the newest commands with it, in one record, as its firmware does. The
-log rate is the vehicle's ``log_hz`` unless another is asked for.
+the attitude advances at 666 Hz, the velocity at 111 Hz. The loop runs in chunks of 10 s; once a
+chunk is flown its recorded states are brought back to the internal rate (linear interpolation
+inside a 1.5 ms controller step), the vibration, broadband and sensor noise are added there, and
+``sensor_combined`` is the mean over each 1/222 s (aliasing included). Internal-rate signals
+(broadband, flap envelope, noise, disturbances) are generated a chunk at a time, so memory holds
+the logged flight and one chunk, not the flight at the internal rate; the flights are the same,
+value for value, as if each signal were generated whole. Commands (torque, thrust, motor
+outputs) and the attitude are sampled every ``CMD_DIV`` controller steps (333 Hz, like the real
+log's 290-330 Hz). A vehicle with a low-pass logger (``imu_lpf_*_hz``, the Crazyflie) logs the
+filtered IMU's newest sample at each logging instant and the newest commands with it, in one
+record, as its firmware does. The log rate is the vehicle's ``log_hz`` unless another is asked for.
 """
 
 from __future__ import annotations
@@ -110,40 +113,55 @@ def _check_imbalance(p: SimParams, specs: list[FlightSpec], imbalance: np.ndarra
             )
 
 
-def _lowpass_noise(rng: np.random.Generator, k: int, fs: float, tau: float) -> np.ndarray:
-    """Unit-variance first-order low-pass noise (time constant ``tau``), (k, 3)."""
-    a = math.exp(-1.0 / (tau * fs))
-    return signal.lfilter([math.sqrt(1 - a * a)], [1.0, -a], rng.standard_normal((k, 3)), axis=0)
+class _LowPassNoise:
+    """Unit-variance first-order low-pass noise (time constant ``tau``) at ``fs``, (k, 3) a block,
+    the filter's state carried from block to block."""
+
+    def __init__(self, rng: np.random.Generator, fs: float, tau: float) -> None:
+        self.rng = rng
+        a = math.exp(-1.0 / (tau * fs))
+        self._b, self._a = [math.sqrt(1 - a * a)], [1.0, -a]
+        self._zi = np.zeros((1, 3))
+
+    def next(self, k: int) -> np.ndarray:
+        y, self._zi = signal.lfilter(self._b, self._a, self.rng.standard_normal((k, 3)), axis=0, zi=self._zi)
+        return y
 
 
-def _wind(rng: np.random.Generator, k: int, fs: float) -> np.ndarray:
-    """Outdoor wind in NED, (k, 3): a mean of 1-4 m/s from a random direction plus gusts
+class _Wind:
+    """Outdoor wind in NED, (k, 3) a block: a mean of 1-4 m/s from a random direction plus gusts
     (first-order, tau 2 s, 1 m/s rms horizontally, 0.3 m/s vertically)."""
-    heading = rng.uniform(0, 2 * np.pi)
-    mean = rng.uniform(1.0, 4.0) * np.array([np.cos(heading), np.sin(heading), 0.0])
-    return mean + _lowpass_noise(rng, k, fs, 2.0) * np.array([1.0, 1.0, 0.3])
+
+    def __init__(self, rng: np.random.Generator, fs: float) -> None:
+        heading = rng.uniform(0, 2 * np.pi)
+        self.mean = rng.uniform(1.0, 4.0) * np.array([np.cos(heading), np.sin(heading), 0.0])
+        self._gusts = _LowPassNoise(rng, fs, 2.0)
+
+    def next(self, k: int) -> np.ndarray:
+        return self.mean + self._gusts.next(k) * np.array([1.0, 1.0, 0.3])
 
 
-def _disturbance(
-    rng: np.random.Generator,
-    frame: Airframe,
-    k: int,
-    fs: float,
-    p: SimParams,
-    wind: bool,
-    com_offset_m: tuple[float, float] = NO_OFFSET,
-) -> np.ndarray:
-    """External torque on the body, (k, 3) N m: the trim of a centre of mass off the rotors'
-    centre (the airframe's offset plus this flight's battery placement, ``battery_offset_m`` rms
-    per horizontal axis, plus the load's ``com_offset_m``; weight x offset) and of the airframe's
-    tilted motors (about z), plus air turbulence (first-order, tau 0.2 s, ``turbulence_torque_n_m``
-    rms on roll and pitch, an eighth of it on yaw; three times as much outdoors with wind)."""
-    cx, cy = frame.cg_m + rng.normal(0.0, p.battery_offset_m, 2)
-    if com_offset_m != NO_OFFSET:
-        cx, cy = cx + com_offset_m[0], cy + com_offset_m[1]
-    trim = np.array([cy * p.weight_n, -cx * p.weight_n, frame.yaw_trim_n_m])
-    level = p.turbulence_torque_n_m * (3.0 if wind else 1.0) * np.array([1.0, 1.0, 1.0 / 8.0])
-    return trim + _lowpass_noise(rng, k, fs, 0.2) * level
+class _Disturbance:
+    """External torque on the body, (k, 3) N m a block: the trim of a centre of mass off the
+    rotors' centre (the airframe's offset plus this flight's battery placement,
+    ``battery_offset_m`` rms per horizontal axis, plus the load's ``com_offset_m``; weight x offset)
+    and of the airframe's tilted motors (about z), plus air turbulence (first-order, tau 0.2 s,
+    ``turbulence_torque_n_m`` rms on roll and pitch, an eighth of it on yaw; three times as much
+    outdoors with wind)."""
+
+    def __init__(
+        self, rng: np.random.Generator, frame: Airframe, fs: float, p: SimParams, wind: bool,
+        com_offset_m: tuple[float, float] = NO_OFFSET,
+    ) -> None:
+        cx, cy = frame.cg_m + rng.normal(0.0, p.battery_offset_m, 2)
+        if com_offset_m != NO_OFFSET:
+            cx, cy = cx + com_offset_m[0], cy + com_offset_m[1]
+        self.trim = np.array([cy * p.weight_n, -cx * p.weight_n, frame.yaw_trim_n_m])
+        self.level = p.turbulence_torque_n_m * (3.0 if wind else 1.0) * np.array([1.0, 1.0, 1.0 / 8.0])
+        self._turbulence = _LowPassNoise(rng, fs, 0.2)
+
+    def next(self, k: int) -> np.ndarray:
+        return self.trim + self._turbulence.next(k) * self.level
 
 
 def n_log_samples(duration: float) -> int:
@@ -227,23 +245,16 @@ def _simulate_batch(
     rotors = rotor_set([s.label for s in specs], frames, n, p, [r["damage"] for r in rngs])
     vib = sensors.vibration_model(veh, p, rotors)
     sp = setpoints([r["profile"] for r in rngs], k_steps, CTRL_HZ)
-    # Time-major setpoints for cheap per-step reads; the yaw setpoint integrates the yaw rate.
-    yaw_sp = np.cumsum(sp.yaw_rate, axis=1) / CTRL_HZ
-    q_sp = quat_from_euler(sp.roll.T, sp.pitch.T, yaw_sp.T).copy()  # (K, B, 4)
-    yaw_rate = sp.yaw_rate.T.copy()
-    vz_sp = sp.vz.T.copy()
-    env = None
+    # The yaw setpoint integrates the yaw rate (carried from chunk to chunk, as one cumsum would).
+    yaw_sp = np.zeros(b)
+    # The flap envelope and the broadband vibration (at hover) at the internal rate, generated a
+    # chunk at a time: the controller sees their gyro parts at the control steps, the log all of it.
+    flaps = None
     if np.any(rotors.flap_imbalance > 0) or np.any(rotors.flap_thrust > 0):
-        env = np.stack([sensors.flap_envelope(r["flap"], n_phys) for r in rngs])  # (B, N) complex
-    env_ctrl = None if env is None else env[:, ::CTRL_DIV].T.copy()  # (K, B)
-    # Broadband vibration at the internal rate (at hover, float32 to halve the memory); the
-    # controller sees its gyro part at the control steps, the log all of it.
-    bb = [sensors.broadband(r["broadband"], n_phys, p).astype(np.float32) for r in rngs]
-    bb_gyro = np.stack([x[::CTRL_DIV, 3:] for x in bb], axis=1)  # (K, B, 3)
-    wind_v = np.stack([_wind(r["wind"], k_steps, CTRL_HZ) for r in rngs], axis=1) if wind else None  # (K, B, 3)
-    torque_ext = np.stack(
-        [_disturbance(r["turbulence"], f, k_steps, CTRL_HZ, p, wind, com_offset_m) for r, f in zip(rngs, frames)], axis=1
-    )
+        flaps = [sensors.FlapEnvelope(r["flap"]) for r in rngs]
+    bbs = [sensors.Broadband(r["broadband"], n_phys, p) for r in rngs]
+    winds = [_Wind(r["wind"], CTRL_HZ) for r in rngs] if wind else None
+    disturbances = [_Disturbance(r["turbulence"], f, CTRL_HZ, p, wind, com_offset_m) for r, f in zip(rngs, frames)]
     # the vertical speed the vertical loop sees: the state estimate's white noise, one value per loop step
     vz_noise = None
     if p.vz_noise_m_s > 0:
@@ -259,79 +270,140 @@ def _simulate_batch(
     c0 = u0 @ veh.allocation.T
     ctrl.start(np.zeros((b, 3)), c0[:, :3], c0[:, 3])
 
-    rec_sf = np.empty((k_steps, b, 3), np.float32)
-    rec_w = np.empty((k_steps, b, 3), np.float32)
-    rec_wr = np.empty((k_steps, b, n), np.float32)
-    rec_psi = np.empty((k_steps, b, n))
+    # commands and attitude are logged whole; the states at the controller rate only for the
+    # chunk being flown (and the one before it, logged once its successor's first step is known)
     n_cmd = (k_steps + CMD_DIV - 1) // CMD_DIV
-    rec_torque = np.empty((n_cmd, b, 3), np.float32)
-    rec_thrust = np.empty((n_cmd, b), np.float32)
-    rec_u = np.empty((n_cmd, b, n), np.float32)
-    rec_q = np.empty((n_cmd, b, 4))
+    cmd = _Commands(
+        np.empty((n_cmd, b, 3), np.float32), np.empty((n_cmd, b), np.float32), np.empty((n_cmd, b, n), np.float32),
+        np.empty((n_cmd, b, 4)),
+    )
+    loggers = [_Logger(p, vib.select(i), rngs[i]["noise"], rotors.kt[i], n_log, log_rate) for i in range(b)]
+    step = _CHUNK_LOG * PHYS_PER_LOG // CTRL_DIV  # controller steps per chunk
+    rows = min(step, k_steps) + 1
+    states = [_States.empty(rows, b, n) for _ in range(2)]
 
     dt_c = 1.0 / CTRL_HZ
     inv_weight = 1.0 / p.weight_n
     thrust_total = (rotors.kt * body.wr**2).sum(axis=1)
     thrust_slow = np.zeros(b)
-    ext = body.gyroscopic() + torque_ext[0]
+    ext: np.ndarray | None = None
     report_every = max(1, k_steps // 100)
-    for k in range(k_steps):
-        # The controller's gyro: rigid-body rate + frame vibration + broadband vibration.
-        gyro = vib.gyro_1rev(body.wr, body.psi, None if env_ctrl is None else env_ctrl[k])
-        gyro += body.w
-        gyro += bb_gyro[k] * (thrust_total * inv_weight)[:, None]
-        if k % ATT_DIV == 0:
-            ctrl.attitude(body.q, q_sp[k], yaw_rate[k])
-        if k % SLOW_DIV == 0:
-            q = body.q
-            vz = body.v[:, 2] if vz_noise is None else body.v[:, 2] + vz_noise[k // SLOW_DIV]
-            ctrl.vertical(1.0 - 2.0 * (q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2]), vz, vz_sp[k], SLOW_DIV * dt_c)
-        torque, u = ctrl.rate(gyro)
-        rec_w[k] = body.w
-        rec_wr[k] = body.wr
-        rec_psi[k] = body.psi
-        if k % CMD_DIV == 0:
-            j = k // CMD_DIV
-            rec_torque[j] = torque
-            rec_thrust[j] = ctrl.thrust
-            rec_u[j] = u
-            rec_q[j] = body.q
-        w_mean, thrust_total = body.control_step(ctrl.rotor_command(u), ext, CTRL_DIV)
-        body.rotate(w_mean, dt_c)
-        rec_sf[k] = body.specific_force(thrust_total)
-        thrust_slow += thrust_total
-        if k % SLOW_DIV == SLOW_DIV - 1:
-            # velocity, drag, and the gyroscopic and disturbance torques at the slow rate
-            body.translate(thrust_slow * (1.0 / SLOW_DIV), None if wind_v is None else wind_v[k], SLOW_DIV * dt_c)
-            thrust_slow[:] = 0.0
-            ext = body.gyroscopic() + torque_ext[k]
-        if progress is not None and k % report_every == 0:
-            progress("simulate", 0.85 * k / k_steps)
-    records = _Records(rec_sf, rec_w, rec_wr, rec_psi, rec_torque, rec_thrust, rec_u, rec_q)
-    flights = []
-    for i, spec in enumerate(specs):
-        flights.append(
-            _flight(
-                veh, p, sim_name, spec, i, records, vib, env, bb[i], rotors.kt[i], n_log, duration, wind, log_rate,
-                payload_kg, com_offset_m,
-            )
-        )
-        bb[i] = None  # free as we go
-        if progress is not None:
-            progress("simulate", 0.85 + 0.15 * (i + 1) / b)
+    pending: _Chunk | None = None
+    for c, k0 in enumerate(range(0, k_steps, step)):
+        k1 = min(k_steps, k0 + step)
+        m = (k1 - k0) * CTRL_DIV
+        rec = states[c % 2]
+        bb = [g.next(m) for g in bbs]
+        env = None if flaps is None else np.stack([f.next(m) for f in flaps])  # (B, m) complex
+        bb_gyro = np.stack([x[::CTRL_DIV, 3:] for x in bb], axis=1)  # (k1 - k0, B, 3)
+        env_ctrl = None if env is None else env[:, ::CTRL_DIV].T.copy()  # (k1 - k0, B)
+        rate = sp.yaw_rate[:, k0:k1]
+        yaw = np.cumsum(np.concatenate([yaw_sp[:, None], rate], axis=1), axis=1)[:, 1:]
+        yaw_sp = yaw[:, -1]
+        q_sp = quat_from_euler(sp.roll[:, k0:k1].T, sp.pitch[:, k0:k1].T, yaw.T / CTRL_HZ).copy()  # (k1 - k0, B, 4)
+        yaw_rate = rate.T.copy()
+        vz_sp = sp.vz[:, k0:k1].T.copy()
+        torque_ext = np.stack([d.next(k1 - k0) for d in disturbances], axis=1)  # (k1 - k0, B, 3)
+        wind_v = None if winds is None else np.stack([w.next(k1 - k0) for w in winds], axis=1)
+        if ext is None:
+            ext = body.gyroscopic() + torque_ext[0]
+        for k in range(k0, k1):
+            j = k - k0
+            # The controller's gyro: rigid-body rate + frame vibration + broadband vibration.
+            gyro = vib.gyro_1rev(body.wr, body.psi, None if env_ctrl is None else env_ctrl[j])
+            gyro += body.w
+            gyro += bb_gyro[j] * (thrust_total * inv_weight)[:, None]
+            if k % ATT_DIV == 0:
+                ctrl.attitude(body.q, q_sp[j], yaw_rate[j])
+            if k % SLOW_DIV == 0:
+                q = body.q
+                vz = body.v[:, 2] if vz_noise is None else body.v[:, 2] + vz_noise[k // SLOW_DIV]
+                ctrl.vertical(1.0 - 2.0 * (q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2]), vz, vz_sp[j], SLOW_DIV * dt_c)
+            torque, u = ctrl.rate(gyro)
+            rec.w[j] = body.w
+            rec.wr[j] = body.wr
+            rec.psi[j] = body.psi
+            if k % CMD_DIV == 0:
+                i = k // CMD_DIV
+                cmd.torque[i] = torque
+                cmd.thrust[i] = ctrl.thrust
+                cmd.u[i] = u
+                cmd.q[i] = body.q
+            w_mean, thrust_total = body.control_step(ctrl.rotor_command(u), ext, CTRL_DIV)
+            body.rotate(w_mean, dt_c)
+            rec.sf[j] = body.specific_force(thrust_total)
+            thrust_slow += thrust_total
+            if k % SLOW_DIV == SLOW_DIV - 1:
+                # velocity, drag, and the gyroscopic and disturbance torques at the slow rate
+                body.translate(thrust_slow * (1.0 / SLOW_DIV), None if wind_v is None else wind_v[j], SLOW_DIV * dt_c)
+                thrust_slow[:] = 0.0
+                ext = body.gyroscopic() + torque_ext[j]
+            if j == 0 and pending is not None:
+                # the chunk before is logged with this first step as its interpolation's end
+                _log_chunk(loggers, pending, rec.first())
+                pending = None
+            if progress is not None and k % report_every == 0:
+                progress("simulate", 0.98 * k / k_steps)
+        pending = _Chunk(rec, k1 - k0, bb, env)
+    if pending is not None:
+        _log_chunk(loggers, pending, None)
+    del sp, pending, states, rec, vz_noise  # before the flights' float64 copies
+    flights = [
+        lg.flight(veh, sim_name, spec, i, cmd, duration, wind, payload_kg, com_offset_m)
+        for i, (lg, spec) in enumerate(zip(loggers, specs))
+    ]
+    if progress is not None:
+        progress("simulate", 1.0)
     return flights
 
 
 @dataclass(frozen=True)
-class _Records:
-    sf: np.ndarray  # (K, B, 3) specific force, body
-    w: np.ndarray  # (K, B, 3) body rates
-    wr: np.ndarray  # (K, B, n) rotor speeds
-    psi: np.ndarray  # (K, B, n) rotor angles
+class _States:
+    """States at the controller rate over one chunk, (rows, B, ...)."""
+
+    sf: np.ndarray  # specific force, body
+    w: np.ndarray  # body rates
+    wr: np.ndarray  # rotor speeds
+    psi: np.ndarray  # rotor angles
+
+    @classmethod
+    def empty(cls, rows: int, b: int, n: int) -> _States:
+        return cls(np.empty((rows, b, 3), np.float32), np.empty((rows, b, 3), np.float32),
+                   np.empty((rows, b, n), np.float32), np.empty((rows, b, n)))
+
+    def first(self) -> _States:
+        """Row 0 alone (a copy: the buffer is reused)."""
+        return _States(self.sf[:1].copy(), self.w[:1].copy(), self.wr[:1].copy(), self.psi[:1].copy())
+
+
+@dataclass(frozen=True)
+class _Chunk:
+    """A flown chunk waiting to be logged: its ``steps`` states and its internal-rate inputs."""
+
+    states: _States
+    steps: int
+    bb: list[np.ndarray]  # broadband per flight, (steps * CTRL_DIV, 6) float32
+    env: np.ndarray | None  # flap envelope, (B, steps * CTRL_DIV) complex
+
+
+@dataclass(frozen=True)
+class _Commands:
+    """Commands and attitude at CMD_HZ over the whole flight."""
+
     torque: np.ndarray  # (C, B, 3)
     thrust: np.ndarray  # (C, B)
     u: np.ndarray  # (C, B, n)
     q: np.ndarray  # (C, B, 4)
+
+
+def _log_chunk(loggers: list[_Logger], chunk: _Chunk, after: _States | None) -> None:
+    """Log ``chunk`` for every flight; ``after`` is the step after it (None at the flight's end)."""
+    s, k = chunk.states, chunk.steps
+    for i, lg in enumerate(loggers):
+        x = [a[:k, i] for a in (s.sf, s.w, s.wr, s.psi)]
+        if after is not None:
+            x = [np.concatenate([a, nxt[:, i]]) for a, nxt in zip(x, (after.sf, after.w, after.wr, after.psi))]
+        lg.feed(*x, k, chunk.bb[i], None if chunk.env is None else chunk.env[i])
 
 
 def _to_phys(x: np.ndarray) -> np.ndarray:
@@ -342,104 +414,109 @@ def _to_phys(x: np.ndarray) -> np.ndarray:
     return out.reshape(-1, x.shape[1])
 
 
-def _flight(
-    veh: Vehicle,
-    p: SimParams,
-    sim_name: str,
-    spec: FlightSpec,
-    i: int,
-    rec: _Records,
-    vib: sensors.VibrationModel,
-    env: np.ndarray | None,
-    bb: np.ndarray,
-    kt: np.ndarray,
-    n_log: int,
-    duration: float,
-    wind: bool,
-    log_rate: float,
-    payload_kg: float,
-    com_offset_m: tuple[float, float],
-) -> Flight:
-    """Bring flight ``i`` to the internal rate, add vibration, broadband ``bb`` (at hover) and
-    sensor noise, and log it as PX4 does (at 222 Hz, means of 9 internal samples; at another
-    ``log_rate``, means over its logging intervals) or, for a low-pass logger, as the
-    Crazyflie does (filtered, newest sample)."""
-    n_phys = n_log * PHYS_PER_LOG
-    noise = sensors.sensor_noise(_rngs(spec.seed)["noise"], n_phys, p)
-    one = vib.select(i)
-    acc = np.empty((n_log, 3))
-    gyro = np.empty((n_log, 3))
-    sampled = p.imu_lpf_acc_hz > 0 or p.imu_lpf_gyro_hz > 0
-    other: sensors.IntervalMeans | sensors.LowPassSampler | None
-    if sampled:
-        other = sensors.LowPassSampler(log_rate, n_phys, [p.imu_lpf_acc_hz] * 3 + [p.imu_lpf_gyro_hz] * 3)
-    else:
-        other = None if log_rate == LOG_HZ else sensors.IntervalMeans(log_rate, n_phys, 6)
-    step = _CHUNK_LOG * PHYS_PER_LOG // CTRL_DIV  # controller steps per chunk
-    k_total = rec.wr.shape[0]
-    for k0 in range(0, k_total, step):
-        k1 = min(k_total, k0 + step)
-        # one extra step for the interpolation at the chunk's end
-        ke = min(k_total, k1 + 1)
-        m = (k1 - k0) * CTRL_DIV
-        wr = _to_phys(rec.wr[k0:ke, i].astype(np.float64))[:m]
-        psi = _to_phys(rec.psi[k0:ke, i])[:m]
-        j0, j1 = k0 * CTRL_DIV, k0 * CTRL_DIV + m
-        e = None if env is None else env[i, j0:j1]
-        scale = ((kt * wr * wr).sum(axis=1) / p.weight_n)[:, None]
-        vib_acc, vib_gyro = one.outputs(wr, psi, e)
-        a = _to_phys(rec.sf[k0:ke, i].astype(np.float64))[:m] + vib_acc
-        band = bb[j0:j1]
-        a += band[:, :3] * scale + noise[j0:j1, :3]
-        g = _to_phys(rec.w[k0:ke, i].astype(np.float64))[:m] + vib_gyro
-        g += band[:, 3:] * scale + noise[j0:j1, 3:]
-        if other is not None:
-            other.feed(np.column_stack([a, g]))
-            continue
+class _Logger:
+    """One flight's IMU log, chunk after chunk: brings the states to the internal rate, adds
+    vibration, broadband (at hover) and sensor noise, and logs them as PX4 does (at 222 Hz, means
+    of 9 internal samples; at another ``log_rate``, means over its logging intervals) or, for a
+    low-pass logger, as the Crazyflie does (filtered, newest sample)."""
+
+    def __init__(
+        self, p: SimParams, vib: sensors.VibrationModel, noise: np.random.Generator, kt: np.ndarray, n_log: int, log_rate: float
+    ) -> None:
+        self.p, self.vib, self.noise, self.kt = p, vib, noise, kt
+        self.log_rate = log_rate
+        n_phys = n_log * PHYS_PER_LOG
+        self.acc = np.empty((n_log, 3))
+        self.gyro = np.empty((n_log, 3))
+        self.sampled = p.imu_lpf_acc_hz > 0 or p.imu_lpf_gyro_hz > 0
+        self.other: sensors.IntervalMeans | sensors.LowPassSampler | None
+        if self.sampled:
+            self.other = sensors.LowPassSampler(log_rate, n_phys, [p.imu_lpf_acc_hz] * 3 + [p.imu_lpf_gyro_hz] * 3)
+        else:
+            self.other = None if log_rate == LOG_HZ else sensors.IntervalMeans(log_rate, n_phys, 6)
+        self._j = 0  # internal samples logged
+
+    def feed(
+        self, sf: np.ndarray, w: np.ndarray, wr: np.ndarray, psi: np.ndarray, steps: int, bb: np.ndarray, env: np.ndarray | None
+    ) -> None:
+        """Log ``steps`` controller steps (the state arrays may hold one more step, the end of the
+        last step's interpolation), with their broadband ``bb`` and flap envelope ``env``."""
+        p = self.p
+        m = steps * CTRL_DIV
+        j0 = self._j
+        self._j += m
+        wr = _to_phys(wr.astype(np.float64))[:m]
+        psi = _to_phys(psi)[:m]
+        scale = ((self.kt * wr * wr).sum(axis=1) / p.weight_n)[:, None]
+        noise = sensors.sensor_noise(self.noise, m, p)
+        vib_acc, vib_gyro = self.vib.outputs(wr, psi, env)
+        a = _to_phys(sf.astype(np.float64))[:m] + vib_acc
+        a += bb[:, :3] * scale + noise[:, :3]
+        g = _to_phys(w.astype(np.float64))[:m] + vib_gyro
+        g += bb[:, 3:] * scale + noise[:, 3:]
+        if self.other is not None:
+            self.other.feed(np.column_stack([a, g]))
+            return
         l0 = j0 // PHYS_PER_LOG
-        acc[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(a)
-        gyro[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(g)
-    if other is not None:
-        imu = other.samples() if isinstance(other, sensors.LowPassSampler) else other.means()
-        acc, gyro = imu[:, :3], imu[:, 3:]
-        t_log = (np.arange(imu.shape[0]) + 1) / log_rate  # each interval's end (its edges are on the internal grid)
-    else:
-        t_log = (np.arange(n_log) + 1) / LOG_HZ
-    n_cmd = rec.thrust.shape[0]
-    t_cmd = np.arange(n_cmd) * (CMD_DIV / CTRL_HZ)
-    cmd: slice | np.ndarray = slice(None)
-    if sampled:
-        # one record per logging instant: the newest commands and attitude with the IMU sample
-        cmd = np.minimum(np.floor(t_log * (CTRL_HZ / CMD_DIV) + 1e-9).astype(np.int64), n_cmd - 1)
-        t_cmd = t_log
-    meta = {
-        "simulator": {
-            "version": SIM_VERSION,
-            "vehicle": sim_name,
-            "seed": int(spec.seed),
-            "airframe": int(spec.airframe),
-            "duration_s": float(duration),
-            "wind": bool(wind),
-            "payload_kg": payload_kg,
-            "com_offset_m": list(com_offset_m),
-            "internal_hz": PHYS_HZ,
-            "controller_hz": CTRL_HZ,
-            "log_hz": log_rate,
-            "logger": "low-pass, newest sample" if sampled else "interval means",
-            "command_hz": log_rate if sampled else CMD_HZ,
-            "phases_s": [0.0, duration / 3, 2 * duration / 3, float(duration)],
-        },
-        **spec.metadata,
-    }
-    return Flight(
-        acc=Stream(t_log, acc),
-        gyro=Stream(t_log, gyro),
-        torque=Stream(t_cmd, rec.torque[cmd, i].astype(np.float64)),
-        thrust=Stream(t_cmd, rec.thrust[cmd, i].astype(np.float64)),
-        motors=Stream(t_cmd, rec.u[cmd, i].astype(np.float64)),
-        attitude=Stream(t_cmd, rec.q[cmd, i]),
-        vehicle=veh,
-        label=spec.label,
-        source=Source(path="", format="sim", converter="propwatch.sim"),
-        metadata=meta,
-    )
+        self.acc[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(a)
+        self.gyro[l0 : l0 + m // PHYS_PER_LOG] = sensors.px4_average(g)
+
+    def flight(
+        self,
+        veh: Vehicle,
+        sim_name: str,
+        spec: FlightSpec,
+        i: int,
+        rec: _Commands,
+        duration: float,
+        wind: bool,
+        payload_kg: float,
+        com_offset_m: tuple[float, float],
+    ) -> Flight:
+        """Flight ``i`` of the batch, once every chunk is logged."""
+        log_rate, sampled = self.log_rate, self.sampled
+        acc, gyro = self.acc, self.gyro
+        if self.other is not None:
+            imu = self.other.samples() if isinstance(self.other, sensors.LowPassSampler) else self.other.means()
+            acc, gyro = imu[:, :3], imu[:, 3:]
+            t_log = (np.arange(imu.shape[0]) + 1) / log_rate  # each interval's end (its edges are on the internal grid)
+        else:
+            t_log = (np.arange(acc.shape[0]) + 1) / LOG_HZ
+        n_cmd = rec.thrust.shape[0]
+        t_cmd = np.arange(n_cmd) * (CMD_DIV / CTRL_HZ)
+        cmd: slice | np.ndarray = slice(None)
+        if sampled:
+            # one record per logging instant: the newest commands and attitude with the IMU sample
+            cmd = np.minimum(np.floor(t_log * (CTRL_HZ / CMD_DIV) + 1e-9).astype(np.int64), n_cmd - 1)
+            t_cmd = t_log
+        meta = {
+            "simulator": {
+                "version": SIM_VERSION,
+                "vehicle": sim_name,
+                "seed": int(spec.seed),
+                "airframe": int(spec.airframe),
+                "duration_s": float(duration),
+                "wind": bool(wind),
+                "payload_kg": payload_kg,
+                "com_offset_m": list(com_offset_m),
+                "internal_hz": PHYS_HZ,
+                "controller_hz": CTRL_HZ,
+                "log_hz": log_rate,
+                "logger": "low-pass, newest sample" if sampled else "interval means",
+                "command_hz": log_rate if sampled else CMD_HZ,
+                "phases_s": [0.0, duration / 3, 2 * duration / 3, float(duration)],
+            },
+            **spec.metadata,
+        }
+        return Flight(
+            acc=Stream(t_log, acc),
+            gyro=Stream(t_log, gyro),
+            torque=Stream(t_cmd, rec.torque[cmd, i].astype(np.float64)),
+            thrust=Stream(t_cmd, rec.thrust[cmd, i].astype(np.float64)),
+            motors=Stream(t_cmd, rec.u[cmd, i].astype(np.float64)),
+            attitude=Stream(t_cmd, rec.q[cmd, i]),
+            vehicle=veh,
+            label=spec.label,
+            source=Source(path="", format="sim", converter="propwatch.sim"),
+            metadata=meta,
+        )
