@@ -76,6 +76,7 @@ def default_blueprint(
     n_rotors: int = 4,
     spectrogram_bounds: tuple[tuple[float, float], tuple[float, float]] | None = None,
     vehicle_extent: float = 0.35,
+    band_range: tuple[float, float] | None = None,
 ) -> rrb.Blueprint:
     """The layout for a recording of the raw ``signals`` (where each one's series are), band spectra of the
     ``spectra`` signals, the detector's views when ``estimates`` is true, and beside the torque
@@ -84,7 +85,8 @@ def default_blueprint(
     ``rotor_hz`` (the vehicle's hover 1/rev) is named in the spectra's titles; ``cut_max_mm``
     (the largest trained cut sum) bounds the cut axis; ``n_rotors`` names the rotor colours;
     ``spectrogram_bounds`` (x and y ranges) frame the spectrogram with its labels;
-    ``vehicle_extent`` (half the vehicle's span, m) places the 3D camera."""
+    ``vehicle_extent`` (half the vehicle's span, m) places the 3D camera; ``band_range`` (Hz, the
+    lowest band's foot and the highest band's top) is named in the spectrogram's title."""
     raw = _raw_views(signals)
     vehicle = rrb.Spatial3DView(
         origin=ent.WORLD,
@@ -126,7 +128,7 @@ def default_blueprint(
         ),
         rrb.Spatial2DView(
             origin="/spectrogram",
-            name=f"Spectrogram by channel{f', white ticks 1/rev {rotor_hz:.0f} Hz' if rotor_hz else ''}",
+            name=_spectrogram_title(band_range, rotor_hz),
             visual_bounds=rrb.VisualBounds2D(x_range=spectrogram_bounds[0], y_range=spectrogram_bounds[1])
             if spectrogram_bounds else None,
         ),
@@ -165,6 +167,13 @@ def default_blueprint(
         shares.append(0.8)
     right = rrb.Vertical(*right_parts, row_shares=shares)
     return rrb.Blueprint(rrb.Horizontal(left, middle, right, column_shares=[1.2, 1.0, 1.4]), *panels)
+
+
+def _spectrogram_title(band_range: tuple[float, float] | None, rotor_hz: float | None) -> str:
+    """``Spectrogram 1-106 Hz upward; ticks: 1/rev 83 Hz``: each channel's block holds the bands
+    from its foot up, and white ticks beside the blocks mark the rotor frequency."""
+    title = "Spectrogram" + (f" {band_range[0]:g}-{band_range[1]:g} Hz upward" if band_range else "")
+    return title + (f"; ticks: 1/rev {rotor_hz:.0f} Hz" if rotor_hz else "")
 
 
 def _raw_views(signals: Mapping[str, ent.SignalSlot]) -> list[rrb.View]:

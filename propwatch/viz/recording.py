@@ -37,7 +37,6 @@ from propwatch.viz.spectra import (
     band_height,
     band_layout,
     block_label_positions,
-    frequency_labels,
     palette_png,
     pixel_rows,
     rotor_harmonics,
@@ -208,6 +207,7 @@ class FlightRecording:
             "rotor_hz": self._rotor.hz,
             "cut_max_mm": cut_max_mm,
             "n_rotors": flight.vehicle.n_rotors,
+            "band_range": (config.bands[0][0], config.bands[-1][1]) if config is not None else None,
             "vehicle_extent": extent(flight.vehicle),
         }
         rec = rr.RecordingStream(self.application_id, recording_id=uuid.uuid4())
@@ -620,8 +620,8 @@ class FlightRecording:
 
     def _log_spectrogram_frame(self, window_t: np.ndarray) -> None:
         """Around the spectrogram of windows ending at ``window_t``: channel labels at the left,
-        frequencies at the right, flight times under it, ticks on both sides at the rotor
-        frequency and its harmonics, and the view bounds that hold them."""
+        flight times under it, ticks on both sides at the rotor frequency and its harmonics, and
+        the view bounds that hold them (the bands' range is in the view's title)."""
         config = self._config
         assert config is not None
         rec = self._require()
@@ -633,12 +633,9 @@ class FlightRecording:
             rr.Points2D(block_label_positions(c, config.n_bands, self._band_height, n), labels=list(config.channels), **labelled),
             static=True,
         )
-        points, labels = frequency_labels(c, config.bands, self._band_height, n)
         ticks = rotor_ticks(c, config.bands, self._band_height, n, rotor_harmonics(self._rotor.hz, config.bands))
-        marks: list = [rr.Points2D(points, labels=labels, **labelled)]
         if ticks:
-            marks.append(rr.LineStrips2D(ticks, colors=[255, 255, 255], radii=0.3 * self._band_height))
-        rec.log(ent.SPECTROGRAM_FREQUENCY, *marks, static=True)
+            rec.log(ent.SPECTROGRAM_ROTOR, rr.LineStrips2D(ticks, colors=[255, 255, 255], radii=0.3 * self._band_height), static=True)
         x, labels = time_ticks(window_t)
         rec.log(
             ent.SPECTROGRAM_TIME,

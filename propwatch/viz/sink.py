@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -18,8 +19,10 @@ if TYPE_CHECKING:
 #: Estimates are sent in batches of this many windows to a file (bounded memory, bulk sends; a
 #: 75 s flight's ~500 windows in one chunk per view, each chunk carrying its own schema)...
 FILE_BATCH = 1024
-#: ... and one at a time to a live viewer, so it follows the replay.
-LIVE_BATCH = 1
+#: ... and to a live viewer every this many wall-clock seconds: each send is a chunk per view
+#: with its own schema, which a viewer decodes one by one, so one window per send would make
+#: the stream ten times the file's size and leave a slow viewer behind.
+LIVE_FLUSH_S = 0.5
 
 
 class RerunSink:
@@ -43,7 +46,7 @@ class RerunSink:
         self.application_id = application_id
         self._recording: FlightRecording | None = None
         self._pending: list[Estimate] = []
-        self._batch = LIVE_BATCH if live else FILE_BATCH
+        self._flushed = time.monotonic()
 
     def open(self, flight: Flight, model: Cascade) -> None:
         name = self.name or (Path(flight.source.path).name if flight.source.path else None)
@@ -56,7 +59,7 @@ class RerunSink:
 
     def estimate(self, e: Estimate) -> None:
         self._pending.append(e)
-        if len(self._pending) >= self._batch:
+        if len(self._pending) >= FILE_BATCH or (self.live and time.monotonic() - self._flushed >= LIVE_FLUSH_S):
             self._flush()
 
     def event(self, e: Event) -> None:
@@ -78,6 +81,7 @@ class RerunSink:
         if self._pending:
             self._rec().add_estimates(self._pending)
             self._pending = []
+        self._flushed = time.monotonic()
 
     def _rec(self) -> FlightRecording:
         assert self._recording is not None, "RerunSink used before open()"

@@ -104,11 +104,16 @@ def band_height(n_windows: int, n_channels: int, n_bands: int) -> float:
     return max(1.0, round(n_windows / (2.0 * pixel_rows(n_channels, n_bands)), 1))
 
 
+#: Where a channel's label point sits in its block, from the top in block heights: Rerun draws
+#: a point's label below the point, so a point near the top puts the text beside the block.
+LABEL_ANCHOR = 0.1
+
+
 def block_label_positions(n_channels: int, n_bands: int, height: float, n_windows: int) -> np.ndarray:
     """(C, 2) points left of each channel's block (view units), where its label goes."""
     top = np.arange(n_channels) * (n_bands + BLOCK_GAP) * height
     x = -0.075 * n_windows
-    return np.column_stack([np.full(n_channels, x), top + 0.5 * n_bands * height]).astype(np.float32)
+    return np.column_stack([np.full(n_channels, x), top + LABEL_ANCHOR * n_bands * height]).astype(np.float32)
 
 
 #: Tick spacings (s) the spectrogram's time axis chooses from, and the most ticks it shows.
@@ -128,14 +133,11 @@ def time_ticks(window_t: np.ndarray) -> tuple[np.ndarray, list[str]]:
 
 def spectrogram_bounds(n_windows: int, height: float) -> tuple[tuple[float, float], tuple[float, float]]:
     """View bounds (x, y ranges) that hold the image of ``n_windows`` columns and ``height`` view
-    units, the channel labels at its left, the frequency labels at its right and the time labels
+    units, the channel labels at its left, the rotor ticks at its right and the time labels
     under it."""
-    return (-0.17 * n_windows, 1.13 * n_windows), (-0.03 * height, 1.1 * height)
+    return (-0.17 * n_windows, 1.06 * n_windows), (-0.03 * height, 1.1 * height)
 
 
-#: Frequency tick spacings (Hz) the spectrogram chooses from, and the most ticks per block.
-_FREQ_STEPS_HZ = (5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
-MAX_FREQ_TICKS = 3
 #: Length of the rotor-frequency ticks beside the spectrogram, in image widths.
 ROTOR_TICK = 0.035
 
@@ -146,25 +148,6 @@ def frequency_rows(f: np.ndarray, bands: tuple[tuple[float, float], ...]) -> np.
     band (the image's rows are bands, low frequencies at the foot)."""
     edges = np.array([b[0] for b in bands] + [bands[-1][1]], dtype=np.float64)
     return len(bands) - np.interp(np.asarray(f, dtype=np.float64), edges, np.arange(len(edges), dtype=np.float64))
-
-
-def frequency_ticks(bands: tuple[tuple[float, float], ...]) -> np.ndarray:
-    """Round frequencies (Hz) inside the bands, at most MAX_FREQ_TICKS of them."""
-    lo, hi = bands[0][0], bands[-1][1]
-    step = next((s for s in _FREQ_STEPS_HZ if (hi - lo) / s <= MAX_FREQ_TICKS), _FREQ_STEPS_HZ[-1])
-    return np.arange(np.ceil(lo / step) * step, hi, step)
-
-
-def frequency_labels(
-    n_channels: int, bands: tuple[tuple[float, float], ...], height: float, n_windows: int
-) -> tuple[np.ndarray, list[str]]:
-    """Points right of the image and their labels (``100 Hz``): :func:`frequency_ticks` beside the
-    lowest channel's block (every block has the same bands; labels beside each would crowd
-    blocks a few pixels tall)."""
-    ticks = frequency_ticks(bands)
-    y = ((n_channels - 1) * (len(bands) + BLOCK_GAP) + frequency_rows(ticks, bands)) * height
-    x = np.full(len(y), 1.065 * n_windows)
-    return np.column_stack([x, y]).astype(np.float32), [f"{t:g} Hz" for t in ticks]
 
 
 def rotor_harmonics(rotor_hz: float | None, bands: tuple[tuple[float, float], ...]) -> np.ndarray:

@@ -319,16 +319,7 @@ def test_frequency_rows_put_the_lowest_band_at_the_foot_of_each_block():
     np.testing.assert_allclose(rows, [21.0, 20.5, 19.5, 0.0])
 
 
-def test_frequency_ticks_are_round_and_few():
-    from propwatch.viz.spectra import MAX_FREQ_TICKS, frequency_ticks
-
-    assert list(frequency_ticks(PAPER_BANDS)) == [50.0, 100.0]
-    wide = tuple((1.0 + 5 * k, 6.0 + 5 * k) for k in range(99))  # 1 kHz logs: up to 496 Hz
-    ticks = frequency_ticks(wide)
-    assert 1 <= len(ticks) <= MAX_FREQ_TICKS and all(t % 100 == 0 for t in ticks)
-
-
-def test_the_spectrogram_marks_frequencies_and_ticks_the_rotor_lines(tmp_path, tiny_model):
+def test_the_spectrogram_ticks_the_rotor_lines_beside_every_block(tmp_path, tiny_model):
     from propwatch.sim import sim_vehicle
     from propwatch.viz.spectra import BLOCK_GAP, frequency_rows
 
@@ -342,14 +333,8 @@ def test_the_spectrogram_marks_frequencies_and_ticks_the_rotor_lines(tmp_path, t
         rec._energies.append(np.ones((1, config.n_bands, len(config.channels)), np.float32))
     rec.finish()
     rrd = read(tmp_path / "f.rrd")
-    labels = rrd[ent.SPECTROGRAM_FREQUENCY].static["Points2D:labels"]
-    assert labels == ["50 Hz", "100 Hz"]
-    points = rrd[ent.SPECTROGRAM_FREQUENCY].static["Points2D:positions"]
-    bottom = (len(config.channels) - 1) * (config.n_bands + BLOCK_GAP)
-    expected_y = (bottom + frequency_rows(np.array([50.0, 100.0]), config.bands)) * rec._band_height
-    np.testing.assert_allclose([p[1] for p in points], expected_y, rtol=1e-5)
     hz = rrd[ent.ROTOR_LINES].static["BarChart:abscissa"][0]["buffer"][0]
-    strips = rrd[ent.SPECTROGRAM_FREQUENCY].static["LineStrips2D:strips"]
+    strips = rrd[ent.SPECTROGRAM_ROTOR].static["LineStrips2D:strips"]
     ys = sorted({round(float(s[0][1]), 3) for s in strips})
     top = config.bands[-1][1]
     harmonics = np.array([k * hz for k in range(1, 10) if k * hz < top])

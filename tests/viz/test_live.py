@@ -9,7 +9,7 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from propwatch.viz import FlightRecording, RerunSink, recording
+from propwatch.viz import FlightRecording, RerunSink, recording, sink
 from propwatch.viz import entities as ent
 
 from .conftest import tone_flight
@@ -26,6 +26,7 @@ def live(tiny_model, tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(FlightRecording, "_live_sink", staticmethod(lambda rec: rr.FileSink(out)))
         mp.setattr(recording, "LIVE_SPECTROGRAM_S", 0.0)
+        mp.setattr(sink, "LIVE_FLUSH_S", 0.0)  # a send per window, as from a slow replay
         Replayer(flight, tiny_model, speed="max", sinks=[RerunSink(live=True)]).run()
     return flight, out
 
@@ -79,3 +80,24 @@ def test_nothing_reaches_past_the_window_being_sent(live):
             bound = estimates[seen] if seen < len(estimates) else np.inf  # the flight's tail at the end
             continue
         assert t <= bound + 1e-6, path
+
+
+def test_a_live_viewer_gets_the_windows_of_each_half_second_in_one_send(monkeypatch):
+    """Each send costs a chunk per view: windows are grouped by wall-clock time, not sent one
+    by one, and none waits longer than LIVE_FLUSH_S for the next window to send it."""
+    clock = {"t": 0.0}
+    monkeypatch.setattr(sink.time, "monotonic", lambda: clock["t"])
+    sent: list[int] = []
+
+    class Recording:
+        def add_estimates(self, batch):
+            sent.append(len(batch))
+
+    s = RerunSink(live=True)
+    s._recording = Recording()
+    s._flushed = 0.0
+    for i in range(20):
+        clock["t"] = 0.144 * (i + 1)  # windows of the paper's stride at speed 1
+        s.estimate(object())
+    assert sent == [4, 4, 4, 4, 4]  # 0.576 s of windows each: the first window past 0.5 s sends them
+    assert max(sent) * 0.144 <= sink.LIVE_FLUSH_S + 0.144

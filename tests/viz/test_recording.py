@@ -197,7 +197,7 @@ def test_default_blueprint_is_in_the_file(replayed):
     texts = blueprint_texts(replayed["rrd"])
     for view in ("Vehicle, front up (heading held): rotor colour = P(damaged)", "Events", "Verdict", "Flight",
                  "Type: none green, sym/asym red, longit. purple",
-                 "Spectrogram by channel, white ticks 1/rev 89 Hz",
+                 "Spectrogram 1-106 Hz upward; ticks: 1/rev 89 Hz",
                  "Acc m/s²: x red y green z blue",
                  "Acc bands Hz, 1/rev 89 white", "Torque statistics",
                  "Torque mean: r red p green y blue", "trim less healthy"):
