@@ -1,10 +1,11 @@
 """Write and read a 10-minute 222 Hz flight in the MCAP flight format.
 
 Baseline: decoding the same file message by message with ``mcap_ros2``'s decoder (what a
-generic ROS 2 MCAP consumer does). Targets: our bulk read at least 20x faster than the
-baseline; writing a 10-minute flight under 0.5 s.
+generic ROS 2 MCAP consumer does), in the same process (both single-threaded, on the same
+cores). Targets: our bulk read at least 20x faster than the baseline; writing a 10-minute flight
+under 0.5 s. The machine, cores and load come first, the ratio last.
 
-    python benchmarks/bench_flightfile.py [--minutes 10]
+    python benchmarks/bench_flightfile.py [--minutes 10] [--write docs/results.md]
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from machine import Report, cores
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -62,7 +64,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--write", type=Path, default=None, help="write the lines as a section of this results file")
     args = ap.parse_args()
+    out = Report()
     flight = synthetic_flight(args.minutes)
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "flight.mcap"
@@ -72,11 +76,13 @@ def main() -> None:
         messages = decode_with_mcap_ros2(path)
         baseline_s = time.perf_counter() - t0
         size_mb = path.stat().st_size / 1e6
-    print(f"flight: {args.minutes:g} min at 222 Hz, {messages} messages, file {size_mb:.1f} MB")
-    print(f"write (propwatch.flightfile.write_flight):      {write_s:.3f} s  (target < 0.5 s for 10 min)")
-    print(f"read  (propwatch bulk numpy decode):            {read_s:.3f} s")
-    print(f"read  (baseline: mcap_ros2 message by message): {baseline_s:.3f} s")
-    print(f"ratio baseline / propwatch read: {baseline_s / read_s:.1f}x  (target >= 20x)")
+    out.line(f"flight: {args.minutes:g} min at 222 Hz, {messages} messages, file {size_mb:.1f} MB; "
+             f"both readers in this process on {cores()} cores")
+    out.line(f"write (propwatch.flightfile.write_flight):      {write_s:.3f} s  (target < 0.5 s for 10 min)")
+    out.line(f"read  (propwatch bulk numpy decode):            {read_s:.3f} s")
+    out.line(f"read  (baseline: mcap_ros2 message by message): {baseline_s:.3f} s")
+    out.line(f"ratio baseline / propwatch read: {baseline_s / read_s:.1f}x  (target >= 20x)")
+    out.write(args.write, "bench_flightfile", "Flight file write and read (bench_flightfile.py)")
 
 
 if __name__ == "__main__":
