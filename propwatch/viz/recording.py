@@ -410,6 +410,9 @@ class FlightRecording:
             static=True,
         )
         rec.log(ent.VERDICT, rr.TextDocument.from_fields(media_type=rr.MediaType.MARKDOWN), static=True)
+        rec.set_time(ent.TIMELINE, duration=self._span[0])
+        first = self._span[0] + config.window / config.fs
+        rec.log(ent.VERDICT, _markdown(f"**no estimate yet**: the first window ends at {first:.1f} s"))
         rec.log(ent.SPECTROGRAM_CURSOR, rr.LineStrips2D.from_fields(colors=[255, 255, 255], radii=0.6), static=True)
         if cut_max_mm is not None:
             rec.log(ent.CUT_TRAINED_MAX, rr.SeriesLines(names=["trained max"], colors=[[150, 150, 150]], widths=1.0), static=True)
@@ -455,15 +458,15 @@ class FlightRecording:
 
     def _log_rotor_lines(self, bands: tuple[tuple[float, float], ...], rotor_hz: float | None) -> None:
         """Thin white bars at the rotor's 1/rev (full height) and its harmonics (lower), where
-        they fall inside the bands: one entity that every spectrum view shows."""
+        they fall inside the bands: one entity that every spectrum view shows. Empty bars at the
+        bands' ends hold the frequency axis on the bands before the first window's bars come."""
         lines = rotor_harmonics(rotor_hz, bands)
         if len(lines) == 0:
             return
-        heights = np.where(np.arange(len(lines)) == 0, 1.0, 0.6).astype(np.float32)
+        heights = np.concatenate([[0.0, 1.0], np.full(len(lines) - 1, 0.6), [0.0]]).astype(np.float32)
+        at = np.concatenate([[bands[0][0]], lines, [bands[-1][1]]]).astype(np.float32)
         self._require().log(
-            ent.ROTOR_LINES,
-            rr.BarChart(heights, abscissa=lines.astype(np.float32), widths=[0.4], color=[255, 255, 255]),
-            static=True,
+            ent.ROTOR_LINES, rr.BarChart(heights, abscissa=at, widths=[0.4], color=[255, 255, 255]), static=True
         )
 
     # ---- per window ---------------------------------------------------------------------------
@@ -635,7 +638,7 @@ class FlightRecording:
         )
         ticks = rotor_ticks(c, config.bands, self._band_height, n, rotor_harmonics(self._rotor.hz, config.bands))
         if ticks:
-            rec.log(ent.SPECTROGRAM_ROTOR, rr.LineStrips2D(ticks, colors=[255, 255, 255], radii=0.3 * self._band_height), static=True)
+            rec.log(ent.SPECTROGRAM_ROTOR, rr.LineStrips2D(ticks, colors=[255, 255, 255], radii=1.2 * self._band_height), static=True)
         x, labels = time_ticks(window_t)
         rec.log(
             ent.SPECTROGRAM_TIME,

@@ -112,7 +112,7 @@ LABEL_ANCHOR = 0.1
 def block_label_positions(n_channels: int, n_bands: int, height: float, n_windows: int) -> np.ndarray:
     """(C, 2) points left of each channel's block (view units), where its label goes."""
     top = np.arange(n_channels) * (n_bands + BLOCK_GAP) * height
-    x = -0.075 * n_windows
+    x = -0.09 * n_windows
     return np.column_stack([np.full(n_channels, x), top + LABEL_ANCHOR * n_bands * height]).astype(np.float32)
 
 
@@ -135,11 +135,11 @@ def spectrogram_bounds(n_windows: int, height: float) -> tuple[tuple[float, floa
     """View bounds (x, y ranges) that hold the image of ``n_windows`` columns and ``height`` view
     units, the channel labels at its left, the rotor ticks at its right and the time labels
     under it."""
-    return (-0.17 * n_windows, 1.06 * n_windows), (-0.03 * height, 1.1 * height)
+    return (-0.2 * n_windows, 1.08 * n_windows), (-0.03 * height, 1.1 * height)
 
 
 #: Length of the rotor-frequency ticks beside the spectrogram, in image widths.
-ROTOR_TICK = 0.035
+ROTOR_TICK = 0.05
 
 
 def frequency_rows(f: np.ndarray, bands: tuple[tuple[float, float], ...]) -> np.ndarray:
@@ -162,13 +162,13 @@ def rotor_harmonics(rotor_hz: float | None, bands: tuple[tuple[float, float], ..
 def rotor_ticks(
     n_channels: int, bands: tuple[tuple[float, float], ...], height: float, n_windows: int, harmonics: np.ndarray
 ) -> list[np.ndarray]:
-    """Short horizontal ticks outside both edges of every channel's block at each of
-    ``harmonics`` (Hz): they mark the rotor lines without covering the bands they mark."""
+    """Short horizontal ticks right of every channel's block at each of ``harmonics`` (Hz): they
+    mark the rotor lines without covering the bands they mark (the channel labels are at the
+    left)."""
     if len(harmonics) == 0:
         return []
     rows = frequency_rows(harmonics, bands)
     tops = np.arange(n_channels) * (len(bands) + BLOCK_GAP)
     ys = ((tops[:, None] + rows[None, :]) * height).ravel()
-    tick = ROTOR_TICK * n_windows
-    edges = ((-tick, 0.0), (float(n_windows), n_windows + tick))
-    return [np.array([[a, y], [b, y]], dtype=np.float32) for y in ys for a, b in edges]
+    x0, x1 = 1.01 * n_windows, (1.01 + ROTOR_TICK) * n_windows
+    return [np.array([[x0, y], [x1, y]], dtype=np.float32) for y in ys]

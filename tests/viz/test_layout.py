@@ -124,7 +124,14 @@ def _rotor_bars(tmp_path, flight, config) -> np.ndarray:
     rec = FlightRecording(tmp_path / "f.rrd")
     rec.start(flight, config)
     rec.finish()
-    return np.array(read(tmp_path / "f.rrd")[ent.ROTOR_LINES].static["BarChart:abscissa"][0]["buffer"])
+    return _marked(read(tmp_path / "f.rrd"))
+
+
+def _marked(rrd) -> np.ndarray:
+    """The frequencies the rotor bars mark (bars of non-zero height)."""
+    static = rrd[ent.ROTOR_LINES].static
+    at = np.array(static["BarChart:abscissa"][0]["buffer"])
+    return at[np.array(static["BarChart:values"][0]["buffer"]) > 0]
 
 
 def test_spectra_mark_the_measured_1_rev_line_and_its_harmonics(tmp_path, tiny_model):
@@ -160,7 +167,7 @@ def test_without_a_1_rev_line_the_vehicle_parameters_mark_the_spectra(tmp_path, 
 
 
 def test_a_vehicle_without_rotor_parameters_gets_its_clearest_line_marked(rrd, replayed):
-    bars = np.array(rrd[ent.ROTOR_LINES].static["BarChart:abscissa"][0]["buffer"])
+    bars = _marked(rrd)
     assert replayed["flight"].vehicle.hover_rotor_hz is None
     assert 83.0 < bars[0] < 90.0  # the tone flight's rotors (the damaged one a little faster)
     info = str(rrd[ent.FLIGHT_INFO].static["TextDocument:text"][0])
@@ -333,7 +340,7 @@ def test_the_spectrogram_ticks_the_rotor_lines_beside_every_block(tmp_path, tiny
         rec._energies.append(np.ones((1, config.n_bands, len(config.channels)), np.float32))
     rec.finish()
     rrd = read(tmp_path / "f.rrd")
-    hz = rrd[ent.ROTOR_LINES].static["BarChart:abscissa"][0]["buffer"][0]
+    hz = _marked(rrd)[0]
     strips = rrd[ent.SPECTROGRAM_ROTOR].static["LineStrips2D:strips"]
     ys = sorted({round(float(s[0][1]), 3) for s in strips})
     top = config.bands[-1][1]
@@ -341,7 +348,22 @@ def test_the_spectrogram_ticks_the_rotor_lines_beside_every_block(tmp_path, tiny
     blocks = np.arange(len(config.channels))[:, None] * (config.n_bands + BLOCK_GAP)
     expected = np.sort(((blocks + frequency_rows(harmonics, config.bands)[None, :]) * rec._band_height).ravel())
     np.testing.assert_allclose(ys, expected, atol=2e-3)
-    # outside the image (0 to one column per window), on both sides
+    # right of the image (0 to one column per window), where no label is
     xs = np.array([[p[0] for p in s] for s in strips])
-    assert np.all((xs.max(axis=1) <= 0) | (xs.min(axis=1) >= len(windows)))
-    assert (xs.max(axis=1) <= 0).sum() == (xs.min(axis=1) >= len(windows)).sum() == len(expected)
+    assert np.all(xs.min(axis=1) >= len(windows)) and len(strips) == len(expected)
+
+
+def test_the_spectra_axes_span_the_bands_before_the_first_window(rrd, replayed):
+    """The rotor bars come with empty bars at the bands' ends, so a spectrum view holds the
+    bands' range before any band energy is shown, not a zoom on the rotor line."""
+    static = rrd[ent.ROTOR_LINES].static
+    at = np.array(static["BarChart:abscissa"][0]["buffer"])
+    heights = np.array(static["BarChart:values"][0]["buffer"])
+    bands = replayed["model"].feature_config.bands
+    assert at[0] == bands[0][0] and at[-1] == bands[-1][1] and heights[0] == heights[-1] == 0
+
+
+def test_the_verdict_says_no_estimate_before_the_first_window(rrd, replayed):
+    text = rrd[ent.VERDICT].latest("TextDocument:text")
+    t0 = min(text)
+    assert t0 == pytest.approx(replayed["flight"].t_start) and "no estimate yet" in str(text[t0])
