@@ -6,8 +6,8 @@ copy costs what a new flight costs). Each figure is the wall clock of the whole 
 (``propwatch scan DIR --jobs N``, interpreter start, imports and the default model's load
 included), best of ``--repeat``, run alternately; both on every usable core. Beside it, the same
 work on a local Dask cluster (``distributed.LocalCluster``, one worker process per core, one
-thread each, started and warmed before the timing, as a running cluster would be) through
-``propwatch scan DIR --cluster ADDRESS``, if Dask distributed is installed. Target: --jobs 2 at
+thread each; started, and the model loaded on every worker, before the timing, as in a running
+cluster) through ``propwatch scan DIR --cluster ADDRESS``, if Dask distributed is installed. Target: --jobs 2 at
 least 1.7x --jobs 1 on 2 cores; the ratio comes last.
 
     python benchmarks/bench_scan.py [--files 100] [--distinct 10] [--duration 120] [--repeat 1] [--write docs/results.md]
@@ -58,12 +58,16 @@ def timed(args: list[str]) -> float:
 
 def dask_rate(folder: Path, n: int, repeat: int) -> tuple[float, str] | None:
     try:
-        from distributed import LocalCluster
+        from distributed import Client, LocalCluster
     except ImportError:
         return None
+    from propwatch.replay.scan import _model
+
     with LocalCluster(n_workers=cores(), threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         address = cluster.scheduler_address
-        timed([str(next(folder.glob("*.mcap"))), "--cluster", address])  # workers load the model once
+        with Client(address) as client:
+            client.run(_model, None)  # every worker loads the model once, as a running cluster's have
+        timed([str(next(folder.glob("*.mcap"))), "--cluster", address])
         best = min(timed([str(folder), "--cluster", address]) for _ in range(repeat))
     return n / best, f"{cores()} worker processes x 1 thread"
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import platform
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -46,12 +47,35 @@ def describe() -> str:
             f"load average {load()}")
 
 
+def _idle(cores: set[int]) -> dict[int, int]:
+    """Idle ticks so far of each of ``cores`` (/proc/stat; zeros where it cannot be read)."""
+    ticks = dict.fromkeys(cores, 0)
+    try:
+        for line in Path("/proc/stat").read_text().splitlines():
+            name, *fields = line.split()
+            if name.startswith("cpu") and name[3:].isdigit() and int(name[3:]) in ticks:
+                ticks[int(name[3:])] = int(fields[3]) + int(fields[4])  # idle + iowait
+    except (OSError, ValueError, IndexError):
+        pass
+    return ticks
+
+
+def idlest_core(cores: set[int], seconds: float = 0.5) -> int:
+    """The usable core that was idle longest over the next ``seconds`` (the lowest on a tie): on
+    a shared machine, the one a pinned benchmark shares least."""
+    a = _idle(cores)
+    time.sleep(seconds)
+    b = _idle(cores)
+    return max(sorted(cores), key=lambda c: b[c] - a[c])
+
+
 @contextmanager
 def one_core() -> Iterator[int]:
-    """Run the block on one core (the lowest usable) with one BLAS/OpenMP thread; child
-    processes started inside inherit the core and get ``ONE_THREAD_ENV``. Yields the core."""
+    """Run the block on one core (the idlest usable one, see ``idlest_core``) with one BLAS/OpenMP
+    thread; child processes started inside inherit the core and get ``ONE_THREAD_ENV``. Yields
+    the core."""
     before = os.sched_getaffinity(0)
-    core = min(before)
+    core = idlest_core(before)
     saved = {k: os.environ.get(k) for k in ONE_THREAD_ENV}
     os.sched_setaffinity(0, {core})
     os.environ.update(ONE_THREAD_ENV)
