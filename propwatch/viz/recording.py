@@ -177,6 +177,7 @@ class FlightRecording:
         self._damage_on = False  # between a damage_declared and a damage_cleared event
         self._rotor = RotorHz(None, "unknown")
         self._cut_max: float | None = None
+        self._expected_windows = 0  # the windows the flight gives, known at start
         # rows of the raw signals and attitude not sent yet (a live viewer gets them up to the
         # replay's clock, a file all at the start)
         self._unsent: list[_Rows] = []
@@ -230,6 +231,7 @@ class FlightRecording:
             if config is not None:
                 # the spectrogram's vertical scale is fixed now, from the windows the flight gives
                 windows = max(1, int((flight.duration * config.fs - config.window) // config.stride) + 1)
+                self._expected_windows = windows
                 self._band_height = band_height(windows, len(config.channels), config.n_bands)
                 self._log_static_views(config, self._rotor.hz, cut_max_mm)
                 if self.live:  # the frame the spectrogram grows into
@@ -615,7 +617,8 @@ class FlightRecording:
         """The spectrogram of the windows so far: static at the end, at the replay's clock while
         a live viewer watches it grow (the static one then hides those)."""
         rec = self._require()
-        levels, step = spectrogram_levels(np.concatenate(self._energies))
+        # a live viewer's images keep one size, the flight's whole (a file gets one image)
+        levels, step = spectrogram_levels(np.concatenate(self._energies), self._expected_windows if self.live else None)
         if not static:
             rec.set_time(ent.TIMELINE, duration=self._t_last)
         rec.log(ent.SPECTROGRAM_IMAGE, rr.EncodedImage(contents=palette_png(levels), media_type="image/png"), static=static)

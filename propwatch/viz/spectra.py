@@ -7,6 +7,7 @@ feature vectors through ``FeatureConfig.band_energies`` / ``torque_stats``.
 from __future__ import annotations
 
 import struct
+import warnings
 import zlib
 
 import numpy as np
@@ -53,7 +54,7 @@ def spectrogram(energies: np.ndarray) -> tuple[np.ndarray, int]:
     return PALETTE[levels], step
 
 
-def spectrogram_levels(energies: np.ndarray) -> tuple[np.ndarray, int]:
+def spectrogram_levels(energies: np.ndarray, total: int | None = None) -> tuple[np.ndarray, int]:
     """Palette indices (rows, columns) of the band energies (W, n_bands, C) over the flight and
     the column step.
 
@@ -61,19 +62,25 @@ def spectrogram_levels(energies: np.ndarray) -> tuple[np.ndarray, int]:
     the bottom of each block), one column per window (``step`` windows averaged per column when
     the flight has more than MAX_SPECTROGRAM_COLUMNS windows). Values are the model's per-channel
     normalised energies (largest band = 1), on a square-root scale so weak bands stay visible,
-    in 255 levels.
+    in 255 levels. With ``total`` (at least W) the image has the columns of ``total`` windows,
+    those past the W given in the gap colour: a live viewer takes images of one entity as a
+    stream whose size must not change.
     """
     w, nb, c = energies.shape
-    step = max(1, -(-w // MAX_SPECTROGRAM_COLUMNS))
-    cols = -(-w // step)
+    n = max(w, total or 0)
+    step = max(1, -(-n // MAX_SPECTROGRAM_COLUMNS))
+    cols = -(-n // step)
     e = np.full((cols * step, nb, c), np.nan, dtype=np.float32)
     e[:w] = energies
-    e = np.nanmean(e.reshape(cols, step, nb, c), axis=1)  # (cols, nb, c)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the columns not yet given are all NaN
+        e = np.nanmean(e.reshape(cols, step, nb, c), axis=1)  # (cols, nb, c)
+    empty = np.isnan(e).all(axis=(1, 2))
     blocks = np.sqrt(np.clip(np.nan_to_num(e), 0.0, 1.0))[:, ::-1, :].transpose(2, 1, 0)  # (c, nb, cols)
     levels = np.full((pixel_rows(c, nb), cols), _GAP, dtype=np.uint8)
     for k in range(c):
         top = k * (nb + BLOCK_GAP)
-        levels[top : top + nb] = np.round(blocks[k] * (_GAP - 1)).astype(np.uint8)
+        levels[top : top + nb] = np.where(empty[None, :], _GAP, np.round(blocks[k] * (_GAP - 1))).astype(np.uint8)
     return levels, step
 
 

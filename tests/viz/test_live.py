@@ -62,9 +62,36 @@ def test_the_spectrogram_grows_with_the_flight(live):
         blobs = chunk.to_record_batch().to_pydict().get("EncodedImage:blob", [])
         widths += [struct.unpack(">I", bytes(b[0][16:20]))[0] for b in blobs if b]
     assert len(widths) > 5
-    assert widths == sorted(widths) and widths[-1] > widths[0]
+    # one size throughout (a viewer refuses a stream of images whose size changes): the flight's
+    assert len(set(widths)) == 1
     final = read(out)[ent.SPECTROGRAM_IMAGE].static["EncodedImage:blob"][0]
-    assert struct.unpack(">I", bytes(final[16:20]))[0] >= widths[-1]
+    assert struct.unpack(">I", bytes(final[16:20]))[0] == widths[0]
+    # and the columns filled grow: count the columns past the gap colour in each image
+    filled = [_filled_columns(b) for b in _blobs(out)]
+    assert filled == sorted(filled) and filled[0] < filled[-1] <= widths[0]
+
+
+def _blobs(out) -> list[bytes]:
+    blobs = []
+    for chunk in RrdReader(out).stream():
+        if chunk.entity_path == ent.SPECTROGRAM_IMAGE and not chunk.is_static:
+            blobs += [bytes(b[0]) for b in chunk.to_record_batch().to_pydict().get("EncodedImage:blob", []) if b]
+    return blobs
+
+
+def _filled_columns(png: bytes) -> int:
+    """Columns of the spectrogram's first pixel row that are not the gap colour (index 255)."""
+    import zlib
+
+    w = struct.unpack(">I", png[16:20])[0]
+    pos, data = 8, b""
+    while pos < len(png):
+        n = struct.unpack(">I", png[pos : pos + 4])[0]
+        if png[pos + 4 : pos + 8] == b"IDAT":
+            data += png[pos + 8 : pos + 8 + n]
+        pos += 12 + n
+    first_row = np.frombuffer(zlib.decompress(data)[1 : 1 + w], np.uint8)
+    return int((first_row != 255).sum())
 
 
 def test_nothing_reaches_past_the_window_being_sent(live):
