@@ -10,8 +10,10 @@ newest estimate the replay has made), read after the file: the lag printed is an
 A rendering viewer adds its own drawing time, which depends on its GPU.
 
 Baseline, measured in the same run on the same cores: the same replay without a live viewer,
-for the replay's own latency (p50/p99 of the model call per window) and the peak of neither.
-The stream's size is printed beside the file recording of the same flight. Ratio last.
+for the replay's own latency (p50/p99 of the model call per window), against a live replay
+into the receiver that nothing reads meanwhile (the lag's reads run in the replay's process and
+would weigh on it). The stream's size is printed beside the file recording of the same flight.
+Ratio last.
 
     python benchmarks/bench_live.py [--flight PATH] [--end 40] [--write docs/results.md]
 """
@@ -27,6 +29,8 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -79,6 +83,26 @@ def newest_estimate(path: Path) -> float | None:
     return newest
 
 
+@contextmanager
+def receiver(path: Path) -> Iterator[Path]:
+    """``rerun --save path`` on a free port of 127.0.0.1, where ``--live`` sends meanwhile."""
+    port = free_port()
+    rerun = str(Path(sys.executable).parent / "rerun")
+    server = subprocess.Popen([rerun, "--save", str(path), "--port", str(port), "--bind", "127.0.0.1"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 20
+        while not recording.viewer_listening(port):
+            if time.monotonic() > deadline:
+                sys.exit("bench_live: rerun --save did not listen")
+            time.sleep(0.1)
+        recording.VIEWER_PORT = port
+        yield path
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        server.wait(timeout=10)
+
+
 def replay(flight, model, end: float, sinks) -> None:
     Replayer(flight, model, speed=1.0, sinks=sinks, end=end).run()
 
@@ -108,22 +132,14 @@ def main() -> None:
              f"p99 {np.percentile(base.latency, 99):.2f} ms")
 
     with tempfile.TemporaryDirectory() as tmp:
-        received, file_rrd = Path(tmp) / "received.rrd", Path(tmp) / "file.rrd"
-        port = free_port()
-        rerun = str(Path(sys.executable).parent / "rerun")
-        server = subprocess.Popen([rerun, "--save", str(received), "--port", str(port), "--bind", "127.0.0.1"],
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-        try:
-            deadline = time.monotonic() + 20
-            while not recording.viewer_listening(port):
-                if time.monotonic() > deadline:
-                    sys.exit("bench_live: rerun --save did not listen")
-                time.sleep(0.1)
-            recording.VIEWER_PORT = port
-            live = Clock()
+        quiet, file_rrd = Clock(), Path(tmp) / "file.rrd"
+        with receiver(Path(tmp) / "quiet.rrd") as received:
+            replay(flight, model, args.end, [RerunSink(live=True), quiet])
+        stream_mb = received.stat().st_size / 1e6
+        live, lags = Clock(), []
+        with receiver(Path(tmp) / "sampled.rrd") as received:
             th = threading.Thread(target=replay, args=(flight, model, args.end, [RerunSink(live=True), live]))
             th.start()
-            lags = []
             while th.is_alive():
                 time.sleep(2.0)
                 arrived = newest_estimate(received)
@@ -131,19 +147,16 @@ def main() -> None:
                 if arrived is not None and clock > 0:
                     lags.append(clock - arrived)
             th.join()
-        finally:
-            os.killpg(server.pid, signal.SIGTERM)
-            server.wait(timeout=10)
         Replayer(flight, model, speed="max", sinks=[RerunSink(file_rrd)], end=args.end).run()
-        stream_mb, file_mb = received.stat().st_size / 1e6, file_rrd.stat().st_size / 1e6
+        file_mb = file_rrd.stat().st_size / 1e6
     lags_a = np.array(lags)
-    out.line(f"live into rerun --save: latency p50 {np.percentile(live.latency, 50):.2f} ms, "
-             f"p99 {np.percentile(live.latency, 99):.2f} ms; stream {stream_mb:.2f} MB, "
+    out.line(f"live into rerun --save: latency p50 {np.percentile(quiet.latency, 50):.2f} ms, "
+             f"p99 {np.percentile(quiet.latency, 99):.2f} ms; stream {stream_mb:.2f} MB, "
              f"the file recording {file_mb:.2f} MB")
     out.line(f"stream behind the replay, {len(lags_a)} samples every 2 s: median {np.median(lags_a):.2f} s, "
              f"largest {lags_a.max():.2f} s (target <= 1 s: {'ok' if lags_a.max() <= 1.0 else 'MISSED'})")
     out.line(f"ratio live / no live, same cores: p99 latency "
-             f"{np.percentile(live.latency, 99) / np.percentile(base.latency, 99):.2f}x")
+             f"{np.percentile(quiet.latency, 99) / np.percentile(base.latency, 99):.2f}x")
     out.write(args.write, "bench_live", "Streaming a replay live (bench_live.py)")
 
 
