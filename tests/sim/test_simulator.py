@@ -82,9 +82,10 @@ def _peak_mb(duration: float) -> tuple[float, float]:
     return peak / 1e6, own / 1e6
 
 
-def test_memory_beyond_the_flight_itself_stays_flat_with_its_length():
-    short, short_own = _peak_mb(20.0)
-    long, long_own = _peak_mb(80.0)
+def test_memory_beyond_the_flight_itself_stays_flat_with_its_length(monkeypatch):
+    monkeypatch.setattr(simulator, "_CHUNK_LOG", 222)  # 1 s chunks: flights of a few chunks show it
+    short, short_own = _peak_mb(5.0)
+    long, long_own = _peak_mb(20.0)
     # what grows with the length is the flight's arrays and the few per-step inputs held whole
     # (setpoints, disturbances: about 2.5x the logged arrays); whole-flight internal-rate arrays
     # (broadband, sensor noise: 7x the logged arrays each) would add far more
