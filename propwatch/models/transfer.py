@@ -39,6 +39,10 @@ SEARCH_WITHOUT_PARAMS_HZ = 15.0
 SAME_ROTOR_HZ = 0.03
 
 
+#: ``RotorHz.how`` of a frequency taken from the vehicle's parameters, not measured.
+BY_PARAMETERS = "vehicle parameters"
+
+
 @dataclass(frozen=True)
 class RotorHz:
     """A rotor frequency and how it was found (``1/rev line``, ``vehicle parameters``)."""
@@ -58,7 +62,7 @@ class RotorHz:
 
 def parameter_rotor_hz(vehicle: Vehicle) -> dict[str, Any]:
     hz = vehicle.hover_rotor_hz
-    return RotorHz(hz, "vehicle parameters").to_dict() if hz else RotorHz(None, "unknown").to_dict()
+    return RotorHz(hz, BY_PARAMETERS).to_dict() if hz else RotorHz(None, "unknown").to_dict()
 
 
 def _spectrum(flight: Flight) -> tuple[np.ndarray, np.ndarray] | None:
@@ -103,7 +107,7 @@ def rotor_frequency(flights: Sequence[Flight], vehicle: Vehicle) -> RotorHz:
     if found:
         return RotorHz(float(np.median(found)), f"1/rev line of {len(found)} flight{'s' * (len(found) != 1)}")
     if expected:
-        return RotorHz(expected, "vehicle parameters")
+        return RotorHz(expected, BY_PARAMETERS)
     return RotorHz(None, "unknown")
 
 

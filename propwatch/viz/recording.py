@@ -27,7 +27,7 @@ from propwatch.atomic import AtomicFile
 from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import SIGNAL_CHANNELS, Flight
 from propwatch.labels import FAMILIES
-from propwatch.models.transfer import RotorHz, rotor_frequency
+from propwatch.models.transfer import BY_PARAMETERS, RotorHz, rotor_frequency
 from propwatch.paths import check_outputs
 from propwatch.viz import entities as ent
 from propwatch.viz.arrow import bar_chart_column, scalars_column
@@ -199,7 +199,10 @@ class FlightRecording:
         self._trim_history = trim_history and config is not None
         self._span = (flight.t_start, flight.t_end)
         self._slots = ent.signal_slots(flight.streams())
-        self._rotor = flight_rotor_hz(flight)
+        # the rotor frequency the spectra mark, as calibrate measures it: the flight's 1/rev line
+        # (near the parameters' hover speed, or the clearest line without parameters), else the
+        # parameters' hover speed, else none
+        self._rotor = rotor_frequency([flight], flight.vehicle)
         self._layout = {
             "signals": self._slots,
             "spectra": config.streams if config is not None else (),
@@ -626,7 +629,7 @@ class FlightRecording:
 
     def _log_spectrogram_frame(self, window_t: np.ndarray) -> None:
         """Around the spectrogram of windows ending at ``window_t``: channel labels at the left,
-        flight times under it, ticks on both sides at the rotor frequency and its harmonics, and
+        flight times under it, ticks at its right at the rotor frequency and its harmonics, and
         the view bounds that hold them (the bands' range is in the view's title)."""
         config = self._config
         assert config is not None
@@ -662,17 +665,9 @@ class _Rows:
         self.sent = 0
 
 
-def flight_rotor_hz(flight: Flight) -> RotorHz:
-    """The rotor frequency the spectra mark, as calibrate measures it: the flight's 1/rev line
-    (near the vehicle parameters' hover speed, or the clearest line above
-    ``transfer.SEARCH_WITHOUT_PARAMS_HZ`` for a vehicle without them), else the parameters'
-    hover speed; none where neither exists."""
-    return rotor_frequency([flight], flight.vehicle)
-
-
 def rotor_source(rotor: RotorHz, parameters_hz: float | None) -> str:
     """How the marked rotor frequency was found, for the flight panel."""
-    if rotor.how == "vehicle parameters":
+    if rotor.how == BY_PARAMETERS:
         return "the vehicle parameters' hover speed: the IMU shows no clear line near it"
     if parameters_hz:
         return "measured: the flight's 1/rev line near the parameters' hover speed"

@@ -47,13 +47,6 @@ def standardised_moments(stats: np.ndarray) -> np.ndarray:
     return np.stack([mean, m2, skew, kurt], axis=-1)
 
 
-def spectrogram(energies: np.ndarray) -> tuple[np.ndarray, int]:
-    """RGB image of band energies (W, n_bands, C) over the flight and the column step: the
-    colours of :func:`spectrogram_levels`."""
-    levels, step = spectrogram_levels(energies)
-    return PALETTE[levels], step
-
-
 def spectrogram_levels(energies: np.ndarray, total: int | None = None) -> tuple[np.ndarray, int]:
     """Palette indices (rows, columns) of the band energies (W, n_bands, C) over the flight and
     the column step.

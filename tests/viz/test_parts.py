@@ -13,7 +13,7 @@ from propwatch.flight import Flight, Stream
 from propwatch.vehicle import PRESETS
 from propwatch.viz.arrow import TensorRows
 from propwatch.viz.colors import damage_rgb, pack_rgba, viridis_rgb
-from propwatch.viz.spectra import BLOCK_GAP, band_layout, spectrogram, standardised_moments
+from propwatch.viz.spectra import BLOCK_GAP, PALETTE, band_layout, spectrogram_levels, standardised_moments
 from propwatch.viz.vehicle3d import attitude, rotor_centers, rotor_radius
 
 
@@ -78,7 +78,8 @@ def test_spectrogram_puts_each_channel_in_its_block_low_bands_at_the_bottom():
     w, nb, c = 5, 4, 3
     e = np.zeros((w, nb, c), dtype=np.float32)
     e[:, 1, 2] = 1.0  # channel 2, band 1
-    img, step = spectrogram(e)
+    levels, step = spectrogram_levels(e)
+    img = PALETTE[levels]
     assert step == 1
     assert img.shape == (c * nb + (c - 1) * BLOCK_GAP, w, 3)
     bright = img.sum(axis=2) == viridis_rgb(np.array(1.0)).sum()
@@ -90,7 +91,8 @@ def test_spectrogram_of_a_long_flight_is_averaged_down():
     from propwatch.viz.spectra import MAX_SPECTROGRAM_COLUMNS
 
     e = np.ones((MAX_SPECTROGRAM_COLUMNS * 2 + 1, 2, 1), dtype=np.float32)
-    img, step = spectrogram(e)
+    levels, step = spectrogram_levels(e)
+    img = PALETTE[levels]
     assert step == 3 and img.shape[1] == -(-(MAX_SPECTROGRAM_COLUMNS * 2 + 1) // 3)
 
 
