@@ -39,12 +39,13 @@ CODE = _code()
 def stamp(extra: str = "") -> str:
     """One line: the command that measured, when, on what code and machine."""
     commit, dirty = CODE
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    from machine import cores
+
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     script = Path(sys.argv[0]).name
     return (f"Written by `python benchmarks/{script} {' '.join(sys.argv[1:])}` on {datetime.date.today().isoformat()}: "
             f"propwatch {__version__}, commit {commit or 'unknown'}{' with uncommitted changes' if dirty else ''}; "
-            f"{platform.machine()}, {cores} cores, load average {load:.1f} at the end{'; ' + extra if extra else ''}.")
+            f"{platform.machine()}, {cores()} cores, load average {load:.1f} at the end{'; ' + extra if extra else ''}.")
 
 
 def write_section(path: Path, name: str, body: str) -> None:
