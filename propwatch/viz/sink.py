@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 FILE_BATCH = 1024
 #: ... and to a live viewer every this many wall-clock seconds: each send is a chunk per view
 #: with its own schema, which a viewer decodes one by one, so one window per send would make
-#: the stream ten times the file's size and leave a slow viewer behind.
+#: the stream many times the file's size and leave a slow viewer behind.
 LIVE_FLUSH_S = 0.5
 
 
