@@ -71,7 +71,7 @@ class NoveltyStage:
     def log_score(self, x: np.ndarray) -> np.ndarray:
         """(W,) log squared Mahalanobis distances of (W, K) inputs: one window's score."""
         z = (x - self.mean) / self.scale
-        return np.log(np.maximum(np.einsum("ij,jk,ik->i", z, self.precision, z), 1e-300))
+        return np.log(np.maximum(np.einsum("ij,ij->i", z @ self.precision, z), 1e-300))
 
     def ratio(self, smoothed: np.ndarray) -> np.ndarray:
         """(W,) score over the threshold from the running mean of log scores over ``history``
