@@ -547,12 +547,17 @@ def _moments(windows: np.ndarray) -> np.ndarray:
     """(4, W, C): mean and central moments 2, 3, 4 of each window (W, window, C) and channel.
 
     Written out rather than ``scipy.stats.moment`` (the published code's call, same formula):
-    one demeaning instead of three, several times faster on a flight's windows.
+    one demeaning instead of three, on a channel-major copy so every sum runs along contiguous
+    memory, several times faster on a flight's windows.
     """
-    mean = windows.mean(axis=1)
-    d = windows - mean[:, None]
+    d = np.ascontiguousarray(np.moveaxis(windows, 2, 0), dtype=np.float64)  # (C, W, window)
+    n = d.shape[2]
+    mean = d.sum(axis=2) / n
+    d -= mean[:, :, None]
     d2 = d * d
-    return np.stack([mean, d2.mean(axis=1), (d2 * d).mean(axis=1), (d2 * d2).mean(axis=1)])
+    m = np.stack([mean, d2.sum(axis=2), np.einsum("cwn,cwn->cw", d2, d), np.einsum("cwn,cwn->cw", d2, d2)])
+    m[1:] /= n
+    return m.transpose(0, 2, 1)
 
 
 def _running_moments(matrix: np.ndarray, window: int, stride: int) -> np.ndarray:
