@@ -174,7 +174,8 @@ class FeatureConfig:
             )
 
     # ---- layout ---------------------------------------------------------------------
-    @property
+    # Cached: the cascade asks for these on every prediction, a replay once a window.
+    @cached_property
     def channels(self) -> tuple[str, ...]:
         """Channel names in canonical order (acc_x ... thrust) for the chosen signals."""
         return tuple(c for s in self.signals for c in SIGNAL_CHANNELS.get(s, (s,)))
@@ -207,7 +208,6 @@ class FeatureConfig:
     def has_torque(self) -> bool:
         return "torque" in self.signals
 
-    # Cached: the cascade asks for these on every prediction, a replay once a window.
     @cached_property
     def cross_pairs(self) -> tuple[tuple[int, int], ...]:
         """Column pairs (into ``channels``) of the cross block; empty unless ``cross``."""
