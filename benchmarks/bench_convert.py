@@ -4,10 +4,12 @@ Baseline: pyulog parsing the same file (``ULog(path)``, all topics), measured in
 the same core: in process (``ULog(path)`` against ``write_flight(read_log(path))``) and as whole
 processes (``python -c "from pyulog import ULog; ULog(path)"`` against the ``propwatch convert``
 command, interpreter start and imports included). Both sides run pinned to one core with one
-BLAS/OpenMP thread. Target: convert at most 2x pyulog. Then files per second for
-``propwatch convert FOLDER -o OUT --jobs 2`` on 20 copies (links) of the log, wall clock of the
-whole command on every usable core, with --jobs 1 beside it (how it scales; not a ratio against
-the baseline). The in-process and whole-process ratios come last.
+BLAS/OpenMP thread, and from bytecode cached in a temporary folder, as installed packages run
+(PYTHONDONTWRITEBYTECODE would otherwise leave propwatch's editable source compiled on every run).
+Target: convert at most 2x pyulog. Then files per second for ``propwatch convert FOLDER -o OUT
+--jobs 2`` on 20 copies (links) of the log, wall clock of the whole command on every usable core,
+with --jobs 1 beside it (how it scales; not a ratio against the baseline). The in-process and
+whole-process ratios come last.
 
     python benchmarks/bench_convert.py [--repeat 7] [--log ../shared/data/ulog/...ulg] [--write docs/results.md]
 """
@@ -15,6 +17,7 @@ the baseline). The in-process and whole-process ratios come last.
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import shutil
 import statistics
@@ -68,6 +71,8 @@ def main() -> None:
         sys.exit(f"benchmark log not found: {args.log}")
     out = Report()
     with tempfile.TemporaryDirectory() as tmp:
+        os.environ.pop("PYTHONDONTWRITEBYTECODE", None)  # the commands' bytecode: compiled by the warm-up runs
+        os.environ["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
         dest = Path(tmp) / "f.mcap"
         convert = lambda: write_flight(read_log(args.log), dest)
         parse = lambda: ULog(str(args.log))
@@ -82,7 +87,7 @@ def main() -> None:
             p_parse = median_time(lambda: run(parse_cmd), args.repeat)
             p_convert = median_time(lambda: run(convert_cmd), args.repeat)
         out.line(f"log: {args.log.name} ({args.log.stat().st_size / 1e6:.1f} MB); every side pinned to core {core}, "
-                 f"one BLAS/OpenMP thread, median of {args.repeat}")
+                 f"one BLAS/OpenMP thread, bytecode cached, median of {args.repeat}")
         out.line(f"in process:    pyulog parse (baseline) {t_parse * 1e3:7.1f} ms, convert ULog -> .mcap {t_convert * 1e3:7.1f} ms")
         out.line(f"whole process: python -c 'ULog(path)' (baseline) {p_parse * 1e3:7.1f} ms, "
                  f"propwatch convert {p_convert * 1e3:7.1f} ms "

@@ -1,7 +1,5 @@
 """The propwatch command line: a thin typer app that parses, calls the library and prints."""
 
-from __future__ import annotations
-
 import logging
 import os
 import signal

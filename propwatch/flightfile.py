@@ -42,7 +42,6 @@ import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.reader import make_reader
 from mcap.records import (
     Channel,
     Chunk,
@@ -261,6 +260,8 @@ def _open(path: Path, f: BinaryIO) -> _Opened:
     if f.read(len(MAGIC)) != MAGIC:
         raise UnsupportedFormatError(f"{path} is not an MCAP file (bad magic bytes)")
     check_ends(path, f)
+    from mcap.reader import make_reader  # lazy: mcap's reader (lz4 among it), not needed to write
+
     try:
         reader = make_reader(f)
         summary = reader.get_summary()

@@ -24,7 +24,6 @@ from propwatch.flight import Flight
 from propwatch.flightfile import write_flight
 from propwatch.labels import DamageLabel
 from propwatch.paths import check_input, check_output_folder, same_file
-from propwatch.pool import process_pool
 from propwatch.progress import Progress, notify
 
 if TYPE_CHECKING:
@@ -222,6 +221,8 @@ def convert_many(
             results[i] = _run(job, kwargs)
             notify(progress, "convert", len(results), len(jobs))
     else:
+        from propwatch.pool import process_pool  # lazy: multiprocessing, only for parallel jobs
+
         with process_pool(min(workers, len(jobs))) as pool:
             futures = {pool.submit(_run, job, kwargs): i for i, job in enumerate(jobs)}
             for fut in as_completed(futures):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
-from propwatch.converters.crazyflie import sniff as is_crazyflie
 from propwatch.converters.discover import is_ros2_bag
 from propwatch.errors import CorruptFileError, UnsupportedFormatError
 
@@ -45,6 +44,8 @@ def detect(path: Path) -> str:
         )
     if head.startswith(DATAFLASH_MAGIC):
         return "dataflash"
+    from propwatch.converters.crazyflie import sniff as is_crazyflie  # lazy: the Crazyflie reader, past the magic bytes
+
     if is_crazyflie(head):
         return "crazyflie"
     if len(head) > 8 and head[8] in MAVLINK_STX:

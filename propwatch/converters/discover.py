@@ -16,8 +16,6 @@ import re
 from collections.abc import Iterable
 from pathlib import Path
 
-from propwatch.converters.crazyflie import SNIFF_BYTES
-from propwatch.converters.crazyflie import sniff as is_crazyflie
 from propwatch.errors import InputNotFoundError
 
 #: File names a folder scan picks up (content decides the format; ``.log`` must be DataFlash text).
@@ -84,6 +82,10 @@ def _is_companion(p: Path) -> bool:
 def _plausible(p: Path, any_csv: bool) -> bool:
     suffix = p.suffix.lower()
     if not suffix:
+        # lazy: the Crazyflie reader, only for files without an extension
+        from propwatch.converters.crazyflie import SNIFF_BYTES
+        from propwatch.converters.crazyflie import sniff as is_crazyflie
+
         try:
             with open(p, "rb") as f:
                 return is_crazyflie(f.read(SNIFF_BYTES))

@@ -150,13 +150,18 @@ def _cut_at(path: Path) -> int | None:
     after the 16-byte header is (uint16 size, uint8 type, payload), so walking the sizes finds it.
     """
     data = path.read_bytes()
-    pos, n, last = 16, len(data), 16
-    while pos + 3 <= n:
-        last = pos
+    n = len(data)
+    pos, end = 16, n - 3
+    while pos <= end:
         pos += 3 + (data[pos] | data[pos + 1] << 8)
     if pos == n:
         return None
-    return pos if pos < n else last
+    if pos < n:
+        return pos  # a partial message header
+    last = 16  # the last message runs past the end: walk again to find where it starts
+    while pos > 16 and (after := last + 3 + (data[last] | data[last + 1] << 8)) < pos:
+        last = after
+    return last
 
 
 def _parse(path: Path) -> ULog:
