@@ -15,8 +15,9 @@ come first:
 - drift at ``--speed 1`` with the real clock over a 30 s simulated flight (target < 50 ms);
   baseline: a naive pacer that sleeps one stride between windows (``time.sleep``).
 - peak memory of a 1-hour simulated flight replayed from its .mcap file at ``--speed max``
-  (target <= 400 MB); baseline: reading the whole file and predicting in one batch. Each in a
-  fresh process (peak resident set size).
+  (target <= 400 MB), and the same replay writing a Rerun recording (``--rrd``, target <= 400 MB,
+  with its time and .rrd size); baseline: reading the whole file and predicting in one batch.
+  Each in a fresh process (peak resident set size).
 - acceptance: simulated flights of known damage (seeds not used in training) replayed; the
   verdict should name the right rotor and type, and declare nothing on healthy flights.
 
@@ -211,38 +212,51 @@ else:
     from propwatch.models.default import default_model
     model = default_model()
 t0 = time.perf_counter()
-if sys.argv[1] == "replay":
+size = 0
+if sys.argv[1] in ("replay", "rrd"):
+    import os
     from propwatch.replay import JsonlSink, Replayer
     with tempfile.TemporaryDirectory() as d:
-        s = Replayer(sys.argv[3], model, speed="max", sinks=[JsonlSink(d + "/r.jsonl")]).run()
+        sinks = [JsonlSink(d + "/r.jsonl")]
+        if sys.argv[1] == "rrd":
+            from propwatch.viz import RerunSink
+            sinks.append(RerunSink(d + "/r.rrd"))
+        s = Replayer(sys.argv[3], model, speed="max", sinks=sinks).run()
+        size = os.path.getsize(d + "/r.rrd") if sys.argv[1] == "rrd" else 0
     n = s.n_windows
 else:
     from propwatch.flightfile import read_flight
     n = len(model.predict(read_flight(sys.argv[3])))
 # VmHWM, not ru_maxrss: after fork + exec, ru_maxrss still holds the parent's resident size
 hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
-print(hwm / 1024, time.perf_counter() - t0, n)
+print(hwm / 1024, time.perf_counter() - t0, n, size)
 """
 
 
-def peak(mode: str, model_path: str | None, path: Path) -> tuple[float, float, int]:
+def peak(mode: str, model_path: str | None, path: Path) -> tuple[float, float, int, int]:
+    """Peak RSS (MB), wall time (s), windows and .rrd size (bytes, ``rrd`` mode) of one run in a
+    fresh process: ``replay`` (JSON lines sink), ``rrd`` (the same and a Rerun .rrd file) or
+    ``batch`` (read whole, predict in one batch)."""
     root = Path(__file__).resolve().parents[1]
     out = subprocess.run(
         [sys.executable, "-c", _CHILD, mode, model_path or "", str(path)],
         capture_output=True, text=True, cwd=root, check=True,
     ).stdout.split()
-    return float(out[0]), float(out[1]), int(out[2])
+    return float(out[0]), float(out[1]), int(out[2]), int(out[3])
 
 
 def bench_memory(model_path: str | None, minutes: float, out: Report) -> None:
     path = hour_flight(minutes)
-    rss, wall, n = peak("replay", model_path, path)
-    base_rss, base_wall, _ = peak("batch", model_path, path)
+    rss, wall, n, _ = peak("replay", model_path, path)
+    rrd_rss, rrd_wall, _, rrd_size = peak("rrd", model_path, path)
+    base_rss, base_wall, _, _ = peak("batch", model_path, path)
     dur = minutes * 60
     out.line(f"memory   {minutes:g}-minute flight ({path.stat().st_size / 1e6:.0f} MB file), --speed max replay: peak RSS "
           f"{rss:.0f} MB (target <= 400 MB), {n} windows in {wall:.1f} s = {dur / wall:.0f}x real time")
     out.line(f"         baseline read whole + batch predict: peak RSS {base_rss:.0f} MB in {base_wall:.1f} s -> "
           f"replay uses {rss / base_rss:.2f}x the memory")
+    out.line(f"         the same replay with --rrd: peak RSS {rrd_rss:.0f} MB (target <= 400 MB) in {rrd_wall:.1f} s, "
+          f".rrd {rrd_size / 1e6:.1f} MB -> rrd/plain {rrd_rss / rss:.2f}x the memory, {rrd_wall / wall:.2f}x the time")
 
 
 ACCEPTANCE = (

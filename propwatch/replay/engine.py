@@ -20,7 +20,7 @@ from propwatch.replay.buffer import WindowBuffer
 from propwatch.replay.clock import Clock, Pacer, RealClock, parse_speed
 from propwatch.replay.decision import DecisionConfig, DecisionLayer
 from propwatch.replay.events import Estimate, Summary
-from propwatch.replay.sinks import Sink
+from propwatch.replay.sinks import SampleSink, Sink
 from propwatch.replay.source import FlightSource
 
 if TYPE_CHECKING:
@@ -35,8 +35,9 @@ class Replayer:
 
     An .mcap flight file is streamed block by block (bounded memory) when every sink has
     ``needs_samples = False``; then ``Sink.open`` gets a Flight holding only the file's first
-    block (with the whole file's vehicle, label, source and warnings). Otherwise the flight is
-    read whole and sinks get all of it.
+    block (with the whole file's vehicle, label, source and warnings), and a
+    :class:`~propwatch.replay.sinks.SampleSink` is opened with ``open_blocks`` and gets every
+    block. Otherwise the flight is read whole and sinks get all of it.
     """
 
     def __init__(
@@ -97,14 +98,24 @@ class Replayer:
         self.model.predict_windows(np.zeros((1, cfg.window, len(cfg.channels))))
         history = self.model.history()  # the flight's trim and novelty histories, window after window
         opened: list[Sink] = []
+        fed: list[SampleSink] = []  # sinks that take a streamed file's blocks
         try:
             for s in self.sinks:
-                s.open(self.flight, self.model)
+                if self.source.streamed and isinstance(s, SampleSink):
+                    s.open_blocks(self.source.info, self.model)
+                    fed.append(s)
+                else:
+                    s.open(self.flight, self.model)
                 opened.append(s)
+
+            def tap(block: dict) -> None:
+                for s in fed:
+                    s.samples(block)
+
             pacer: Pacer | None = None
             t0 = 0.0
             index = cut = 0  # windows estimated; windows cut from the grid (those over a gap too)
-            for t, x, gaps in self.source.grid(cfg.streams, cfg.fs, cfg.top_hz):
+            for t, x, gaps in self.source.grid(cfg.streams, cfg.fs, cfg.top_hz, tap if fed else None):
                 x = cfg.columns_of(x)
                 if pacer is None:
                     t0 = float(t[0])

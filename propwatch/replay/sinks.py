@@ -14,6 +14,7 @@ import logging
 import math
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Protocol, runtime_checkable
@@ -29,8 +30,9 @@ if TYPE_CHECKING:
     from rich.live import Live
     from rich.table import Table
 
-    from propwatch.flight import Flight
+    from propwatch.flight import Flight, Stream
     from propwatch.models.cascade import Cascade
+    from propwatch.replay.source import SourceInfo
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +59,21 @@ class Sink(Protocol):
 
     def abort(self) -> None:
         """The replay failed after ``open``: discard partial output (``close`` is not called)."""
+
+
+@runtime_checkable
+class SampleSink(Sink, Protocol):
+    """A sink that shows the samples of a streamed flight file without it being read whole
+    (``needs_samples = False``): the engine opens it with :meth:`open_blocks` instead of ``open``
+    and hands it every block as it reads them."""
+
+    def open_blocks(self, info: SourceInfo, model: Cascade) -> None:
+        """Instead of ``open`` for a streamed file: ``info.flight`` is its first block only,
+        ``info.t_start`` / ``t_end`` the whole file's span."""
+
+    def samples(self, block: Mapping[str, Stream]) -> None:
+        """One block of samples (stream name -> Stream, the replayed range), in log-time order,
+        the first one included, before the windows it completes."""
 
 
 class JsonlSink:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -208,6 +208,11 @@ class FlightSource:
         rates = {n: s.nominal_rate_hz for n, s in first.items()}
         return SourceInfo(flight, tuple(header.streams), rates, header.t_start, header.t_end)
 
+    @property
+    def streamed(self) -> bool:
+        """True when a flight file is streamed block by block (``info.flight`` is its first block)."""
+        return self._flight is None
+
     def blocks(self) -> Iterator[dict[str, Stream]]:
         """The samples between start and end, block by block, in log-time order."""
         if self._flight is not None:
@@ -216,13 +221,17 @@ class FlightSource:
         return _file_blocks(self.path, self.start, self.end)
 
     def grid(
-        self, signals: tuple[str, ...], fs: float, top_hz: float | None = None
+        self, signals: tuple[str, ...], fs: float, top_hz: float | None = None,
+        tap: Callable[[dict[str, Stream]], None] | None = None,
     ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """``(t, x, gaps)`` chunks of ``signals`` on the uniform ``fs`` grid, in order (IMU streams
         low-passed for bands up to ``top_hz``, as :meth:`Flight.resample`), with the gaps in the
-        signals up to the chunk's end (:attr:`OnlineResampler.gaps`)."""
+        signals up to the chunk's end (:attr:`OnlineResampler.gaps`). ``tap`` gets every block
+        before the chunks it completes."""
         rs = OnlineResampler(self.info.streams, signals, fs, top_hz, self.info.rates_hz)
         for block in self.blocks():
+            if tap is not None:
+                tap(block)
             out = rs.push(block)
             if out is not None:
                 yield (*out, rs.gaps)

@@ -16,7 +16,7 @@ import sys
 import time
 import uuid
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -25,7 +25,7 @@ import rerun as rr
 
 from propwatch.atomic import AtomicFile
 from propwatch.errors import InvalidValueError, PropwatchError
-from propwatch.flight import SIGNAL_CHANNELS, Flight
+from propwatch.flight import SIGNAL_CHANNELS, Flight, Stream
 from propwatch.labels import FAMILIES
 from propwatch.models.transfer import BY_PARAMETERS, RotorHz, rotor_frequency
 from propwatch.paths import check_outputs
@@ -34,6 +34,7 @@ from propwatch.viz.arrow import bar_chart_column, scalars_column
 from propwatch.viz.blueprint import Moment, default_blueprint
 from propwatch.viz.colors import AXIS_RGB, damage_rgb, pack_rgba, rotor_rgb
 from propwatch.viz.spectra import (
+    RotorLineBlocks,
     band_height,
     band_layout,
     block_label_positions,
@@ -48,6 +49,7 @@ from propwatch.viz.spectra import (
 )
 from propwatch.viz.vehicle3d import (
     ROTOR_HEIGHT,
+    AttitudeBlocks,
     arm_strips,
     attitude,
     extent,
@@ -178,31 +180,49 @@ class FlightRecording:
         self._rotor = RotorHz(None, "unknown")
         self._cut_max: float | None = None
         self._expected_windows = 0  # the windows the flight gives, known at start
-        # rows of the raw signals and attitude not sent yet (a live viewer gets them up to the
-        # replay's clock, a file all at the start)
+        # rows of the raw signals and attitude of a whole flight not sent yet: they go as the
+        # replay's clock reaches them, so a file's chunks are written as the replay goes
         self._unsent: list[_Rows] = []
+        # a flight that comes block by block (start's span): its rotor line and attitude so far
+        self._blocks: RotorLineBlocks | None = None
+        self._attitude: AttitudeBlocks | None = None
+        self._flight: Flight | None = None  # the flight (its first block when streamed) for the info panel
         self._spectrogram_sent = 0.0  # monotonic time a live viewer last got the spectrogram
 
     # ---- lifecycle ----------------------------------------------------------------------------
     def start(
         self, flight: Flight, config: FeatureConfig | None = None, trim_history: bool = False,
         cut_max_mm: float | None = None, classes: tuple[str, ...] = FAMILIES,
+        span: tuple[float, float] | None = None,
     ) -> None:
         """Open the outputs, send everything known before the first window: flight info, raw
         signals, the vehicle and its attitude (and to a live viewer the blueprint; a file gets
         it at :meth:`finish`, when the moment to open at is known). On failure nothing is left.
         ``trim_history``: the model has one (its estimates carry it), shown beside the torque
         statistics; ``cut_max_mm``: the largest cut sum the model was trained on; ``classes``: the
-        estimates' type classes (``none``, ``damaged`` for a healthy-only model: no rotor stage)."""
+        estimates' type classes (``none``, ``damaged`` for a healthy-only model: no rotor stage).
+
+        ``span``: the flight's first and last time when it comes block by block (a file only):
+        ``flight`` is then its first block, which gives the streams, vehicle and label, and every
+        block, the first included, comes through :meth:`add_samples`; the rotor frequency, found
+        over the whole flight, is sent at :meth:`finish`."""
+        if span is not None and self.live:
+            raise InvalidValueError("a live viewer needs the whole flight at the start (span is for a file)")
         self._config = config
         self._classes = tuple(classes)
         self._trim_history = trim_history and config is not None
-        self._span = (flight.t_start, flight.t_end)
+        self._span = (flight.t_start, flight.t_end) if span is None else (float(span[0]), float(span[1]))
+        self._flight = flight
         self._slots = ent.signal_slots(flight.streams())
         # the rotor frequency the spectra mark, as calibrate measures it: the flight's 1/rev line
         # (near the parameters' hover speed, or the clearest line without parameters), else the
         # parameters' hover speed, else none
-        self._rotor = rotor_frequency([flight], flight.vehicle)
+        if span is None:
+            self._rotor = rotor_frequency([flight], flight.vehicle)
+        else:
+            rates = {n: st.nominal_rate_hz for n, st in flight.streams().items()}
+            self._blocks = RotorLineBlocks(flight.vehicle, rates)
+            self._attitude = AttitudeBlocks(rates, self._span)
         self._layout = {
             "signals": self._slots,
             "spectra": config.streams if config is not None else (),
@@ -227,23 +247,24 @@ class FlightRecording:
             self.rec = rec
             if self.name:
                 rec.send_recording_name(self.name)
-            self._log_info(flight)
+            if self._blocks is None:
+                self._log_info(flight)
+            self._log_start_event(flight)
             self._log_signals(flight)
             self._log_vehicle(flight)
-            self._t_last = flight.t_start
+            self._t_last = self._span[0]
             if config is not None:
                 # the spectrogram's vertical scale is fixed now, from the windows the flight gives
-                windows = max(1, int((flight.duration * config.fs - config.window) // config.stride) + 1)
+                duration = self._span[1] - self._span[0]
+                windows = max(1, int((duration * config.fs - config.window) // config.stride) + 1)
                 self._expected_windows = windows
                 self._band_height = band_height(windows, len(config.channels), config.n_bands)
                 self._log_static_views(config, self._rotor.hz, cut_max_mm)
                 if self.live:  # the frame the spectrogram grows into
-                    ends = flight.t_start + (config.window + config.stride * np.arange(windows)) / config.fs
+                    ends = self._span[0] + (config.window + config.stride * np.arange(windows)) / config.fs
                     self._log_spectrogram_frame(ends)
             if self.live:  # a file gets its blueprint at finish, when the moment to open at is known
                 rec.send_blueprint(default_blueprint(**self._layout), make_active=True, make_default=True)
-            else:
-                self._send_rows(math.inf)
         except BaseException:
             self.abort()
             raise
@@ -261,10 +282,42 @@ class FlightRecording:
             _spawn_viewer()
         return rr.GrpcSink(f"rerun+http://127.0.0.1:{VIEWER_PORT}/proxy")
 
+    def add_samples(self, block: Mapping[str, Stream]) -> None:
+        """Send one block of a flight started with a span (stream name -> Stream, in log-time
+        order): its raw signals and attitude rows."""
+        rec = self._require()
+        if self._blocks is None or self._attitude is None:
+            raise PropwatchError("add_samples is for a recording started with a span (a flight that comes block by block)")
+        self._blocks.push(block)
+        by_entity: dict[str, list[str]] = {}
+        for name, slot in self._slots.items():
+            by_entity.setdefault(slot.entity, []).append(name)
+        for path, group in by_entity.items():
+            lead = block.get(group[0])
+            if lead is None or len(lead) == 0:
+                continue
+            # signals that shared their instants in the first block share an entity: one that
+            # strays is put on the first's instants
+            values = np.column_stack([_on_times(block.get(name), lead.t, self._slots[name].width) for name in group])
+            rec.send_columns(path, indexes=[rr.TimeColumn(ent.TIMELINE, duration=lead.t)], columns=[scalars_column(values)])
+        t, q = self._attitude.push(block)
+        if len(t):
+            rec.send_columns(
+                ent.VEHICLE, indexes=[rr.TimeColumn(ent.TIMELINE, duration=t)],
+                columns=rr.Transform3D.columns(quaternion=heading_free(q)),
+            )
+
     def finish(self, summary: Summary | None = None) -> Path | None:
         """Write what is left (spectrogram, summary), close, and move the file into place."""
         rec = self._require()
         self._send_rows(math.inf)
+        if self._blocks is not None and self._flight is not None:
+            # a flight that came block by block: its rotor frequency is known now
+            self._rotor = self._blocks.result()
+            self._layout["rotor_hz"] = self._rotor.hz
+            self._log_info(self._flight)
+            if self._config is not None:
+                self._log_rotor_lines(self._config.bands, self._rotor.hz)
         if summary is not None:
             rec.set_time(ent.TIMELINE, duration=self._t_last)
             rec.log(ent.EVENTS, rr.TextLog(f"summary: {summary.sentence()}", level=rr.TextLogLevel.INFO), static=False)
@@ -313,13 +366,19 @@ class FlightRecording:
             f"**source** {what} ({flight.source.format or 'unknown format'})",
             f"**vehicle** {flight.vehicle.name}, {flight.vehicle.n_rotors} rotors",
             f"**label** {label}",
-            f"**duration** {flight.duration:.1f} s",
+            f"**duration** {self._span[1] - self._span[0]:.1f} s",
         ]
         if self._rotor.hz:
             lines.append(f"**rotor 1/rev** {self._rotor.hz:.1f} Hz ({rotor_source(self._rotor, flight.vehicle.hover_rotor_hz)})")
         lines += [f"**warning** {w}" for w in flight.warnings]
         rec.log(ent.FLIGHT_INFO, rr.TextDocument("\n\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
-        rec.set_time(ent.TIMELINE, duration=flight.t_start)
+
+    def _log_start_event(self, flight: Flight) -> None:
+        """The event log's first line: the flight, its vehicle and label."""
+        rec = self._require()
+        label = str(flight.label) if flight.label is not None else "unknown"
+        what = flight.source.path or self.name or "(in memory)"
+        rec.set_time(ent.TIMELINE, duration=self._span[0])
         rec.log(
             ent.EVENTS,
             rr.TextLog(f"flight {what}: {flight.vehicle.name}, label {label}", level=rr.TextLogLevel.INFO),
@@ -344,8 +403,10 @@ class FlightRecording:
                     axes = [ent.channel_suffix(c) for c in SIGNAL_CHANNELS[name]]
                     names += axes
                     colors.append(AXIS_RGB[: len(axes)] if len(axes) > 1 else np.array([[235, 235, 235]], np.uint8))
-            values = np.column_stack([streams[name].values for name in group])
             rec.log(path, rr.SeriesLines(names=names, colors=np.concatenate(colors), widths=1.0), static=True)
+            if self._blocks is not None:  # the rows come through add_samples
+                continue
+            values = np.column_stack([streams[name].values for name in group])
             self._unsent.append(_Rows(path, streams[group[0]].t, lambda a, b, v=values: [scalars_column(v[a:b])]))
 
     def _log_vehicle(self, flight: Flight) -> None:
@@ -383,6 +444,12 @@ class FlightRecording:
         rec.set_time(ent.TIMELINE, duration=flight.t_start)
         rec.log(ent.ROTORS, rr.Cylinders3D.from_fields(colors=np.tile(damage_rgb(np.zeros(1)), (v.n_rotors, 1))))
         self._log_declared(flight.t_start)
+        if self._attitude is not None:  # the rows come through add_samples
+            if self._attitude.stream is None:
+                t, q = self._attitude.level()
+                self._unsent.append(_Rows(ent.VEHICLE, t, lambda a, b: rr.Transform3D.columns(quaternion=q[a:b])))
+            log.debug("attitude from %s, block by block", self._attitude.origin)
+            return
         t, q, origin = attitude(flight)
         q = heading_free(q)
         self._unsent.append(_Rows(ent.VEHICLE, t, lambda a, b: rr.Transform3D.columns(quaternion=q[a:b])))
@@ -429,7 +496,8 @@ class FlightRecording:
                 rr.SeriesLines(names=[what, f"{what} -1σ", f"{what} +1σ"], colors=[color, color, color], widths=[2.0, 0.5, 0.5]),
                 static=True,
             )
-        self._log_rotor_lines(config.bands, rotor_hz)
+        if self._blocks is None:  # else at finish, when the rotor frequency is known
+            self._log_rotor_lines(config.bands, rotor_hz)
         if config.has_torque:
             rec.log(ent.TORQUE_MOMENTS, _torque_lines(len(ent.TORQUE_STATS)), static=True)
         if self._trim_history:
@@ -663,6 +731,17 @@ class _Rows:
         self.t = np.asarray(t, dtype=np.float64)
         self.columns = columns
         self.sent = 0
+
+
+def _on_times(stream: Stream | None, t: np.ndarray, width: int) -> np.ndarray:
+    """(len(t), width) values of ``stream`` at ``t``: its own where its instants are ``t``,
+    interpolated where they are not, NaN where the block lacks it."""
+    if stream is None or len(stream) == 0:
+        return np.full((len(t), width), np.nan)
+    values = stream.values.reshape(len(stream), -1)
+    if np.array_equal(stream.t, t):
+        return values
+    return stream.interp(t).reshape(len(t), -1)
 
 
 def rotor_source(rotor: RotorHz, parameters_hz: float | None) -> str:

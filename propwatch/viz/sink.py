@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -12,9 +13,10 @@ from propwatch.viz.entities import APPLICATION_ID
 from propwatch.viz.recording import FlightRecording
 
 if TYPE_CHECKING:
-    from propwatch.flight import Flight
+    from propwatch.flight import Flight, Stream
     from propwatch.models.cascade import Cascade
     from propwatch.replay.events import Estimate, Event, Summary
+    from propwatch.replay.source import SourceInfo
 
 #: Estimates are sent in batches of this many windows to a file (bounded memory, bulk sends; a
 #: 75 s flight's ~500 windows in one chunk per view, each chunk carrying its own schema)...
@@ -31,10 +33,10 @@ class RerunSink:
 
     ``name`` is the recording's name in the viewer (default: the flight's file name);
     ``application_id`` its Rerun application (see :class:`FlightRecording`).
-    """
 
-    #: The sink shows the raw signals, so the replay hands it the whole flight.
-    needs_samples = True
+    A file alone takes a streamed flight block by block (:meth:`open_blocks`, :meth:`samples`),
+    so a replay with a recording keeps the replay's bounded memory.
+    """
 
     def __init__(
         self, path: str | os.PathLike[str] | None = None, live: bool = False, name: str | None = None,
@@ -48,13 +50,28 @@ class RerunSink:
         self._pending: list[Estimate] = []
         self._flushed = time.monotonic()
 
+    @property
+    def needs_samples(self) -> bool:
+        """A live viewer is shown the flight's rotor frequency from the start, which takes the
+        whole flight; a file gets it at the end."""
+        return self.live
+
     def open(self, flight: Flight, model: Cascade) -> None:
+        self._open(flight, model, None)
+
+    def open_blocks(self, info: SourceInfo, model: Cascade) -> None:
+        self._open(info.flight, model, (info.t_start, info.t_end))
+
+    def samples(self, block: Mapping[str, Stream]) -> None:
+        self._rec().add_samples(block)
+
+    def _open(self, flight: Flight, model: Cascade, span: tuple[float, float] | None) -> None:
         name = self.name or (Path(flight.source.path).name if flight.source.path else None)
         self._recording = FlightRecording(self.path, live=self.live, name=name, application_id=self.application_id)
         self._recording.start(
             flight, model.feature_config, trim_history=model.uses_trim_history and not model.detection_only,
             cut_max_mm=max(model.trained_max_sum_mm.values(), default=None),
-            classes=DETECTION if model.detection_only else FAMILIES,
+            classes=DETECTION if model.detection_only else FAMILIES, span=span,
         )
 
     def estimate(self, e: Estimate) -> None:

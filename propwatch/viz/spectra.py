@@ -1,4 +1,5 @@
-"""Band spectra of the current window, the spectrogram of the whole flight, torque statistics.
+"""Band spectra of the current window, the spectrogram of the whole flight, torque statistics,
+and the rotor frequency they mark.
 
 Nothing here computes features: the band energies and torque moments come from the model's
 feature vectors through ``FeatureConfig.band_energies`` / ``torque_stats``.
@@ -9,9 +10,20 @@ from __future__ import annotations
 import struct
 import warnings
 import zlib
+from collections.abc import Mapping
 
 import numpy as np
+import scipy.signal
 
+from propwatch.flight import Flight, Stream
+from propwatch.models.transfer import (
+    LINE_PROMINENCE,
+    SEARCH_AROUND,
+    SEARCH_WITHOUT_PARAMS_HZ,
+    RotorHz,
+    rotor_frequency,
+)
+from propwatch.vehicle import Vehicle
 from propwatch.viz.colors import viridis_rgb
 
 #: Spectrogram images wider than this are averaged down column-wise (long logs).
@@ -172,3 +184,96 @@ def rotor_ticks(
     ys = ((tops[:, None] + rows[None, :]) * height).ravel()
     x0, x1 = 1.01 * n_windows, (1.01 + ROTOR_TICK) * n_windows
     return [np.array([[x0, y], [x1, y]], dtype=np.float32) for y in ys]
+
+
+class RotorLineBlocks:
+    """``propwatch.models.transfer.rotor_frequency`` of one flight that comes block by block.
+
+    ``rotor_frequency`` takes each IMU axis's Welch spectrum (half-overlapping segments of
+    ``SEGMENT`` samples from ``2 * SEGMENT`` samples on) over the whole flight. Here the segments'
+    periodograms are summed as the blocks come and only the samples of the next segment are
+    kept, so memory does not grow with the flight; a flight too short for whole segments is kept
+    and handed to ``rotor_frequency`` itself. ``rates_hz``: the nominal rate of each stream.
+    """
+
+    SEGMENT = 1024
+
+    def __init__(self, vehicle: Vehicle, rates_hz: Mapping[str, float]) -> None:
+        self.vehicle = vehicle
+        self.rates = {n: float(rates_hz[n]) for n in ("acc", "gyro") if n in rates_hz}
+        self._t: dict[str, list[np.ndarray]] = {n: [] for n in self.rates}
+        self._v: dict[str, list[np.ndarray]] = {n: [] for n in self.rates}
+        self._seen = dict.fromkeys(self.rates, 0)
+        self._finite: dict[str, np.ndarray | None] = dict.fromkeys(self.rates)
+        self._sum: dict[str, np.ndarray | None] = dict.fromkeys(self.rates)
+        self._segments = dict.fromkeys(self.rates, 0)
+        self._f: np.ndarray | None = None
+        self._summing = False  # once every IMU stream has 2 * SEGMENT samples
+
+    def push(self, block: Mapping[str, Stream]) -> None:
+        """Add one block's IMU samples."""
+        for n in self.rates:
+            s = block.get(n)
+            if s is None or len(s) == 0:
+                continue
+            v = np.asarray(s.values, dtype=np.float64)
+            finite = np.isfinite(v).all(axis=0)
+            self._finite[n] = finite if self._finite[n] is None else self._finite[n] & finite
+            self._t[n].append(s.t)
+            self._v[n].append(v)
+            self._seen[n] += len(s)
+        if not self._summing and self.rates and all(k >= 2 * self.SEGMENT for k in self._seen.values()):
+            self._summing = True
+        if self._summing:
+            for n in self.rates:
+                self._sum_segments(n)
+
+    def _sum_segments(self, n: str) -> None:
+        """Add the periodograms of every whole segment kept; keep the samples from the next on."""
+        if not self._v[n]:
+            return
+        v = np.concatenate(self._v[n]) if len(self._v[n]) > 1 else self._v[n][0]
+        hop = self.SEGMENT // 2
+        k = (len(v) - self.SEGMENT) // hop + 1 if len(v) >= self.SEGMENT else 0
+        if k > 0:
+            x = np.nan_to_num(v[: (k - 1) * hop + self.SEGMENT])  # a non-finite axis is dropped at the end
+            f, p = scipy.signal.welch(x, fs=self.rates[n], nperseg=self.SEGMENT, axis=0)
+            self._f = f
+            self._sum[n] = p * k if self._sum[n] is None else self._sum[n] + p * k
+            self._segments[n] += k
+            v = v[k * hop :]
+        self._v[n], self._t[n] = [v], []
+
+    def result(self) -> RotorHz:
+        """The rotors' 1/rev frequency over the samples pushed (as ``rotor_frequency``)."""
+        if not self._summing:
+            streams = {
+                n: Stream(np.concatenate(self._t[n]), np.concatenate(self._v[n])) for n in self.rates if self._t[n]
+            }
+            return rotor_frequency([Flight(**streams, vehicle=self.vehicle)], self.vehicle)
+        logs = []
+        for n in self.rates:
+            total, finite = self._sum[n], self._finite[n]
+            if total is None or finite is None:
+                continue
+            p = total / self._segments[n]
+            for c in np.flatnonzero(finite):
+                logs.append(np.log(p[:, c] / (np.median(p[:, c]) + 1e-30) + 1e-30))
+        if not logs or self._f is None:
+            return rotor_frequency([], self.vehicle)
+        return rotor_line(self._f, np.exp(np.mean(logs, axis=0)), self.vehicle)
+
+
+def rotor_line(f: np.ndarray, p: np.ndarray, vehicle: Vehicle) -> RotorHz:
+    """``rotor_frequency``'s pick for one flight's combined IMU spectrum ``p`` at ``f`` (Hz): the
+    clearest line near the parameters' hover speed (anywhere above SEARCH_WITHOUT_PARAMS_HZ
+    without parameters), else the parameters' speed, else none."""
+    expected = vehicle.hover_rotor_hz
+    nyq = f[-1]
+    lo, hi = (expected * SEARCH_AROUND[0], expected * SEARCH_AROUND[1]) if expected else (SEARCH_WITHOUT_PARAMS_HZ, nyq)
+    sel = (f >= lo) & (f <= min(hi, 0.95 * nyq))
+    if sel.sum() >= 5:
+        k = int(np.argmax(p[sel]))
+        if p[sel][k] >= LINE_PROMINENCE * np.median(p[sel]):
+            return RotorHz(float(f[sel][k]), "1/rev line of 1 flight")
+    return rotor_frequency([], vehicle)

@@ -7,10 +7,11 @@ screen and each rotor keeps its place in a camera fixed behind the vehicle.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
-from propwatch.flight import Flight
+from propwatch.flight import Flight, Stream
 from propwatch.vehicle import Vehicle
 
 #: Rotor discs sit this far above the arms (FRD: up is -z), metres.
@@ -129,28 +130,76 @@ def attitude(flight: Flight) -> tuple[np.ndarray, np.ndarray, str]:
         t, q = np.array([flight.t_start, flight.t_end]), np.tile([1.0, 0.0, 0.0, 0.0], (2, 1))
         origin = "level (no IMU)"
     step = max(1, int(round(_rate(t) / ATTITUDE_RATE_HZ)))
-    t, q = t[::step], q[::step]
+    return (*_kept(t[::step], q[::step]), origin)
+
+
+class AttitudeBlocks:
+    """:func:`attitude` of a flight that comes block by block: :meth:`push` gives each block's
+    ``(t, quaternions x, y, z, w)``. ``rates_hz``: the nominal rate of each of the flight's
+    streams; ``span``: its first and last time (the level vehicle of a flight without an IMU or
+    attitude, given by :meth:`level`)."""
+
+    def __init__(self, rates_hz: Mapping[str, float], span: tuple[float, float]) -> None:
+        streams = rates_hz
+        self.stream: str | None
+        if "attitude" in streams:
+            self.stream, self.origin = "attitude", "log"
+        elif "gyro" in streams:
+            self.stream, self.origin = "gyro", "integrated gyro"
+        else:
+            self.stream, self.origin = None, "level (no IMU)"
+        rate = (streams.get(self.stream, 0.0) if self.stream else 0.0) or ATTITUDE_RATE_HZ
+        self.step = max(1, round(rate / ATTITUDE_RATE_HZ))
+        self.span = span
+        self._seen = 0  # samples of the stream so far: every step-th from the first is kept
+        self._q = (1.0, 0.0, 0.0, 0.0)
+        self._t_last: float | None = None
+
+    def level(self) -> tuple[np.ndarray, np.ndarray]:
+        """The level vehicle over the span (a flight without an IMU or attitude)."""
+        return _kept(np.array(self.span), np.tile([1.0, 0.0, 0.0, 0.0], (2, 1)))
+
+    def push(self, block: Mapping[str, Stream]) -> tuple[np.ndarray, np.ndarray]:
+        """The kept samples of one block (none when it has no samples of the stream)."""
+        s = block.get(self.stream) if self.stream else None
+        if s is None or len(s) == 0:
+            return np.zeros(0), np.zeros((0, 4), np.float32)
+        if self.stream == "attitude":
+            q = s.values
+        else:
+            q = _integrate(s.t, s.values, self._q, self._t_last)
+            self._q = tuple(float(v) for v in q[-1])  # type: ignore[assignment]
+            self._t_last = float(s.t[-1])
+        first = (-self._seen) % self.step
+        self._seen += len(s)
+        return _kept(s.t[first :: self.step], q[first :: self.step])
+
+
+def _kept(t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit quaternions x, y, z, w (float32) of ``q`` w, x, y, z at ``t``."""
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    return t, np.ascontiguousarray(q[:, [1, 2, 3, 0]], dtype=np.float32), origin
+    return t, np.ascontiguousarray(q[:, [1, 2, 3, 0]], dtype=np.float32)
 
 
 def _rate(t: np.ndarray) -> float:
     return (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else ATTITUDE_RATE_HZ
 
 
-def _integrate(t: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Body rates (N, 3) rad/s -> quaternions (N, 4) w, x, y, z by exact per-step rotation.
+def _integrate(
+    t: np.ndarray, w: np.ndarray, q0: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0), t0: float | None = None
+) -> np.ndarray:
+    """Body rates (N, 3) rad/s -> quaternions (N, 4) w, x, y, z by exact per-step rotation, from
+    ``q0`` at ``t0`` (default: level at ``t[0]``).
 
     A plain loop over floats: a cumulative quaternion product has no vectorised form in numpy or
     scipy, and this takes ~0.1 s for a 120 s flight at 222 Hz.
     """
     n = len(t)
     out = np.empty((n, 4))
-    qw, qx, qy, qz = 1.0, 0.0, 0.0, 0.0
-    out[0] = (qw, qx, qy, qz)
-    dt = np.diff(t, prepend=t[0])
+    qw, qx, qy, qz = q0
+    dt = np.diff(t, prepend=t[0] if t0 is None else t0)
     rx, ry, rz = (w[:, 0] * dt).tolist(), (w[:, 1] * dt).tolist(), (w[:, 2] * dt).tolist()
-    for i in range(1, n):
+    for i in range(n):
         ax, ay, az = rx[i], ry[i], rz[i]
         angle = math.sqrt(ax * ax + ay * ay + az * az)
         if angle > 0.0:
