@@ -77,7 +77,7 @@ class Stream:
         if len(self) < 2 or self.t[-1] <= self.t[0]:
             return 0.0
         d = np.diff(self.t)
-        median = float(np.median(d))
+        median = _median(d)
         if median <= 0:
             return self.rate_hz
         return float(np.maximum(np.rint(d / median), 1.0).sum() / (self.t[-1] - self.t[0]))
@@ -123,6 +123,16 @@ class Stream:
         for c in range(self.values.shape[1]):
             out[:, c] = np.interp(t, self.t, self.values[:, c])
         return out
+
+
+def _median(x: np.ndarray) -> float:
+    """``np.median`` of a 1-D array by partition: ``np.median`` imports ``numpy.ma``, which
+    nothing else on the convert path needs, at every process start."""
+    k = x.shape[0] // 2
+    if x.shape[0] % 2:
+        return float(np.partition(x, k)[k])
+    low, high = np.partition(x, [k - 1, k])[k - 1 : k + 1]
+    return float((low + high) / 2.0)
 
 
 def missing_axes(name: str, stream: Stream) -> list[str]:

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from propwatch.errors import InvalidValueError, MissingSignalError
-from propwatch.flight import Flight, Stream
+from propwatch.flight import Flight, Stream, _median
 
 
 def _flight(n=500, fs=250.0, **kw):
@@ -81,3 +81,10 @@ def test_describe_reports_rates():
     assert d["duration_s"] == pytest.approx(5.0)
     assert d["streams"]["acc"]["rate_hz"] == pytest.approx(200.0)
     assert d["streams"]["acc"]["samples"] == 1001
+
+
+def test_median_by_partition_equals_numpy_median() -> None:
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 8, 101):
+        x = rng.normal(size=n)
+        assert _median(x) == float(np.median(x))

@@ -86,28 +86,30 @@ def _spectrum(flight: Flight) -> tuple[np.ndarray, np.ndarray] | None:
     return logs[0][0], np.exp(np.mean([lp for _, lp in logs], axis=0))
 
 
+def spectrum_line(f: np.ndarray, p: np.ndarray, vehicle: Vehicle) -> float | None:
+    """The clearest line (Hz) of one flight's combined IMU spectrum ``p`` at ``f`` near the
+    parameters' hover speed (anywhere above ``SEARCH_WITHOUT_PARAMS_HZ`` without parameters), or
+    None where no line stands ``LINE_PROMINENCE`` times above the spectrum's median there."""
+    expected = vehicle.hover_rotor_hz
+    nyq = f[-1]
+    lo, hi = (expected * SEARCH_AROUND[0], expected * SEARCH_AROUND[1]) if expected else (SEARCH_WITHOUT_PARAMS_HZ, nyq)
+    sel = (f >= lo) & (f <= min(hi, 0.95 * nyq))
+    if sel.sum() < 5:
+        return None
+    k = int(np.argmax(p[sel]))
+    return float(f[sel][k]) if p[sel][k] >= LINE_PROMINENCE * np.median(p[sel]) else None
+
+
 def rotor_frequency(flights: Sequence[Flight], vehicle: Vehicle) -> RotorHz:
     """The rotors' 1/rev frequency over healthy flights: the median of each flight's clearest
-    line near the parameters' hover speed; the parameters' speed where no flight shows one."""
-    expected = vehicle.hover_rotor_hz
-    found = []
-    for flight in flights:
-        spec = _spectrum(flight)
-        if spec is None:
-            continue
-        f, p = spec
-        nyq = f[-1]
-        lo, hi = (expected * SEARCH_AROUND[0], expected * SEARCH_AROUND[1]) if expected else (SEARCH_WITHOUT_PARAMS_HZ, nyq)
-        sel = (f >= lo) & (f <= min(hi, 0.95 * nyq))
-        if sel.sum() < 5:
-            continue
-        k = int(np.argmax(p[sel]))
-        if p[sel][k] >= LINE_PROMINENCE * np.median(p[sel]):
-            found.append(float(f[sel][k]))
+    line near the parameters' hover speed (:func:`spectrum_line`); the parameters' speed where
+    no flight shows one."""
+    spectra = [spec for spec in map(_spectrum, flights) if spec is not None]
+    found = [hz for hz in (spectrum_line(f, p, vehicle) for f, p in spectra) if hz is not None]
     if found:
         return RotorHz(float(np.median(found)), f"1/rev line of {len(found)} flight{'s' * (len(found) != 1)}")
-    if expected:
-        return RotorHz(expected, BY_PARAMETERS)
+    if vehicle.hover_rotor_hz:
+        return RotorHz(vehicle.hover_rotor_hz, BY_PARAMETERS)
     return RotorHz(None, "unknown")
 
 

@@ -16,13 +16,7 @@ import numpy as np
 import scipy.signal
 
 from propwatch.flight import Flight, Stream
-from propwatch.models.transfer import (
-    LINE_PROMINENCE,
-    SEARCH_AROUND,
-    SEARCH_WITHOUT_PARAMS_HZ,
-    RotorHz,
-    rotor_frequency,
-)
+from propwatch.models.transfer import RotorHz, rotor_frequency, spectrum_line
 from propwatch.vehicle import Vehicle
 from propwatch.viz.colors import viridis_rgb
 
@@ -265,15 +259,7 @@ class RotorLineBlocks:
 
 
 def rotor_line(f: np.ndarray, p: np.ndarray, vehicle: Vehicle) -> RotorHz:
-    """``rotor_frequency``'s pick for one flight's combined IMU spectrum ``p`` at ``f`` (Hz): the
-    clearest line near the parameters' hover speed (anywhere above SEARCH_WITHOUT_PARAMS_HZ
-    without parameters), else the parameters' speed, else none."""
-    expected = vehicle.hover_rotor_hz
-    nyq = f[-1]
-    lo, hi = (expected * SEARCH_AROUND[0], expected * SEARCH_AROUND[1]) if expected else (SEARCH_WITHOUT_PARAMS_HZ, nyq)
-    sel = (f >= lo) & (f <= min(hi, 0.95 * nyq))
-    if sel.sum() >= 5:
-        k = int(np.argmax(p[sel]))
-        if p[sel][k] >= LINE_PROMINENCE * np.median(p[sel]):
-            return RotorHz(float(f[sel][k]), "1/rev line of 1 flight")
-    return rotor_frequency([], vehicle)
+    """``rotor_frequency``'s pick for one flight's combined IMU spectrum ``p`` at ``f`` (Hz): its
+    clearest line (``spectrum_line``), else the parameters' speed, else none."""
+    hz = spectrum_line(f, p, vehicle)
+    return RotorHz(hz, "1/rev line of 1 flight") if hz is not None else rotor_frequency([], vehicle)
