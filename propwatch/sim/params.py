@@ -66,8 +66,15 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   0.06 N m rms on roll and pitch (tau 0.2 s): a healthy flight has small trims and
   low-frequency torque activity, as a real one.
 
-The carbon quad (2.1 kg, 14x5.5 propellers) and the hexa (1.9 kg, 10x4.5) are scaled from the
-same reasoning; their values are estimates, not fits to logs.
+The hexa (1.9 kg, 10x4.5) is scaled from the same reasoning; its values are estimates, not fits
+to logs. The carbon quad (2.1 kg empty, 14x5.5 propellers) starts from the same reasoning and is
+calibrated on its two real logs (healthy and asymmetric rotor-1 damage, both with a 1 kg payload)
+by ``benchmarks/check_carbon.py``, which says what each number is fitted to: ``kt`` (the healthy
+hover 1/rev line at the all-up mass), the frame transfer (``frame_*``: the damaged flight's 1/rev
+level per axis, and the 2/rev band against the 1/rev band), ``residual_imbalance_kg_m`` (the
+healthy flight's 1/rev level, hence the cut's growth) and the broadband levels (the floor between
+the lines). ``blade_tip_density_kg_m`` is an estimate for a thin carbon blade tip (chord about
+15 mm, 0.6 mm thick, 1.5 g/cm^3), not a fit: with the frame gains it only sets their product.
 
 Sources and reasoning for the Crazyflie 2.1 (``crazyflie``: the ``crazyflie`` preset's geometry
 and firmware numbering, M1 front-right ccw, M2 rear-right cw, M3 rear-left ccw, M4 front-left cw,
@@ -335,26 +342,38 @@ F450 = SimParams(
     vz_i=2.0,
 )
 
-# 2.1 kg carbon quad, 650 mm diagonal, 14x5.5 propellers, 340 KV motors on 6S. k_T from C_T ~0.11
-# (k_T = C_T rho D^4 / (4 pi^2)); hover near 49 Hz. Inertia summed from parts like the F450.
+# 2.1 kg carbon quad, 650 mm diagonal, 14x5.5 propellers, 340 KV motors on 6S. Inertia summed
+# from parts like the F450. k_T, the frame transfer, the residual imbalance and the broadband
+# levels are calibrated on the real logs (see the module docstring and benchmarks/check_carbon.py).
+_CARBON_KT = 4.71e-5
 CARBON_QUAD = replace(
     F450,
     mass_kg=2.1,
     ixx=0.032,
     iyy=0.032,
     izz=0.060,
-    kt=5.35e-5,
-    kq=0.022 * 5.35e-5,
+    kt=_CARBON_KT,
+    kq=0.022 * _CARBON_KT,
     kv_rpm_per_v=340.0,
     battery_v=22.2,
     motor_tau_s=0.06,
     hub_height_m=0.05,
     prop_radius_m=0.1778,
     prop_hub_radius_m=0.015,
-    blade_tip_density_kg_m=0.02,
-    residual_imbalance_kg_m=4.0e-6,
-    frame_mode_hz=90.0,
+    blade_tip_density_kg_m=0.0135,
+    residual_imbalance_kg_m=1.35e-5,
+    frame_mode_hz=120.0,
     frame_damping=0.3,
+    frame_acc_gain_xy=1.14,
+    frame_acc_gain_z=8.0,
+    frame_acc_z_coupling=0.074,
+    frame_gyro_gain_xy=2.3,
+    frame_gyro_gain_z=0.35,
+    broadband_acc_m_s2=0.5,
+    broadband_acc_z_m_s2=0.67,
+    broadband_mode_acc_m_s2=0.5,
+    broadband_gyro_rad_s=0.012,
+    broadband_mode_gyro_rad_s=0.045,
     drag_coeff_n_s_m=0.35,
 )
 
