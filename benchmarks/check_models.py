@@ -21,9 +21,16 @@
 8. Healthy-only and carried-over models: healthy-only on the carbon-quad CSVs and the CrazyPAD
    healthy recordings; F450 models calibrated on one healthy flight of a simulated carbon quad,
    of a simulated hexa and of the real carbon quad; payload and centre-of-mass flights.
+9. The paper's protocol: its 18 propellers flown on rotor 1 and augmented onto the other rotors,
+   the windows split at random 40/30/30 (train/validation/test, as the paper split its samples),
+   the paper's and the default cascade trained on the 40 %; each propeller's test windows of
+   each type beside the paper's per-flight table. Test windows overlap training windows of the
+   same flight (stride 32 of 256 samples), as the paper's did: this measures how separable the
+   simulated propellers are, as the paper's table measures the real ones, not how a model does
+   on a new flight (item 1 does that).
 
 Usage: python benchmarks/check_models.py [--duration 120] [--test-seed 1] [--skip-reference]
-       [--only sim|readme|rates|symmetry|real|crazypad|novelty] [--json out.json] [--write docs/results.md]
+       [--only sim|readme|rates|symmetry|real|crazypad|novelty|paper] [--json out.json] [--write docs/results.md]
 """
 
 from __future__ import annotations
@@ -44,7 +51,7 @@ from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
 from propwatch.models.augment import augment, healthy_trim
 from propwatch.models.cascade import Cascade
-from propwatch.models.dataset import flight_name
+from propwatch.models.dataset import build_dataset, check_vehicles, flight_name
 from propwatch.models.evaluate import evaluate, leave_one_group_out
 from propwatch.models.features import FeatureConfig, slowest_rate
 from propwatch.replay.scan import analyse_flight
@@ -149,6 +156,39 @@ def against_paper(rows: list[dict]) -> dict:
         })
     d = [o["distance"] for o in out]
     return {"propellers": out, "mean_distance": float(np.mean(d)) if d else None, "max_distance": float(np.max(d)) if d else None}
+
+
+#: The paper's split of its samples (train, validation, test); the validation share is unused here.
+PAPER_SPLIT = (0.4, 0.3, 0.3)
+
+
+def paper_protocol(duration: float, out: dict) -> None:
+    """Section 9 of the module doc: per-propeller type shares under the paper's random window split."""
+    t = time.perf_counter()
+    flights = campaign("paper", rotors="1", duration=duration, seed=0, extra_healthy=0)
+    vehicle = check_vehicles(flights)
+    out["paper_protocol"] = {}
+    for key, preset in (("paper", "paper"), ("default", "default")):
+        c = Cascade(FeatureConfig(), preset)
+        ds = build_dataset(flights, c.feature_config, c.augment)
+        u = np.random.default_rng(0).random(len(ds))
+        test = u >= 1.0 - PAPER_SPLIT[2]
+        c.fit_dataset(ds.subset(np.flatnonzero(u < PAPER_SPLIT[0])), vehicle)
+        family = c.predict_dataset(ds).family  # histories run over every window, as in a flight
+        rows = []
+        for i, f in enumerate(flights):
+            sel = (ds.flight == i) & (ds.copy == 0) & test
+            counts = np.bincount(family[sel], minlength=len(_FAMILIES)) / max(int(sel.sum()), 1)
+            rows.append({"label": str(f.label), "fractions": dict(zip(_FAMILIES, counts.tolist(), strict=True))})
+        a = against_paper(rows)
+        out["paper_protocol"][key] = {"preset": preset, "windows": len(ds), "test_windows": int(test.sum()),
+                                      "flights": len(flights), **a}
+        print(f"[paper protocol, {preset} preset] {len(flights)} rotor-1 flights of {duration:g} s, {len(ds)} windows "
+              f"(augmented), {int(test.sum())} test: against the paper's table mean {a['mean_distance']:.1f} points, "
+              f"largest {a['max_distance']:.1f} (targets <= 6 and <= 20); {time.perf_counter() - t:.0f} s", flush=True)
+        for o in a["propellers"]:
+            print(f"    {o['label']:24s} paper {o['paper_right']:5.1f} %  simulated {o['sim_right']:5.1f} %  "
+                  f"confusion paper {o['paper_confusion']}, simulated {o['sim_confusion']}", flush=True)
 
 
 def per_propeller(rep: dict) -> list[dict]:
@@ -659,6 +699,24 @@ def write_results(out: dict, path: Path, stamp: str, only: str | None) -> None:
                 c = nov["crazypad_healthy_only"]
                 lines += ["", (f"CrazyPAD's tape on propeller M3 (debris, not a cut), the healthy-only model: "
                                f"{', '.join(c['tape_verdicts'])} ({', '.join(_p(x) for x in c['tape'])} of windows damaged).")]
+    if "paper_protocol" in out:
+        lines += ["", "### The paper's protocol: per-propeller table", "",
+                  ("The paper's 18 propellers flown on rotor 1 (seed 0) and augmented onto the other rotors, the windows "
+                   "split at random 40/30/30 as the paper split its samples, trained on the 40 %; share of each "
+                   "propeller's test windows (rotor 1) given its right type beside the paper's real flights, and the most "
+                   "frequent wrong type of each. Test windows overlap training windows of the same flight, as the paper's did."), ""]
+        for key, r in out["paper_protocol"].items():
+            lines += [(f"{r['preset']} preset: mean distance {r['mean_distance']:.1f} points, largest {r['max_distance']:.1f} "
+                       f"(targets ≤ 6 and ≤ 20); {r['test_windows']} test windows of {r['windows']}."), ""]
+        props = {k: {o["label"]: o for o in r["propellers"]} for k, r in out["paper_protocol"].items()}
+        keys = list(props)
+        lines += ["| propeller | paper | " + " | ".join(f"{out['paper_protocol'][k]['preset']} preset" for k in keys)
+                  + " | paper's confusion | " + " | ".join(f"{out['paper_protocol'][k]['preset']}'s confusion" for k in keys) + " |",
+                  "|---|---|" + "---|" * (2 * len(keys) + 1)]
+        for label, o in props[keys[0]].items():
+            lines.append(f"| {label} | {o['paper_right']:.1f} % | "
+                         + " | ".join(f"{props[k][label]['sim_right']:.1f} %" for k in keys)
+                         + f" | {o['paper_confusion']} | " + " | ".join(props[k][label]["sim_confusion"] for k in keys) + " |")
     results_md.write_section(path, "check_models" + (f"_{only}" if only else ""), "\n".join(lines))
 
 
@@ -667,7 +725,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=120.0)
     ap.add_argument("--test-seed", type=int, default=1, help="seed of the test campaigns (training uses seed 0)")
     ap.add_argument("--skip-reference", action="store_true")
-    ap.add_argument("--only", choices=("sim", "readme", "rates", "symmetry", "real", "crazypad", "novelty"))
+    ap.add_argument("--only", choices=("sim", "readme", "rates", "symmetry", "real", "crazypad", "novelty", "paper"))
     ap.add_argument("--json", type=Path)
     ap.add_argument("--write", type=Path, help="write the results as Markdown (docs/results.md)")
     args = ap.parse_args()
@@ -687,6 +745,8 @@ def main() -> None:
         other_rates(min(args.duration, 60.0), out, args.test_seed)
     if args.only in (None, "novelty"):
         novelty(min(args.duration, 60.0), out, args.test_seed)
+    if args.only in (None, "paper"):
+        paper_protocol(args.duration, out)
     if args.json:
         args.json.write_text(json.dumps(out, indent=1, default=str))
     if args.write:
