@@ -48,7 +48,7 @@ import numpy as np
 
 from propwatch.errors import InvalidValueError
 from propwatch.labels import DamageLabel
-from propwatch.sim.airframe import Airframe
+from propwatch.sim.airframe import PROPELLER_SPREAD, Airframe
 from propwatch.sim.params import SimParams
 from propwatch.vehicle import Vehicle
 
@@ -115,8 +115,15 @@ def rotor_set(
     radius = p.prop_radius_m
     blade = p.prop_radius_m - p.prop_hub_radius_m
     for i, (label, frame, rng) in enumerate(zip(labels, airframes, rngs)):
-        phase = rng.uniform(0, 2 * np.pi, (3, n_rotors))
-        spread = np.exp(rng.normal(0.0, 0.3, n_rotors))
+        # The airframe's healthy propellers keep their own terms in every flight; a cut propeller
+        # is another propeller, with its own, drawn for the flight.
+        phase = frame.propeller_phase.copy()
+        spread = frame.propeller_spread.copy()
+        swapped_phase = rng.uniform(0, 2 * np.pi, (3, n_rotors))
+        swapped_spread = np.exp(rng.normal(0.0, PROPELLER_SPREAD, n_rotors))
+        if label.damaged:
+            r = int(label.rotor) - 1
+            phase[:, r], spread[r] = swapped_phase[:, r], swapped_spread[r]
         kt[i] *= 1 + frame.kt_tolerance
         kq[i] *= 1 + frame.kq_tolerance
         imbalance[i] = p.residual_imbalance_kg_m * spread * np.exp(1j * phase[0])
@@ -124,7 +131,6 @@ def rotor_set(
         blade_pass[i] = BLADE_PASS_THRUST * np.exp(1j * phase[2])
         if not label.damaged:
             continue
-        r = int(label.rotor) - 1
         c1, c2 = (c / 1000 for c in label.cut_mm)
         if label.type == "longitudinal":
             s = (c1 + c2) / 2 / blade

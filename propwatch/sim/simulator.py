@@ -56,7 +56,7 @@ MIN_DURATION_S = 2.0
 MAX_DURATION_S = 3600.0
 _CHUNK_LOG = 2220  # logged samples per post-processing chunk (10 s)
 #: Bumped whenever the simulated flights change for the same seed (caches can key on it).
-SIM_VERSION = 6
+SIM_VERSION = 7
 
 
 @dataclass(frozen=True)
