@@ -74,3 +74,18 @@ def test_impossible_damage_is_refused(text, message):
 
     with pytest.raises(InvalidValueError, match=message):
         check_label(DamageLabel.parse(text), sim_vehicle("f450")[0])
+
+
+def test_healthy_propellers_belong_to_the_airframe() -> None:
+    """Two flights of one airframe fly the same healthy propellers (the same residual imbalance,
+    aerodynamic and blade-pass terms on every rotor, whatever the flight's seed); a cut flight
+    swaps rotor 1's propeller only; another airframe flies other propellers."""
+    labels = [DamageLabel.parse(t) for t in ("none", "none", "symmetric:0.01:0.01@1")]
+    frames = [build_airframe(0, 4, F450)] * 3
+    rs = rotor_set(labels, frames, 4, F450, [np.random.default_rng(s) for s in (1, 2, 3)])
+    for terms in (rs.imbalance, rs.aero, rs.blade_pass):
+        np.testing.assert_array_equal(terms[0], terms[1])
+        np.testing.assert_array_equal(terms[2, 1:], terms[0, 1:])
+        assert terms[2, 0] != terms[0, 0]
+    other = rotor_set(labels[:1], [build_airframe(1, 4, F450)], 4, F450, [np.random.default_rng(1)])
+    assert not np.any(np.isclose(other.imbalance[0], rs.imbalance[0]))
