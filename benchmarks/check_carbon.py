@@ -88,6 +88,7 @@ NPERSEG = 1024
 class Pair:
     """What is compared of one healthy and one damaged flight."""
 
+    rate_hz: float  # the healthy flight's IMU rate
     hover_hz: float  # healthy hover 1/rev line
     damaged_hz: float  # damaged flight's hover 1/rev line
     bands: dict[str, np.ndarray]  # "healthy low" ... "damaged 2/rev" -> (6,) power per axis
@@ -143,7 +144,7 @@ def compare(healthy: Flight, damaged: Flight, vehicle: Vehicle) -> Pair:
         x, rate = imu(flight)
         for band, (lo, hi) in band_hz.items():
             bands[f"{name} {band}"] = band_power(x, rate, lo, hi)
-    return Pair(f1, fd, bands, band_hz)
+    return Pair(fs, f1, fd, bands, band_hz)
 
 
 def real_pair() -> Pair:
@@ -189,7 +190,7 @@ def main() -> None:
     t0 = time.perf_counter()
     report = Report()
     real = real_pair()
-    rate = float(read_log(HEALTHY_CSV).acc.nominal_rate_hz)
+    rate = real.rate_hz
     sim = sim_pair(SIM_VEHICLES["carbon-quad"], args.duration, args.seed, rate)
     report.line(f"real: {HEALTHY_CSV.name} and {DAMAGED_CSV.name} ({REAL_DAMAGED_LABEL}); sim: carbon-quad with "
                 f"{PAYLOAD_KG:g} kg payload, none and {DAMAGED}, {args.duration:g} s, seeds {args.seed} and "

@@ -550,7 +550,7 @@ def _moments(windows: np.ndarray) -> np.ndarray:
     one demeaning instead of three, on a channel-major copy so every sum runs along contiguous
     memory, several times faster on a flight's windows.
     """
-    d = np.ascontiguousarray(np.moveaxis(windows, 2, 0), dtype=np.float64)  # (C, W, window)
+    d = np.moveaxis(windows, 2, 0).astype(np.float64, order="C")  # (C, W, window), a copy: demeaned in place
     n = d.shape[2]
     mean = d.sum(axis=2) / n
     d -= mean[:, :, None]

@@ -80,10 +80,16 @@ def _spectrum(flight: Flight) -> tuple[np.ndarray, np.ndarray] | None:
             f, p = scipy.signal.welch(x - x.mean(), fs=s.nominal_rate_hz, nperseg=min(1024, x.size // 4 * 2))
             if f.size != (logs[0][0].size if logs else f.size):
                 continue
-            logs.append((f, np.log(p / (np.median(p) + 1e-30) + 1e-30)))
+            logs.append((f, p))
     if not logs:
         return None
-    return logs[0][0], np.exp(np.mean([lp for _, lp in logs], axis=0))
+    return logs[0][0], combined_axes([p for _, p in logs])
+
+
+def combined_axes(spectra: Sequence[np.ndarray]) -> np.ndarray:
+    """The geometric mean over IMU axes of each axis's spectrum over its median: a line common to
+    the axes stands out, one axis's resonance less."""
+    return np.exp(np.mean([np.log(p / (np.median(p) + 1e-30) + 1e-30) for p in spectra], axis=0))
 
 
 def spectrum_line(f: np.ndarray, p: np.ndarray, vehicle: Vehicle) -> float | None:

@@ -172,6 +172,7 @@ class FlightRecording:
         self._declared: int | None = None  # 0-based rotor declared damaged by the decision layer
         self._layout: dict = {}
         self._slots: dict[str, ent.SignalSlot] = {}
+        self._groups: dict[str, list[str]] = {}  # entity -> the signals it holds, from the slots
         self._span = (0.0, 0.0)
         self._first_declared: float | None = None
         self._declared_family: str | None = None
@@ -214,6 +215,9 @@ class FlightRecording:
         self._span = (flight.t_start, flight.t_end) if span is None else (float(span[0]), float(span[1]))
         self._flight = flight
         self._slots = ent.signal_slots(flight.streams())
+        self._groups = {}
+        for name, slot in self._slots.items():
+            self._groups.setdefault(slot.entity, []).append(name)
         # the rotor frequency the spectra mark, as calibrate measures it: the flight's 1/rev line
         # (near the parameters' hover speed, or the clearest line without parameters), else the
         # parameters' hover speed, else none
@@ -289,10 +293,7 @@ class FlightRecording:
         if self._blocks is None or self._attitude is None:
             raise PropwatchError("add_samples is for a recording started with a span (a flight that comes block by block)")
         self._blocks.push(block)
-        by_entity: dict[str, list[str]] = {}
-        for name, slot in self._slots.items():
-            by_entity.setdefault(slot.entity, []).append(name)
-        for path, group in by_entity.items():
+        for path, group in self._groups.items():
             lead = block.get(group[0])
             if lead is None or len(lead) == 0:
                 continue
@@ -358,10 +359,13 @@ class FlightRecording:
         return self.rec
 
     # ---- before the first window -----------------------------------------------------------------
+    def _names(self, flight: Flight) -> tuple[str, str]:
+        """What the flight is called (its path, else the recording's name) and its label."""
+        return flight.source.path or self.name or "(in memory)", str(flight.label) if flight.label is not None else "unknown"
+
     def _log_info(self, flight: Flight) -> None:
         rec = self._require()
-        label = str(flight.label) if flight.label is not None else "unknown"
-        what = flight.source.path or self.name or "(in memory)"
+        what, label = self._names(flight)
         lines = [
             f"**source** {what} ({flight.source.format or 'unknown format'})",
             f"**vehicle** {flight.vehicle.name}, {flight.vehicle.n_rotors} rotors",
@@ -376,8 +380,7 @@ class FlightRecording:
     def _log_start_event(self, flight: Flight) -> None:
         """The event log's first line: the flight, its vehicle and label."""
         rec = self._require()
-        label = str(flight.label) if flight.label is not None else "unknown"
-        what = flight.source.path or self.name or "(in memory)"
+        what, label = self._names(flight)
         rec.set_time(ent.TIMELINE, duration=self._span[0])
         rec.log(
             ent.EVENTS,
@@ -388,10 +391,7 @@ class FlightRecording:
         """Raw signals, those logged at the same instants in one entity (``ent.signal_slots``)."""
         rec = self._require()
         streams = flight.streams()
-        by_entity: dict[str, list[str]] = {}
-        for name, slot in self._slots.items():
-            by_entity.setdefault(slot.entity, []).append(name)
-        for path, group in by_entity.items():
+        for path, group in self._groups.items():
             names: list[str] = []
             colors = []
             for name in group:

@@ -16,7 +16,7 @@ import numpy as np
 import scipy.signal
 
 from propwatch.flight import Flight, Stream
-from propwatch.models.transfer import RotorHz, rotor_frequency, spectrum_line
+from propwatch.models.transfer import RotorHz, combined_axes, rotor_frequency, spectrum_line
 from propwatch.vehicle import Vehicle
 from propwatch.viz.colors import viridis_rgb
 
@@ -245,17 +245,16 @@ class RotorLineBlocks:
                 n: Stream(np.concatenate(self._t[n]), np.concatenate(self._v[n])) for n in self.rates if self._t[n]
             }
             return rotor_frequency([Flight(**streams, vehicle=self.vehicle)], self.vehicle)
-        logs = []
+        axes = []
         for n in self.rates:
             total, finite = self._sum[n], self._finite[n]
             if total is None or finite is None:
                 continue
             p = total / self._segments[n]
-            for c in np.flatnonzero(finite):
-                logs.append(np.log(p[:, c] / (np.median(p[:, c]) + 1e-30) + 1e-30))
-        if not logs or self._f is None:
+            axes += [p[:, c] for c in np.flatnonzero(finite)]
+        if not axes or self._f is None:
             return rotor_frequency([], self.vehicle)
-        return rotor_line(self._f, np.exp(np.mean(logs, axis=0)), self.vehicle)
+        return rotor_line(self._f, combined_axes(axes), self.vehicle)
 
 
 def rotor_line(f: np.ndarray, p: np.ndarray, vehicle: Vehicle) -> RotorHz:

@@ -140,15 +140,14 @@ class AttitudeBlocks:
     attitude, given by :meth:`level`)."""
 
     def __init__(self, rates_hz: Mapping[str, float], span: tuple[float, float]) -> None:
-        streams = rates_hz
         self.stream: str | None
-        if "attitude" in streams:
+        if "attitude" in rates_hz:
             self.stream, self.origin = "attitude", "log"
-        elif "gyro" in streams:
+        elif "gyro" in rates_hz:
             self.stream, self.origin = "gyro", "integrated gyro"
         else:
             self.stream, self.origin = None, "level (no IMU)"
-        rate = (streams.get(self.stream, 0.0) if self.stream else 0.0) or ATTITUDE_RATE_HZ
+        rate = (rates_hz.get(self.stream, 0.0) if self.stream else 0.0) or ATTITUDE_RATE_HZ
         self.step = max(1, round(rate / ATTITUDE_RATE_HZ))
         self.span = span
         self._seen = 0  # samples of the stream so far: every step-th from the first is kept
