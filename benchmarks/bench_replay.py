@@ -27,7 +27,7 @@ Scan throughput (``--jobs``) is benchmarks/bench_scan.py's.
                                       [--only latency,drift,memory,acceptance] [--write docs/results.md]
 
 The 1-hour flight is simulated once (30 batched 2-minute flights, seeds 0-29, joined end to
-end) and cached in the bench/ folder of propwatch's cache (propwatch.models.default.cache_dir).
+end) and cached in the bench/ folder of propwatch's cache (propwatch.cache.cache_dir).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from machine import Report, one_core
 from propwatch.flight import Flight, Stream
 from propwatch.flightfile import write_flight
 from propwatch.labels import DamageLabel
-from propwatch.models.default import cache_dir
+from propwatch.cache import cache_dir
 from propwatch.replay import FakeClock, JsonlSink, RealClock, Replayer
 from propwatch.sim import FlightSpec, simulate, simulate_batch
 

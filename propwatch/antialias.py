@@ -24,7 +24,6 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy import signal
 
 #: Streams low-passed before resampling (see the module docstring).
 STREAMS = ("acc", "gyro")
@@ -48,6 +47,8 @@ def design(rate_hz: float, fs: float, top_hz: float) -> np.ndarray | None:
 
 @lru_cache(maxsize=64)
 def _design(rate: float, top: float, stop: float) -> np.ndarray:
+    from scipy import signal  # scipy.signal only where it is used: its import is most of a short command's start-up
+
     order, edge = signal.ellipord(top, stop, PASS_RIPPLE_DB, STOP_ATTENUATION_DB, fs=rate)
     sos = signal.ellip(order, PASS_RIPPLE_DB, STOP_ATTENUATION_DB, edge, output="sos", fs=rate)
     # unit gain at 0 Hz (an even-order elliptic sits at the bottom of its ripple there), so a
@@ -64,6 +65,8 @@ class CausalLowPass:
         self._zi: np.ndarray | None = None
 
     def __call__(self, values: np.ndarray) -> np.ndarray:
+        from scipy import signal
+
         if values.shape[0] == 0:
             return values
         if self._zi is None:

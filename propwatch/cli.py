@@ -666,7 +666,7 @@ def demo(
     demo flights from the cache (delete it to start over).
     """
     from propwatch.demo import run_demo
-    from propwatch.models.default import cache_dir
+    from propwatch.cache import cache_dir
     from propwatch.paths import check_outputs
 
     check_outputs([out])

@@ -4,7 +4,7 @@ It gets the default model (trained on a simulated F450 campaign, or loaded from 
 simulates one damaged and one healthy F450 flight (or loads them from the cache), replays both
 as fast as possible through the detector, and writes both recordings into one .rrd.
 
-The cache (:func:`propwatch.models.default.cache_dir`) holds the default model
+The cache (:func:`propwatch.cache.cache_dir`) holds the default model
 (``default-f450-*.pwm``) and the demo flights (``demo-*.mcap``); delete the folder to start
 over. Progress steps: ``simulate``, ``features``, ``train`` (the default model, first run only),
 ``flights``, ``replay damaged``, ``replay healthy``, ``write``.
@@ -12,8 +12,6 @@ over. Progress steps: ``simulate``, ``features``, ``train`` (the default model, 
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import os
 import subprocess
@@ -25,6 +23,7 @@ from typing import TYPE_CHECKING
 
 from propwatch import __version__
 from propwatch.atomic import AtomicFile
+from propwatch.cache import cache_dir, cache_key
 from propwatch.errors import InvalidValueError, PropwatchError
 from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
@@ -56,11 +55,9 @@ class DemoFlight:
 
 def demo_flight_path(name: str, label: str, seed: int) -> Path:
     """The cached .mcap of one demo flight (keyed by propwatch and simulator versions and the recipe)."""
-    from propwatch.models.default import cache_dir
     from propwatch.sim import SIM_VERSION
 
-    key = json.dumps([__version__, SIM_VERSION, label, seed, DEMO_DURATION_S], sort_keys=True)
-    return cache_dir() / f"demo-{hashlib.sha256(key.encode()).hexdigest()[:12]}-{name}.mcap"
+    return cache_dir() / f"demo-{cache_key([__version__, SIM_VERSION, label, seed, DEMO_DURATION_S])}-{name}.mcap"
 
 
 def demo_flights(progress: Progress | None = None) -> list[tuple[str, Flight]]:

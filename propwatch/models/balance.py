@@ -8,7 +8,6 @@ fast enough for tens of thousands of windows.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse
 
 
 def kmeans_balance(
@@ -38,7 +37,8 @@ def kmeans_cap(
     MiniBatchKMeans; each centroid is then the mean of its members in the full feature space,
     so it is a true cluster centroid. Empty clusters are dropped.
     """
-    from sklearn.cluster import MiniBatchKMeans  # training only: keeps scikit-learn out of inference
+    import scipy.sparse
+    from sklearn.cluster import MiniBatchKMeans  # training only: keeps scikit-learn and scipy out of inference
 
     xs, ys = [], []
     for i, c in enumerate(np.unique(y)):

@@ -13,13 +13,11 @@ trim as damage. docs/results.md has what the recipe measures.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
-import os
 from pathlib import Path
 
 from propwatch import __version__
+from propwatch.cache import cache_dir, cache_key
 from propwatch.errors import ModelError
 from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
@@ -28,7 +26,6 @@ from propwatch.progress import Progress
 
 log = logging.getLogger(__name__)
 
-CACHE_ENV = "PROPWATCH_CACHE"
 #: The paper's 18 propellers on rotor 1 plus 12 healthy flights of other seeds, 60 s flights,
 #: symmetry augmentation to the other rotors, the fast extractor on all signals.
 RECIPE = {
@@ -45,24 +42,12 @@ RECIPE = {
 _memory: dict[Path, Cascade] = {}
 
 
-def cache_dir() -> Path:
-    """``$PROPWATCH_CACHE``, else ``$XDG_CACHE_HOME/propwatch``, else ``~/.cache/propwatch`` (not created here)."""
-    env = os.environ.get(CACHE_ENV)
-    if env:
-        return Path(env).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg).expanduser() if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
-    return base / "propwatch"
-
-
 def default_model_path() -> Path:
     """Where the default model is cached (it may not exist yet)."""
     from propwatch.sim import SIM_VERSION
 
-    key = json.dumps(
-        {"recipe": RECIPE, "format": FORMAT_VERSION, "propwatch": __version__, "sim": SIM_VERSION}, sort_keys=True
-    )
-    return cache_dir() / f"default-f450-{hashlib.sha256(key.encode()).hexdigest()[:12]}.pwm"
+    key = cache_key({"recipe": RECIPE, "format": FORMAT_VERSION, "propwatch": __version__, "sim": SIM_VERSION})
+    return cache_dir() / f"default-f450-{key}.pwm"
 
 
 def train_default(progress: Progress | None = None) -> Cascade:

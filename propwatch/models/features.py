@@ -40,9 +40,8 @@ from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
+from propwatch.cache import cached_arrays
 from propwatch.errors import IncompatibleFlightError, InvalidValueError, ModelError
 from propwatch.flight import SIGNAL_CHANNELS, SIGNALS, Flight, merge_gaps, spans_gap
 from propwatch.models.blas import single_thread, threads
@@ -403,6 +402,8 @@ class FeatureConfig:
         """The published loop, one window at a time, one filter per band: energies (W, n_bands, C),
         and with ``cross`` the correlations (W, n_bands * P) of the band-passed demeaned windows
         (the output less the mean's step response, by linearity)."""
+        import scipy.signal
+
         bank = [_sos(lo, hi, self.fs) for lo, hi in self.bands]
         steps = [scipy.signal.sosfilt(sos, np.ones(self.window))[:, None] for sos in bank]
         pairs = self.cross_pairs
@@ -593,20 +594,39 @@ def _running_moments(matrix: np.ndarray, window: int, stride: int) -> np.ndarray
 
 @lru_cache(maxsize=64)
 def _sos(lo: float, hi: float, fs: float) -> np.ndarray:
+    import scipy.signal
+
     return scipy.signal.iirfilter(10, [lo, hi], rs=60, btype="band", ftype="cheby2", fs=fs, output="sos")
+
+
+#: Changes when ``_fast_tables`` computes something else, so no stale cached table is read.
+_TABLES_VERSION = 1
 
 
 @lru_cache(maxsize=8)
 def _fast_tables(
     bands: tuple[tuple[float, float], ...], fs: float, n: int, rank: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-band tables of the fast extractor, from M_b = T_b' T_b (T_b: the filter from rest).
+    """Per-band tables of the fast extractor, from M_b = T_b' T_b (T_b: the filter from rest),
+    computed once per machine and kept in the cache folder (``propwatch.cache``).
 
     Returns the projections (n, B*rank + B + 1) float32: for each band its ``rank`` leading
     eigenvectors u_k of C M_b C (C: removes the mean) scaled by sqrt(lambda_k - floor_b),
     k-major (column k * B + b), then the mean cross-term vectors M_b 1, then 1/n (the window
     mean); the floors (B,), the mean of the remaining eigenvalues; the step energies 1' M_b 1 (B,).
     """
+    parts = {"version": _TABLES_VERSION, "bands": bands, "fs": fs, "n": n, "rank": rank}
+    t = cached_arrays("features", parts, lambda: _compute_fast_tables(bands, fs, n, rank))
+    shapes = {"proj": (n, len(bands) * (rank + 1) + 1), "floors": (len(bands),), "step": (len(bands),)}
+    if {k: getattr(t.get(k), "shape", None) for k in shapes} != shapes:  # a foreign file under the name
+        t = _compute_fast_tables(bands, fs, n, rank)
+    return t["proj"], t["floors"], t["step"]
+
+
+def _compute_fast_tables(bands: tuple[tuple[float, float], ...], fs: float, n: int, rank: int) -> dict[str, np.ndarray]:
+    import scipy.linalg
+    import scipy.signal
+
     impulse = np.zeros(n)
     impulse[0] = 1.0
     ones = np.ones(n)
@@ -623,8 +643,8 @@ def _fast_tables(
         cross.append(exact @ ones)
         step.append(ones @ exact @ ones)
     k_major = np.stack(vecs, axis=2).reshape(n, -1)  # (n, rank, B) -> column k * B + b
-    return (
-        np.column_stack([k_major] + cross + [ones / n]).astype(np.float32),
-        np.array(floors),
-        np.array(step),
-    )
+    return {
+        "proj": np.column_stack([k_major] + cross + [ones / n]).astype(np.float32),
+        "floors": np.array(floors),
+        "step": np.array(step),
+    }

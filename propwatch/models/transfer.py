@@ -22,7 +22,6 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-import scipy.signal
 
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight
@@ -68,6 +67,8 @@ def parameter_rotor_hz(vehicle: Vehicle) -> dict[str, Any]:
 def _spectrum(flight: Flight) -> tuple[np.ndarray, np.ndarray] | None:
     """Frequencies and the product over logged IMU axes of each axis's Welch spectrum over its
     median (a line common to the axes stands out, one axis's resonance less)."""
+    import scipy.signal  # scipy.signal only where it is used: its import is most of a short command's start-up
+
     logs = []
     for s in (flight.acc, flight.gyro):
         if s is None or s.t.size < 64:

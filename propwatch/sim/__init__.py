@@ -8,6 +8,9 @@ at 1998 Hz), torque/thrust commands, motor outputs and attitude at 333 Hz; for `
 firmware's low-passed IMU and the commands in one record at 100 Hz, on the converter's scales.
 ``airframe`` seeds the vehicle's build trims (:mod:`propwatch.sim.airframe`), ``seed`` the rest;
 ``payload_kg`` and ``com_offset_m`` load the vehicle (:mod:`propwatch.sim.payload`).
+
+The modules import ``scipy.signal`` in the functions that use it: the default model's cache key
+reads ``SIM_VERSION`` on every command, and that import is most of a short command's start-up.
 """
 
 from __future__ import annotations

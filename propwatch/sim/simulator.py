@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import signal
 from threadpoolctl import threadpool_limits
 
 from propwatch.errors import InvalidValueError
@@ -124,6 +123,8 @@ class _LowPassNoise:
         self._zi = np.zeros((1, 3))
 
     def next(self, k: int) -> np.ndarray:
+        from scipy import signal
+
         y, self._zi = signal.lfilter(self._b, self._a, self.rng.standard_normal((k, 3)), axis=0, zi=self._zi)
         return y
 

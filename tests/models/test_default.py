@@ -2,26 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from propwatch.models import default
 from propwatch.models.modelfile import save_model
 
 
-def test_cache_dir_follows_env(monkeypatch, tmp_path) -> None:
+def test_default_model_lives_in_the_cache_folder(monkeypatch, tmp_path) -> None:
     monkeypatch.setenv("PROPWATCH_CACHE", str(tmp_path / "c"))
-    assert default.cache_dir() == tmp_path / "c"
     assert default.default_model_path().parent == tmp_path / "c"
     assert default.default_model_path().suffix == ".pwm"
-    monkeypatch.delenv("PROPWATCH_CACHE")
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    assert default.cache_dir() == tmp_path / "xdg" / "propwatch"
-    monkeypatch.setenv("XDG_CACHE_HOME", "relative/path")  # not absolute: ignored, as the XDG spec says
-    assert default.cache_dir() == Path.home() / ".cache" / "propwatch"
-    monkeypatch.delenv("XDG_CACHE_HOME")
-    assert default.cache_dir() == Path.home() / ".cache" / "propwatch"
 
 
 def test_cached_file_is_used_then_kept_in_memory(monkeypatch, tmp_path, fitted) -> None:

@@ -11,6 +11,8 @@ from propwatch.flight import Flight, Stream
 from propwatch.models.features import (
     CHUNK_WINDOWS,
     FeatureConfig,
+    _compute_fast_tables,
+    _fast_tables,
     _moments,
     _running_moments,
     sliding_windows,
@@ -49,6 +51,25 @@ def test_fast_error_falls_with_rank(vector) -> None:
     errors = [np.abs(FeatureConfig("fast", rank=r).extract(vector["windows"])[:, :210] - want).max() for r in (4, 8, 12)]
     assert errors[0] > errors[1] > errors[2]
     assert errors[0] > 10 * errors[2]
+
+
+def test_fast_tables_are_cached_and_a_foreign_file_is_not_used(monkeypatch, tmp_path) -> None:
+    """The tables come from the cache folder once written; a file of other shapes under their
+    name (a stale or foreign file) gives way to the computed tables."""
+    monkeypatch.setenv("PROPWATCH_CACHE", str(tmp_path))
+    args = (((1.0, 6.0), (6.0, 11.0)), 222.0, 64, 8)
+    want = _compute_fast_tables(*args)
+    _fast_tables.cache_clear()
+    first = _fast_tables(*args)
+    (path,) = tmp_path.glob("features-*.npz")
+    _fast_tables.cache_clear()
+    for got in (first, _fast_tables(*args)):  # computed, then read back
+        for name, arr in zip(("proj", "floors", "step"), got):
+            np.testing.assert_array_equal(arr, want[name])
+    np.savez(path, proj=np.zeros((3, 3)), floors=np.zeros(2), step=np.zeros(2))
+    _fast_tables.cache_clear()
+    np.testing.assert_array_equal(_fast_tables(*args)[0], want["proj"])
+    _fast_tables.cache_clear()
 
 
 def test_matrix_features_equal_extract_of_windows() -> None:
