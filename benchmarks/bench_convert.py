@@ -17,7 +17,6 @@ whole-process ratios come last.
 from __future__ import annotations
 
 import argparse
-import os
 import resource
 import shutil
 import statistics
@@ -27,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from machine import Report, cores, one_core
+from machine import Report, cached_bytecode, cores, one_core
 from pyulog import ULog
 
 from propwatch.converters import read_log
@@ -70,9 +69,7 @@ def main() -> None:
     if not args.log.is_file():
         sys.exit(f"benchmark log not found: {args.log}")
     out = Report()
-    with tempfile.TemporaryDirectory() as tmp:
-        os.environ.pop("PYTHONDONTWRITEBYTECODE", None)  # the commands' bytecode: compiled by the warm-up runs
-        os.environ["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
+    with tempfile.TemporaryDirectory() as tmp, cached_bytecode(Path(tmp) / "pycache"):  # compiled by the warm-ups
         dest = Path(tmp) / "f.mcap"
         convert = lambda: write_flight(read_log(args.log), dest)
         parse = lambda: ULog(str(args.log))

@@ -4,7 +4,8 @@ The folder is simulated into a temporary directory (``--distinct`` different fli
 them damaged, each written ``--files / --distinct`` times: every file is read and analysed, so a
 copy costs what a new flight costs). Each figure is the wall clock of the whole command
 (``propwatch scan DIR --jobs N``, interpreter start, imports and the default model's load
-included), best of ``--repeat``, run alternately; both on every usable core. Beside it, the same
+included, from compiled bytecode as an installed package runs), best of ``--repeat``, run
+alternately; both on every usable core. Beside it, the same
 work on a local Dask cluster (``distributed.LocalCluster``, one worker process per core, one
 thread each; started, and the model loaded on every worker, before the timing, as in a running
 cluster) through ``propwatch scan DIR --cluster ADDRESS``, if Dask distributed is installed. Target: --jobs 2 at
@@ -23,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from machine import Report, cores
+from machine import Report, cached_bytecode, cores
 
 from propwatch.flightfile import write_flight
 from propwatch.labels import DamageLabel
@@ -82,7 +83,7 @@ def main() -> None:
     ap.add_argument("--write", type=Path, default=None, help="write the lines as a section of this results file")
     args = ap.parse_args()
     out = Report()
-    with tempfile.TemporaryDirectory() as d:
+    with tempfile.TemporaryDirectory() as d, cached_bytecode(Path(d) / "pycache"):
         folder = Path(d) / "flights"
         folder.mkdir()
         t0 = time.perf_counter()
@@ -90,7 +91,10 @@ def main() -> None:
         size = sum(p.stat().st_size for p in folder.iterdir()) / 1e6
         out.line(f"folder: {args.files} flights of {args.duration:g} s ({args.distinct} distinct, {size:.0f} MB) "
                  f"simulated in {time.perf_counter() - t0:.0f} s")
-        timed([str(next(folder.glob("*.mcap"))), "--jobs", "1"])  # the default model is cached, the code paged in
+        one = [str(next(folder.glob("*.mcap"))), "--jobs", "1"]
+        timed(one)  # the default model and feature tables are cached, the code compiled and paged in
+        start = min(timed(one) for _ in range(3))
+        out.line(f"propwatch scan of one flight (start-up, model load and one file): {start:.2f} s")
         best = {1: float("inf"), 2: float("inf")}
         for _ in range(args.repeat):
             for jobs in (1, 2):

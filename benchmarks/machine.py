@@ -1,7 +1,7 @@
 """The machine a benchmark runs on, one-core runs for equal-core ratios, and its printed report.
 
 ``describe()`` is the line every benchmark prints first (machine, usable cores, load);
-``one_core()`` pins this process (and the children it starts) to one core with one-thread
+``cached_bytecode()`` lets the commands a benchmark times run from compiled bytecode; ``one_core()`` pins this process (and the children it starts) to one core with one-thread
 BLAS/OpenMP, for the side of a ratio that runs on one core; ``Report`` prints lines and keeps them
 for ``docs/results.md`` (``results_md.write_section``).
 """
@@ -84,6 +84,25 @@ def one_core() -> Iterator[int]:
             yield core
     finally:
         os.sched_setaffinity(0, before)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+@contextmanager
+def cached_bytecode(folder: Path) -> Iterator[None]:
+    """Child processes started inside compile their Python source once into ``folder`` and run
+    from that bytecode after, as an installed package does. An environment with
+    PYTHONDONTWRITEBYTECODE (this workplace's) would otherwise compile propwatch's editable
+    source on every timed command, while the baselines' site-packages run from bytecode."""
+    saved = {k: os.environ.get(k) for k in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX")}
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+    os.environ["PYTHONPYCACHEPREFIX"] = str(folder)
+    try:
+        yield
+    finally:
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)
