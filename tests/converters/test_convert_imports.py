@@ -13,7 +13,7 @@ from converters.writers import write_ulog
 
 #: Modules (and their submodules) the convert path of a ULog must not import.
 HEAVY = (
-    "torch", "sklearn", "scipy", "rerun", "pymavlink", "rosbags", "numpy.ma",
+    "torch", "sklearn", "scipy", "rerun", "pymavlink", "rosbags", "numpy.ma", "pydantic",
     "propwatch.models", "propwatch.viz", "propwatch.replay", "propwatch.sim", "propwatch.demo",
     "propwatch.converters.rosbag", "propwatch.converters.tlog", "propwatch.converters.dataflash",
     "propwatch.converters.uavfd", "propwatch.converters.crazyflie", "propwatch.converters.csvlog",
