@@ -711,7 +711,7 @@ def write_results(out: dict, path: Path, stamp: str, only: str | None) -> None:
         props = {k: {o["label"]: o for o in r["propellers"]} for k, r in out["paper_protocol"].items()}
         keys = list(props)
         lines += ["| propeller | paper | " + " | ".join(f"{out['paper_protocol'][k]['preset']} preset" for k in keys)
-                  + " | paper's confusion | " +  | ".join(f"{out['paper_protocol'][k]['preset']} preset's confusion" for k in keys) + " |",
+                  + " | paper's confusion | " + " | ".join(f"{out['paper_protocol'][k]['preset']} preset's confusion" for k in keys) + " |",
                   "|---|---|" + "---|" * (2 * len(keys) + 1)]
         for label, o in props[keys[0]].items():
             lines.append(f"| {label} | {o['paper_right']:.1f} % | "

@@ -20,9 +20,14 @@ Models and constants:
   (at most ``CUT_IMPRECISION_MAX_M``, 4 mm) longer than asked, leaving a small imbalance that
   grows with the cut, so the damaged rotor's peak stands out as the paper shows.
 - **Asymmetric cut** (tips ``c1 != c2``): the same per-blade losses (the rotor's coefficient is
-  the blades' mean); a mass imbalance ``U = lambda * |m(c1) - m(c2)|`` with
-  ``m(c) = R c - c**2 / 2`` the first moment of a removed tip of uniform linear density
-  ``lambda`` (``blade_tip_density_kg_m``), rotating at 1/rev with force ``U w**2``; and an
+  the blades' mean); a mass imbalance ``U = lambda * |m(c1_eff) - m(c2_eff)|`` with
+  ``m(c) = R c - c**2 / 2`` the first moment of a removed tip of linear density ``lambda``
+  (``blade_tip_density_kg_m``) and the effective cuts of the thrust law: the outer ``t`` of a
+  blade is its rounded, thinnest end, which carries little mass as it carries little load. A
+  5 mm cut then removes a quarter of the moment a blade of uniform density to its tip would
+  lose, so the smallest asymmetric cut's 1/rev line sits near the healthy propellers' own, as
+  the paper reports of its 0/5 mm propeller (its vibration "low in energy, as the mass
+  imbalance is low"). The imbalance rotates at 1/rev with force ``U w**2``; and an
   aerodynamic imbalance: the blades' thrusts differ by ``T |f1 - f2| / (f1 + f2)`` at 0.7 R,
   a hub moment rotating at 1/rev. For the real 0/15 mm propeller U = 2.7e-5 kg m, 7.5 N at hover.
 - **Longitudinal cut** (slits of depth ``c`` along both blades): no mass or area lost. The slit
@@ -147,7 +152,8 @@ def rotor_set(
         kq[i, r] *= g.mean()
         # The heavy side is the longer blade; its direction is random with respect to rotor angle 0.
         heavy = np.exp(1j * rng.uniform(0, 2 * np.pi))
-        u = p.blade_tip_density_kg_m * abs(_tip_moment(c1, radius) - _tip_moment(c2, radius))
+        ce1, ce2 = (effective_cut(c, p.tip_loss_m) for c in (c1, c2))
+        u = p.blade_tip_density_kg_m * abs(_tip_moment(ce1, radius) - _tip_moment(ce2, radius))
         imbalance[i, r] += u * heavy
         aero[i, r] += abs(f[0] - f[1]) / (f[0] + f[1]) * heavy
     return RotorSet(kt, kq, imbalance, aero, flap_i, flap_t, blade_pass)

@@ -27,9 +27,11 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   behind an ESC's throttle filtering; 50 ms also gives the real log's narrow 1/rev peak
   (about 3 Hz wide over a few seconds of hover) under the turbulence below.
 - rotor hub height 0.04 m above the centre of mass (motor plus propeller adapter).
-- propeller radius 0.127 m (10 in), hub radius 0.012 m, blade tip linear mass density
-  0.015 kg/m (tip chord about 12 mm, mean thickness about 1.1 mm, nylon/ABS 1.15 g/cm^3),
-  blade mass centre of the thrust at 0.7 R.
+- propeller radius 0.127 m (10 in), hub radius 0.012 m, blade linear mass density inboard of
+  the tip's rounded end 0.0266 kg/m (chord about 12 mm, mean thickness about 2 mm, nylon/ABS
+  1.15 g/cm^3): the value at which the real 0/15 mm propeller's imbalance, 2.7e-5 kg m, gives
+  the real log's 1/rev peak through the frame transfer below; blade mass centre of the thrust
+  at 0.7 R.
 - residual imbalance 2e-6 kg m (2 g mm) per rotor: a hobby-balanced propeller and motor bell
   (about ISO 1940 grade G16 at hover speed for a 12 g propeller plus bell).
 - controller gains: the real ULog's parameters (MC_ROLLRATE_P 0.15, _I 0.05, _D 0.003,
@@ -74,7 +76,7 @@ hover 1/rev line at the all-up mass), the frame transfer (``frame_*``: the damag
 level per axis, and the 2/rev band against the 1/rev band), ``residual_imbalance_kg_m`` (the
 healthy flight's 1/rev level, hence the cut's growth) and the broadband levels (the floor between
 the lines). ``blade_tip_density_kg_m`` is an estimate for a thin carbon blade tip (chord about
-15 mm, 0.6 mm thick, 1.5 g/cm^3), not a fit: with the frame gains it only sets their product.
+15 mm, 0.7 mm thick, 1.5 g/cm^3), not a fit: with the frame gains it only sets their product.
 
 Sources and reasoning for the Crazyflie 2.1 (``crazyflie``: the ``crazyflie`` preset's geometry
 and firmware numbering, M1 front-right ccw, M2 rear-right cw, M3 rear-left ccw, M4 front-left cw,
@@ -299,7 +301,7 @@ F450 = SimParams(
     hub_height_m=0.04,
     prop_radius_m=0.127,
     prop_hub_radius_m=0.012,
-    blade_tip_density_kg_m=0.015,
+    blade_tip_density_kg_m=0.0266,
     residual_imbalance_kg_m=2.0e-6,
     drag_coeff_n_s_m=0.25,
     cg_offset_m=0.002,
@@ -360,7 +362,7 @@ CARBON_QUAD = replace(
     hub_height_m=0.05,
     prop_radius_m=0.1778,
     prop_hub_radius_m=0.015,
-    blade_tip_density_kg_m=0.0135,
+    blade_tip_density_kg_m=0.016,
     residual_imbalance_kg_m=1.35e-5,
     frame_mode_hz=120.0,
     frame_damping=0.3,

@@ -55,7 +55,7 @@ MIN_DURATION_S = 2.0
 MAX_DURATION_S = 3600.0
 _CHUNK_LOG = 2220  # logged samples per post-processing chunk (10 s)
 #: Bumped whenever the simulated flights change for the same seed (caches can key on it).
-SIM_VERSION = 7
+SIM_VERSION = 8
 
 
 @dataclass(frozen=True)
