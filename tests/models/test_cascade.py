@@ -119,7 +119,7 @@ def test_cross_block_feeds_the_rotor_stage_only(fitted, fitted_cross, sim) -> No
     """With the cross block the type and size stages are the plain model's (same columns, same
     seed); the rotor stage also gets the correlations and tells opposite rotors apart better on
     small cuts, where the paper's features have only the sign of a small torque trim."""
-    flights = {r: [sim(f"asymmetric:0:5@{r}", 400 + s) for s in range(2)] for r in (1, 3)}
+    flights = {r: [sim(f"asymmetric:0:10@{r}", 400 + s) for s in range(2)] for r in (1, 3)}
     right = {"plain": [], "cross": []}
     for rotor, fls in flights.items():
         for fl in fls:

@@ -106,7 +106,7 @@ def test_config_round_trip_and_old_models() -> None:
 @pytest.fixture(scope="module")
 def opposite_rotor_flights():
     """The same small cut on rotor 1 and on rotor 3 (same seed: same pilot and air)."""
-    return {r: simulate("f450", f"asymmetric:0:5@{r}", duration=20.0, seed=11) for r in (1, 3)}
+    return {r: simulate("f450", f"asymmetric:0:10@{r}", duration=20.0, seed=11) for r in (1, 3)}
 
 
 def _one_rev(cfg: FeatureConfig, features: np.ndarray, a: str, b: str) -> np.ndarray:
@@ -135,7 +135,7 @@ def test_symmetry_copy_carries_the_sign(opposite_rotor_flights) -> None:
     cfg = FeatureConfig(cross=True)
     on1 = opposite_rotor_flights[1]
     copies = {str(lab): m for m, lab in augment(cfg.signal_matrix(on1)[0], cfg.signals, on1.vehicle, on1.label, "symmetry", None)}
-    copy = cfg.matrix_features(copies["asymmetric:0:5@3"])
+    copy = cfg.matrix_features(copies["asymmetric:0:10@3"])
     real3 = cfg.flight_features(opposite_rotor_flights[3])[1]
     c_copy, c_real = _one_rev(cfg, copy, "gyro_x", "gyro_z"), _one_rev(cfg, real3, "gyro_x", "gyro_z")
     assert np.sign(np.median(c_copy)) == np.sign(np.median(c_real))
