@@ -39,16 +39,29 @@ def test_symmetric_cut_scales_thrust_with_the_effective_radius():
 
 def test_asymmetric_cut_adds_the_removed_tip_mass_moment():
     rs = _set("asymmetric:0:15@1")
-    # 0.015 kg/m of blade tip, 15 mm removed at the tip of a 127 mm blade:
-    # first moment 0.015 * (0.127 * 0.015 - 0.015**2 / 2) = 2.69e-5 kg m
-    u = 0.015 * (R * 0.015 - 0.015**2 / 2)
-    assert abs(rs.imbalance[0, 0]) == pytest.approx(u, abs=1e-5 * u + 1e-5)
+    # 0.0266 kg/m of blade inboard of the rounded tip, whose outer 8 mm carries little mass as it
+    # carries little load: effective cut 15 - 8 (1 - e^-1.875) = 8.227 mm, first moment
+    # 0.0266 * (0.127 * 0.008227 - 0.008227**2 / 2) = 2.69e-5 kg m, the real 0/15 mm propeller's;
+    # the cut propeller's own residual imbalance (2e-6 kg m, random phase) on top
+    u = 0.0266 * (R * 0.0082268 - 0.0082268**2 / 2)
+    assert abs(rs.imbalance[0, 0]) == pytest.approx(u, abs=6e-6)
     assert abs(rs.imbalance[0, 0]) > 5 * abs(rs.imbalance[0, 1])
     # one blade lifts less: effective cut 15 - 8 (1 - e^-1.875) = 8.227 mm, thrust factor
     # f = (118.77 / 127)^2.5; blade thrust difference over the sum (1 - f) / (1 + f) = 0.0835,
     # plus or minus the 1 % residual of every rotor
     f = ((R - 0.0082268) / R) ** 2.5
     assert abs(rs.aero[0, 0]) == pytest.approx((1 - f) / (1 + f), abs=0.0101)
+
+
+def test_the_first_millimetres_of_a_cut_remove_little_mass():
+    """A 5 mm tip is mostly the rounded end: effective cut 5 - 8 (1 - e^-0.625) = 1.280 mm, a
+    moment of 0.0266 * (0.127 * 0.00128 - 0.00128**2 / 2) = 4.3e-6 kg m, near a healthy
+    propeller's own 2e-6 (a uniform tip would lose 1.76e-5 between 0/5 and 0/15, not 2.26e-5).
+    With one generator the two flights share the swapped propeller and the heavy side's
+    direction, so the difference of their imbalances is the difference of the cuts' moments."""
+    small, large = _set("asymmetric:0:5@1"), _set("asymmetric:0:15@1")
+    moment = lambda c: 0.0266 * (R * c - c * c / 2)
+    assert abs(large.imbalance[0, 0] - small.imbalance[0, 0]) == pytest.approx(moment(0.0082268) - moment(0.0012802), rel=1e-3)
 
 
 def test_longitudinal_cut_loses_no_mass_but_flaps_and_lifts_a_little_more():
