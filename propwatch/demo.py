@@ -29,6 +29,7 @@ from propwatch.flight import Flight
 from propwatch.labels import DamageLabel
 from propwatch.paths import check_outputs
 from propwatch.progress import Progress
+from propwatch.sim_version import SIM_VERSION
 
 if TYPE_CHECKING:
     from propwatch.replay.events import Estimate, Event, Summary
@@ -55,8 +56,6 @@ class DemoFlight:
 
 def demo_flight_path(name: str, label: str, seed: int) -> Path:
     """The cached .mcap of one demo flight (keyed by propwatch and simulator versions and the recipe)."""
-    from propwatch.sim import SIM_VERSION
-
     return cache_dir() / f"demo-{cache_key([__version__, SIM_VERSION, label, seed, DEMO_DURATION_S])}-{name}.mcap"
 
 

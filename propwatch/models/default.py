@@ -23,6 +23,7 @@ from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
 from propwatch.models.modelfile import FORMAT_VERSION, load_model, save_model
 from propwatch.progress import Progress
+from propwatch.sim_version import SIM_VERSION
 
 log = logging.getLogger(__name__)
 
@@ -44,8 +45,6 @@ _memory: dict[Path, Cascade] = {}
 
 def default_model_path() -> Path:
     """Where the default model is cached (it may not exist yet)."""
-    from propwatch.sim import SIM_VERSION
-
     key = cache_key({"recipe": RECIPE, "format": FORMAT_VERSION, "propwatch": __version__, "sim": SIM_VERSION})
     return cache_dir() / f"default-f450-{key}.pwm"
 

@@ -8,9 +8,6 @@ at 1998 Hz), torque/thrust commands, motor outputs and attitude at 333 Hz; for `
 firmware's low-passed IMU and the commands in one record at 100 Hz, on the converter's scales.
 ``airframe`` seeds the vehicle's build trims (:mod:`propwatch.sim.airframe`), ``seed`` the rest;
 ``payload_kg`` and ``com_offset_m`` load the vehicle (:mod:`propwatch.sim.payload`).
-
-The modules import ``scipy.signal`` in the functions that use it: the default model's cache key
-reads ``SIM_VERSION`` on every command, and that import is most of a short command's start-up.
 """
 
 from __future__ import annotations
@@ -20,7 +17,8 @@ from propwatch.labels import DamageLabel
 from propwatch.progress import Progress
 from propwatch.sim.campaign import PAPER_PROPELLERS, campaign, flight_file_name, paper_label
 from propwatch.sim.params import SIM_VEHICLES, SimParams, sim_vehicle
-from propwatch.sim.simulator import SIM_VERSION, FlightSpec, simulate_batch
+from propwatch.sim.simulator import FlightSpec, simulate_batch
+from propwatch.sim_version import SIM_VERSION
 from propwatch.vehicle import Vehicle
 
 

@@ -21,6 +21,7 @@ every other step, the vertical speed loop at about 100 Hz (the caller picks the 
 from __future__ import annotations
 
 import numpy as np
+from scipy import signal
 
 from propwatch.sim.dynamics import GRAVITY, quat_conj_mul
 from propwatch.sim.params import SimParams
@@ -31,8 +32,6 @@ class Biquad:
     """Second-order Butterworth low-passes in transposed direct form II, one cutoff per column."""
 
     def __init__(self, cutoffs_hz: list[float], fs: float, rows: int) -> None:
-        from scipy import signal
-
         coeffs = [signal.butter(2, fc, fs=fs) for fc in cutoffs_hz]
         b = np.array([c[0] for c in coeffs])  # (k, 3)
         a = np.array([c[1] for c in coeffs])

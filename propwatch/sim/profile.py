@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import signal
 
 
 @dataclass(frozen=True)
@@ -88,8 +89,6 @@ def setpoints(rngs: list[np.random.Generator], k: int, fs: float) -> Setpoints:
             a = np.exp(-1.0 / (ph.smooth_s * fs))
             num, den = [(1 - a) ** 2], [1.0, -2 * a, a * a]
             zi = np.zeros((4, 2))
-            from scipy import signal
-
             for s0 in range(0, hi, _SMOOTH_BLOCK):
                 s1 = min(hi, s0 + _SMOOTH_BLOCK)
                 y, zi = signal.lfilter(num, den, raw[:, s0:s1], axis=1, zi=zi)

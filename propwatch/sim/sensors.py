@@ -49,6 +49,7 @@ import copy
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import signal
 
 from propwatch.errors import InvalidValueError
 from propwatch.sim.damage import AERO_RADIUS_FRACTION, FLAP_BANDWIDTH_HZ, RotorSet
@@ -161,8 +162,6 @@ class FlapEnvelope:
 
     def next(self, n: int) -> np.ndarray:
         """The next ``n`` internal samples, (n,) complex."""
-        from scipy import signal
-
         white = self.rng.standard_normal((n, 2)).view(np.complex128)[:, 0]
         env, self._zi = signal.lfilter(self._b, self._a, white / np.sqrt(2), zi=self._zi)
         return env
@@ -193,8 +192,6 @@ class Broadband:
         self._mode_rms = np.array([1.0, 1.0, 2.0, 1.0, 1.0, 0.15]) * np.repeat(
             [p.broadband_mode_acc_m_s2, p.broadband_mode_gyro_rad_s], 3
         )
-        from scipy import signal
-
         a = np.exp(-2 * np.pi * p.broadband_cutoff_hz / PHYS_HZ)
         wn = 2 * np.pi * p.broadband_mode_hz
         mode = signal.bilinear([2 * p.broadband_mode_damping * wn, 0.0], [1.0, 2 * p.broadband_mode_damping * wn, wn * wn], fs=PHYS_HZ)
@@ -214,8 +211,6 @@ class Broadband:
     def _sum(self, rng: np.random.Generator, part: int, mean: np.ndarray | None) -> np.ndarray:
         """Sum over the flight of part ``part``'s filtered noise (``mean`` None) or of its squared
         deviations from ``mean``, row after row."""
-        from scipy import signal
-
         b, a = self._filters[part]
         zi = np.zeros((len(a) - 1, 6))
         total = np.zeros(6)
@@ -229,8 +224,6 @@ class Broadband:
 
     def next(self, n: int) -> np.ndarray:
         """The next ``n`` internal samples, (n, 6) float32."""
-        from scipy import signal
-
         n = min(int(n), self.n - self._at)
         out = []
         for part, (b, a) in enumerate(self._filters):
@@ -293,8 +286,6 @@ class LowPassSampler:
             raise InvalidValueError(
                 f"IMU low-pass cutoffs must be between 0 and {PHYS_HZ / 2:g} Hz (half the simulator's rate), got {bad[0]!r}"
             )
-        from scipy import signal
-
         self.picks = log_edges(rate_hz, n_phys)[1:] - 1
         self.groups: list[tuple[np.ndarray, np.ndarray]] = []  # (columns, second-order sections)
         for fc in sorted(set(cutoffs_hz)):
@@ -305,8 +296,6 @@ class LowPassSampler:
         self._out: list[np.ndarray] = []
 
     def feed(self, x: np.ndarray) -> None:
-        from scipy import signal
-
         if self._zi is None:
             self._zi = [signal.sosfilt_zi(sos)[:, :, None] * x[0, cols] for cols, sos in self.groups]
         y = np.empty_like(x)

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy import signal
 from threadpoolctl import threadpool_limits
 
 from propwatch.errors import InvalidValueError
@@ -39,6 +40,7 @@ from propwatch.sim.params import SimParams, sim_vehicle
 from propwatch.sim.payload import NO_OFFSET, check_load, loaded_params, offset_moment, trim_thrusts
 from propwatch.sim.profile import setpoints
 from propwatch.sim.sensors import LOG_HZ, PHYS_HZ, PHYS_PER_LOG
+from propwatch.sim_version import SIM_VERSION
 from propwatch.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
@@ -54,8 +56,6 @@ SLOW_DIV = 6  # vertical loop, translation, gyroscopic and wind torques at 111 H
 MIN_DURATION_S = 2.0
 MAX_DURATION_S = 3600.0
 _CHUNK_LOG = 2220  # logged samples per post-processing chunk (10 s)
-#: Bumped whenever the simulated flights change for the same seed (caches can key on it).
-SIM_VERSION = 8
 
 
 @dataclass(frozen=True)
@@ -123,8 +123,6 @@ class _LowPassNoise:
         self._zi = np.zeros((1, 3))
 
     def next(self, k: int) -> np.ndarray:
-        from scipy import signal
-
         y, self._zi = signal.lfilter(self._b, self._a, self.rng.standard_normal((k, 3)), axis=0, zi=self._zi)
         return y
 

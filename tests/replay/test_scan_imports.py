@@ -14,7 +14,10 @@ from tone_flights import tone_flight
 from propwatch.flightfile import write_flight
 
 #: Modules (and their submodules) a scan with cached feature tables must not import.
-HEAVY = ("torch", "sklearn", "scipy.signal", "scipy.sparse", "scipy.stats", "rerun", "propwatch.viz", "propwatch.demo")
+HEAVY = (
+    "torch", "sklearn", "scipy.signal", "scipy.sparse", "scipy.stats", "rerun",
+    "propwatch.viz", "propwatch.demo", "propwatch.sim",
+)
 SCAN = """
 import json, sys
 from propwatch.cli import run
@@ -23,7 +26,8 @@ try:
     run()
 except SystemExit as exc:
     assert not exc.code, exc.code
-import propwatch.sim  # the default model's cache key reads SIM_VERSION
+from propwatch.models.default import default_model_path
+default_model_path()  # the default model's cache key, which a scan without --model reads
 print(json.dumps(sorted(sys.modules)))
 """
 
