@@ -44,19 +44,26 @@ def cache_key(parts: Any) -> str:
 
 
 def cached_arrays(
-    name: str, parts: Mapping[str, Any], compute: Callable[[], dict[str, np.ndarray]]
+    name: str,
+    parts: Mapping[str, Any],
+    compute: Callable[[], dict[str, np.ndarray]],
+    shapes: Mapping[str, tuple[int, ...]],
 ) -> dict[str, np.ndarray]:
-    """The arrays ``compute()`` returns for ``parts``: read from ``<name>-<key>.npz`` in the cache
-    folder when it is there and readable, else computed and written there (atomically,
-    so processes computing the same file at once never read half of one). A cache that cannot be
-    written costs only the computation."""
+    """The arrays ``compute()`` returns for ``parts``, named and shaped as ``shapes`` says: read
+    from ``<name>-<key>.npz`` in the cache folder when it holds exactly those, else computed and
+    written there (atomically, so processes computing the same file at once never read half of
+    one; a truncated or foreign file is replaced). A cache that cannot be written costs only the
+    computation."""
     path = cache_dir() / f"{name}-{cache_key(parts)}.npz"
     try:
         with np.load(path, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+            stored = {k: z[k] for k in z.files}
+        if {k: v.shape for k, v in stored.items()} == dict(shapes):
+            return stored
+        log.warning("cache file %s holds other arrays; computing it again", path)
     except FileNotFoundError:
         pass
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # truncated or foreign: computed again
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         log.warning("cache file %s is unreadable (%s); computing it again", path, exc)
     arrays = compute()
     try:

@@ -9,6 +9,8 @@ import numpy as np
 
 from propwatch.cache import cache_dir, cached_arrays
 
+SHAPES = {"a": (3,), "b": (4,)}
+
 
 def test_cache_dir_follows_env(monkeypatch, tmp_path) -> None:
     monkeypatch.setenv("PROPWATCH_CACHE", str(tmp_path / "c"))
@@ -33,12 +35,12 @@ def _counting(calls: list[int], value: float):
 def test_arrays_are_computed_once_then_read(monkeypatch, tmp_path) -> None:
     monkeypatch.setenv("PROPWATCH_CACHE", str(tmp_path))
     calls: list[int] = []
-    first = cached_arrays("t", {"k": 1}, _counting(calls, 2.0))
-    second = cached_arrays("t", {"k": 1}, _counting(calls, 5.0))  # the stored arrays, not these
+    first = cached_arrays("t", {"k": 1}, _counting(calls, 2.0), SHAPES)
+    second = cached_arrays("t", {"k": 1}, _counting(calls, 5.0), SHAPES)  # the stored arrays, not these
     assert calls == [1]
     np.testing.assert_array_equal(second["a"], first["a"])
     np.testing.assert_array_equal(second["b"], np.arange(4))
-    cached_arrays("t", {"k": 2}, _counting(calls, 5.0))  # another key: another file
+    cached_arrays("t", {"k": 2}, _counting(calls, 5.0), SHAPES)  # another key: another file
     assert calls == [1, 1]
     assert len(list(tmp_path.glob("t-*.npz"))) == 2
 
@@ -46,13 +48,25 @@ def test_arrays_are_computed_once_then_read(monkeypatch, tmp_path) -> None:
 def test_a_damaged_file_is_computed_again_and_replaced(monkeypatch, tmp_path) -> None:
     monkeypatch.setenv("PROPWATCH_CACHE", str(tmp_path))
     calls: list[int] = []
-    cached_arrays("t", {"k": 1}, _counting(calls, 2.0))
+    cached_arrays("t", {"k": 1}, _counting(calls, 2.0), SHAPES)
     (path,) = tmp_path.glob("t-*.npz")
     path.write_bytes(path.read_bytes()[:40])  # truncated
-    again = cached_arrays("t", {"k": 1}, _counting(calls, 3.0))
+    again = cached_arrays("t", {"k": 1}, _counting(calls, 3.0), SHAPES)
     assert calls == [1, 1] and again["a"][0] == 3.0
     with np.load(path) as z:
         assert z["a"][0] == 3.0
+
+
+def test_a_file_of_other_arrays_is_computed_again_and_replaced(monkeypatch, tmp_path) -> None:
+    monkeypatch.setenv("PROPWATCH_CACHE", str(tmp_path))
+    calls: list[int] = []
+    cached_arrays("t", {"k": 1}, _counting(calls, 2.0), SHAPES)
+    (path,) = tmp_path.glob("t-*.npz")
+    np.savez(path, a=np.zeros(5), b=np.arange(4))  # a stale or foreign file under the name
+    again = cached_arrays("t", {"k": 1}, _counting(calls, 3.0), SHAPES)
+    assert calls == [1, 1] and again["a"].shape == (3,)
+    with np.load(path) as z:
+        assert z["a"].shape == (3,) and z["a"][0] == 3.0
 
 
 def test_an_unwritable_cache_only_costs_the_computation(monkeypatch, tmp_path) -> None:
@@ -60,6 +74,6 @@ def test_an_unwritable_cache_only_costs_the_computation(monkeypatch, tmp_path) -
     blocker.write_text("a file where the cache folder would be\n")
     monkeypatch.setenv("PROPWATCH_CACHE", str(blocker / "cache"))
     calls: list[int] = []
-    out = cached_arrays("t", {"k": 1}, _counting(calls, 2.0))
+    out = cached_arrays("t", {"k": 1}, _counting(calls, 2.0), SHAPES)
     assert calls == [1] and out["a"][0] == 2.0
     assert list(tmp_path.iterdir()) == [blocker]

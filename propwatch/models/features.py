@@ -616,10 +616,8 @@ def _fast_tables(
     mean); the floors (B,), the mean of the remaining eigenvalues; the step energies 1' M_b 1 (B,).
     """
     parts = {"version": _TABLES_VERSION, "bands": bands, "fs": fs, "n": n, "rank": rank}
-    t = cached_arrays("features", parts, lambda: _compute_fast_tables(bands, fs, n, rank))
     shapes = {"proj": (n, len(bands) * (rank + 1) + 1), "floors": (len(bands),), "step": (len(bands),)}
-    if {k: getattr(t.get(k), "shape", None) for k in shapes} != shapes:  # a foreign file under the name
-        t = _compute_fast_tables(bands, fs, n, rank)
+    t = cached_arrays("features", parts, lambda: _compute_fast_tables(bands, fs, n, rank), shapes)
     return t["proj"], t["floors"], t["step"]
 
 

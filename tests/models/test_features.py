@@ -69,6 +69,8 @@ def test_fast_tables_are_cached_and_a_foreign_file_is_not_used(monkeypatch, tmp_
     np.savez(path, proj=np.zeros((3, 3)), floors=np.zeros(2), step=np.zeros(2))
     _fast_tables.cache_clear()
     np.testing.assert_array_equal(_fast_tables(*args)[0], want["proj"])
+    with np.load(path) as z:  # and replaced by them
+        np.testing.assert_array_equal(z["proj"], want["proj"])
     _fast_tables.cache_clear()
 
 
