@@ -5,11 +5,11 @@ them damaged, each written ``--files / --distinct`` times: every file is read an
 copy costs what a new flight costs). Each figure is the wall clock of the whole command
 (``propwatch scan DIR --jobs N``, interpreter start, imports and the default model's load
 included, from compiled bytecode as an installed package runs), best of ``--repeat``, run
-alternately; both on every usable core. Beside it, the same
-work on a local Dask cluster (``distributed.LocalCluster``, one worker process per core, one
-thread each; started, and the model loaded on every worker, before the timing, as in a running
-cluster) through ``propwatch scan DIR --cluster ADDRESS``, if Dask distributed is installed. Target: --jobs 2 at
-least 1.7x --jobs 1 on 2 cores; the ratio comes last.
+alternately; both on every usable core. Beside it, the same work on a local Dask cluster
+(``distributed.LocalCluster``, one worker process per core, one thread each; started, and the
+model loaded on every worker, before the timing, as in a running cluster) through ``propwatch
+scan DIR --cluster ADDRESS``, if Dask distributed is installed. Target: --jobs 2 at least 1.7x
+--jobs 1 on 2 cores; the ratio comes last.
 
     python benchmarks/bench_scan.py [--files 100] [--distinct 10] [--duration 120] [--repeat 1] [--write docs/results.md]
 """

@@ -1,8 +1,9 @@
 """The machine a benchmark runs on, one-core runs for equal-core ratios, and its printed report.
 
 ``describe()`` is the line every benchmark prints first (machine, usable cores, load);
-``cached_bytecode()`` lets the commands a benchmark times run from compiled bytecode; ``one_core()`` pins this process (and the children it starts) to one core with one-thread
-BLAS/OpenMP, for the side of a ratio that runs on one core; ``Report`` prints lines and keeps them
+``one_core()`` pins this process (and the children it starts) to one core with one-thread
+BLAS/OpenMP, for the side of a ratio that runs on one core; ``cached_bytecode()`` lets the
+commands a benchmark times run from compiled bytecode; ``Report`` prints lines and keeps them
 for ``docs/results.md`` (``results_md.write_section``).
 """
 
@@ -11,7 +12,7 @@ from __future__ import annotations
 import os
 import platform
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -76,19 +77,12 @@ def one_core() -> Iterator[int]:
     the core."""
     before = os.sched_getaffinity(0)
     core = idlest_core(before)
-    saved = {k: os.environ.get(k) for k in ONE_THREAD_ENV}
     os.sched_setaffinity(0, {core})
-    os.environ.update(ONE_THREAD_ENV)
     try:
-        with threadpool_limits(limits=1):
+        with _environ(ONE_THREAD_ENV), threadpool_limits(limits=1):
             yield core
     finally:
         os.sched_setaffinity(0, before)
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 @contextmanager
@@ -97,17 +91,28 @@ def cached_bytecode(folder: Path) -> Iterator[None]:
     from that bytecode after, as an installed package does. An environment with
     PYTHONDONTWRITEBYTECODE (this workplace's) would otherwise compile propwatch's editable
     source on every timed command, while the baselines' site-packages run from bytecode."""
-    saved = {k: os.environ.get(k) for k in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX")}
-    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
-    os.environ["PYTHONPYCACHEPREFIX"] = str(folder)
+    with _environ({"PYTHONDONTWRITEBYTECODE": None, "PYTHONPYCACHEPREFIX": str(folder)}):
+        yield
+
+
+@contextmanager
+def _environ(changes: Mapping[str, str | None]) -> Iterator[None]:
+    """The block with ``changes`` in os.environ (None: removed), restored after."""
+    saved = {k: os.environ.get(k) for k in changes}
     try:
+        for k, v in changes.items():
+            _set_env(k, v)
         yield
     finally:
         for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+            _set_env(k, v)
+
+
+def _set_env(key: str, value: str | None) -> None:
+    if value is None:
+        os.environ.pop(key, None)
+    else:
+        os.environ[key] = value
 
 
 class Report:
