@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import itertools
 import json
 import sys
 import time
@@ -411,6 +412,23 @@ def _say(what: str, d: dict) -> None:
           f"flights; healthy flights declared damaged: {d['healthy_flights_declared_damaged']}", flush=True)
 
 
+def _healthy_splits(flights: list[Flight], healthy: list[Flight], k: int, cfg: FeatureConfig) -> dict:
+    """A healthy-only model for every choice of ``k`` of the ``healthy`` recordings, each tested on
+    the other flights (tape flights unscored): how much the figure depends on which recordings a
+    user happens to train on; and each healthy recording's mean roll command in the air (its trim)."""
+    splits: dict = {"train": [], "flights_balanced": [], "windows_balanced": [], "healthy_declared": []}
+    for chosen in itertools.combinations(range(len(healthy)), k):
+        train = [healthy[i] for i in chosen]
+        d = _detection(evaluate(Cascade(cfg).fit(train), [f for f in flights if all(f is not t for t in train)]))
+        splits["train"].append([Path(healthy[i].source.path).name for i in chosen])
+        splits["flights_balanced"].append(d["flights_balanced"])
+        splits["windows_balanced"].append(d["windows_balanced"])
+        splits["healthy_declared"].append(d["healthy_flights_declared_damaged"])
+    splits["roll_trim"] = [float(np.mean(h.torque.values[h.thrust.values[:, 0] > np.median(h.thrust.values[:, 0]), 0]))
+                           for h in healthy]
+    return splits
+
+
 def _verdicts(model: Cascade, flights: list[Flight]) -> list[dict]:
     rows = []
     for f in flights:
@@ -452,6 +470,12 @@ def novelty(duration: float, out: dict, test_seed: int) -> None:
                                         "tape_verdicts": [r["verdict"] for r in _verdicts(m, [f for f in test if f.label is None])]}
         _say(f"CrazyPAD E8, healthy-only on {len(train)} of {len(healthy)} healthy recordings; the others and every cut",
              res["crazypad_healthy_only"])
+        res["crazypad_splits"] = _healthy_splits(flights, healthy, len(train), cfg)
+        sp = res["crazypad_splits"]
+        print(f"    every choice of {len(train)} training recordings ({len(sp['flights_balanced'])}): per flight balanced "
+              f"median {_p(float(np.median(sp['flights_balanced'])))} (range {_p(min(sp['flights_balanced']))} to "
+              f"{_p(max(sp['flights_balanced']))}); healthy recordings' mean roll command "
+              + ", ".join(f"{v:+.3f}" for v in sp["roll_trim"]), flush=True)
         print(f"    tape on M3: damaged windows {', '.join(_p(x) for x in res['crazypad_healthy_only']['tape'])}; verdicts "
               f"{', '.join(res['crazypad_healthy_only']['tape_verdicts'])}", flush=True)
     t = time.perf_counter()
@@ -516,10 +540,24 @@ def _mm(v: float | None) -> str:
     return "-" if v is None else f"{v:.2f} mm"
 
 
+#: The keys of ``out`` each part (``--only``) fills.
+PARTS = {
+    "real": ("real_csv", "default_model"), "crazypad": ("crazypad",), "symmetry": ("symmetry_vs_rotation",),
+    "sim": ("simulated",), "readme": ("readme_path",), "rates": ("rates",), "novelty": ("novelty",),
+    "paper": ("paper_protocol",),
+}
+
+
 def write_results(out: dict, path: Path, stamp: str, only: str | None) -> None:
-    """Write the results as section ``check_models`` of ``path`` (``check_models_ONLY`` for a
-    partial run, so a partial run never replaces the full one's numbers)."""
-    lines = [f"## Detection (check_models.py{' --only ' + only if only else ''})", "", stamp, ""]
+    """Write each part's results as section ``check_models_PART`` of ``path``: a full run
+    replaces every part's section, a partial run its own."""
+    for part, keys in PARTS.items():
+        if only in (None, part) and any(k in out for k in keys):
+            _write_part({k: out[k] for k in keys if k in out}, path, stamp, part)
+
+
+def _write_part(out: dict, path: Path, stamp: str, part: str) -> None:
+    lines = [f"## Detection (check_models.py --only {part})", "", stamp, ""]
     sim = out.get("simulated")
     if sim:
         lines += [
@@ -676,6 +714,20 @@ def write_results(out: dict, path: Path, stamp: str, only: str | None) -> None:
                 lines.append(row(f"F450 ({sig}) on the real carbon quad, uncalibrated", r["real_carbon_uncalibrated"], ""))
                 lines.append(row(f"F450 ({sig}) on the real carbon quad, calibrated on the first 60 % of its healthy flight",
                                  r["real_carbon"], "≥ 90 % of windows"))
+        if "crazypad_splits" in nov:
+            sp = nov["crazypad_splits"]
+            fb = sp["flights_balanced"]
+            best = sp["train"][int(np.argmax(fb))]
+            lines += ["", (f"The CrazyPAD figure depends on which healthy recordings the model learns: over every choice of "
+                           f"{len(sp['train'][0])} of the {len(sp['roll_trim'])} ({len(fb)} choices), per flight balanced median "
+                           f"{_p(float(np.median(fb)))}, from {_p(min(fb))} to {_p(max(fb))} (best: {', '.join(best)}); healthy "
+                           f"flights declared damaged {min(sp['healthy_declared'])} to {max(sp['healthy_declared'])}. "
+                           f"The healthy recordings' mean roll commands in the air "
+                           f"({', '.join(f'{v:+.3f}' for v in sp['roll_trim'])}) differ between sessions as much as a "
+                           "small cut moves them, and the rotors' 1/rev (about 250 Hz) reaches the 101 Hz log only folded and "
+                           "low-passed by the firmware: a "
+                           "healthy-only model trained on one session's trim learns that session, and one trained "
+                           "across sessions learns a spread that hides the small cuts.")]
         for key, r in nov.get("transfer", {}).items():
             c = r["calibration"]
             lines.append("")
@@ -717,7 +769,7 @@ def write_results(out: dict, path: Path, stamp: str, only: str | None) -> None:
             lines.append(f"| {label} | {o['paper_right']:.1f} % | "
                          + " | ".join(f"{props[k][label]['sim_right']:.1f} %" for k in keys)
                          + f" | {o['paper_confusion']} | " + " | ".join(props[k][label]["sim_confusion"] for k in keys) + " |")
-    results_md.write_section(path, "check_models" + (f"_{only}" if only else ""), "\n".join(lines))
+    results_md.write_section(path, f"check_models_{part}", "\n".join(lines))
 
 
 def main() -> None:

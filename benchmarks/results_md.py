@@ -1,8 +1,8 @@
 """docs/results.md, written in sections: each benchmark script replaces its own section only.
 
-A section is the text between ``<!-- begin NAME -->`` and ``<!-- end NAME -->``; text outside
-every section (a file written before there were sections) is taken as check_models's. Every
-section opens with a stamp: the command, date, propwatch version and commit, machine and load.
+A section is the text between ``<!-- begin NAME -->`` and ``<!-- end NAME -->``, in order of
+NAME; text outside every section is not kept. Every section opens with a stamp: the command,
+date, propwatch version and commit, machine and load.
 """
 
 from __future__ import annotations
@@ -52,11 +52,7 @@ def write_section(path: Path, name: str, body: str) -> None:
     """Replace (or add) section ``name`` of ``path`` with ``body``."""
     text = path.read_text(encoding="utf-8") if path.is_file() else ""
     sections = dict(re.findall(r"<!-- begin (\S+) -->\n(.*?)<!-- end \1 -->\n", text, flags=re.S))
-    legacy = re.sub(r"<!-- begin (\S+) -->\n.*?<!-- end \1 -->\n", "", text, flags=re.S).replace(HEADER, "").strip()
-    if legacy and "check_models" not in sections:
-        sections["check_models"] = legacy.removeprefix("# Measured results").strip() + "\n"
     sections[name] = body.rstrip() + "\n"
-    order = ["check_models"] + sorted(k for k in sections if k != "check_models")
-    out = HEADER + "".join(f"\n<!-- begin {k} -->\n{sections[k]}<!-- end {k} -->\n" for k in order if k in sections)
+    out = HEADER + "".join(f"\n<!-- begin {k} -->\n{sections[k]}<!-- end {k} -->\n" for k in sorted(sections))
     path.write_text(out, encoding="utf-8")
     print(f"wrote section {name} of {path}")
