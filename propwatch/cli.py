@@ -590,6 +590,13 @@ def calibrate(
                f"{fmt(cascade.adapter_.torque_mean)} set to the training vehicle's {fmt(cascade.adapter_.trained_mean)}"
                if cal["torque_scale"] else ""),
         ]
+        gate = cal.get("healthy_gate")
+        if gate:
+            lines.append(
+                f"healthy against damaged: this vehicle's healthy windows ({gate['inputs']} inputs, threshold for "
+                f"{100 * gate['false_alarm']:g}% false alarms on {gate['held_out_parts']} held-out parts); "
+                "type, size and rotor: the carried model's"
+            )
         worst = max(cal["damaged_windows"], default=0.0)
         if worst > 0.1:
             lines.append(

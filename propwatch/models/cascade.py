@@ -140,6 +140,9 @@ class Cascade:
     novelty_: NoveltyStage | None = None  # None in models of format 8 and older
     healthy_profile_: np.ndarray | None = None  # median novelty inputs of the healthy training windows
     adapter_: FeatureAdapter | None = None  # set by calibrate: this vehicle's features onto the training vehicle's
+    # Set by calibrate on another vehicle: novelty_ then holds that vehicle's healthy windows and
+    # decides healthy against damaged; the stages give type, size and rotor.
+    healthy_gate_: bool = False
 
     @property
     def fitted(self) -> bool:
@@ -346,6 +349,13 @@ class Cascade:
             features.append(config.flight_features(flight)[1])
         f = np.concatenate(features)
         self.adapter_ = fit_adapter(config, self.novelty_.blocks, self.healthy_profile_, f)
+        if ratio != 1.0:
+            # The type stage's line between healthy and damaged was drawn on another vehicle's
+            # flights; these flights show this vehicle's healthy windows.
+            x = StageInputs(config, self.adapter_.apply(config, f)).stack(self.novelty_.blocks)
+            groups = np.concatenate([np.full(len(g), i) for i, g in enumerate(features)])
+            self.novelty_ = fit_novelty(x, groups, self.novelty_.blocks)
+        self.healthy_gate_ = ratio != 1.0
         p_damage = [1.0 - self.predict(fl).type_probs[:, 0] for fl in flights]
         self.summary_["calibration"] = {
             "flights": len(flights),
@@ -358,6 +368,7 @@ class Cascade:
             "rate_hz": config.fs,
             "torque_scale": None if self.adapter_.torque_scale is None else self.adapter_.torque_scale.tolist(),
             "band_shift_max": float(np.max(np.abs(self.adapter_.band_shift))),
+            "healthy_gate": self.novelty_.summary() if self.healthy_gate_ else None,
             "damaged_windows": [float(np.mean(p >= 0.5)) if p.size else 0.0 for p in p_damage],
         }
         return self
@@ -635,6 +646,9 @@ class Cascade:
             p = self.type_model_.predict_proba(inputs.stack(self.design.type_inputs))
             for j, c in enumerate(self.type_model_.classes):
                 probs[:, int(c)] = p[:, j]
+        ratio, change = self._novelty(inputs, history, runs)
+        if self.healthy_gate_ and ratio is not None:
+            probs = _gated(probs, self.novelty_.p_novel(ratio))
         best = np.argmax(probs, axis=1)
         cut_sum = np.full(n, np.nan)
         cut_diff = np.full(n, np.nan)
@@ -661,6 +675,15 @@ class Cascade:
             renumbered = np.empty_like(rotor_probs)
             renumbered[:, perm] = rotor_probs
             rotor_probs = renumbered
-        ratio, change = self._novelty(inputs, history, runs)
-        unfamiliar = None if ratio is None else ratio > 1.0
+        unfamiliar = None if ratio is None or self.healthy_gate_ else ratio > 1.0
         return Predictions(t_end, probs, cut_sum, cut_diff, rotor_probs, f, trim, novelty=ratio, unfamiliar=unfamiliar, change=change)
+
+
+def _gated(probs: np.ndarray, p_damage: np.ndarray) -> np.ndarray:
+    """(W, families) type probabilities with P(damage) ``p_damage`` (W,) from the healthy gate,
+    shared among the damaged families as the type stage shares its own (evenly where it gives
+    them nothing)."""
+    damaged = probs[:, 1:]
+    total = damaged.sum(axis=1, keepdims=True)
+    share = np.where(total > 0, damaged / np.maximum(total, 1e-300), 1.0 / damaged.shape[1])
+    return np.column_stack([1.0 - p_damage, p_damage[:, None] * share])

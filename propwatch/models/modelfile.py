@@ -35,8 +35,8 @@ from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 9
-READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9)
+FORMAT_VERSION = 10
+READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9, 10)
 
 #: Formats 2 to 6 stored the cascade's design as flags in ``params``; a format that did not
 #: store a flag yet had this value (2 and 3: the paper's stage inputs and one MLP a family; 2
@@ -44,7 +44,8 @@ READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9)
 #: feature config (read by FeatureConfig.from_dict). :func:`_legacy_design` maps the flags onto
 #: input blocks; format 7 on stores the design itself (format 8 adds the feature config's
 #: ``anti_alias``, off when absent; format 9 the novelty stage, the healthy profile, a
-#: calibration's feature adapter and healthy-only models, none of them in older files).
+#: calibration's feature adapter and healthy-only models, none of them in older files; format
+#: 10 ``healthy_gate``, false when absent).
 LEGACY_FLAGS: dict[str, Any] = {
     "abs_trim": False,
     "log_energies": False,
@@ -97,6 +98,7 @@ def save_model(cascade: Cascade, path: str | Path) -> Path:
         "rotor_models": {k: (v if isinstance(v, int) else f"rotor/{k}/") for k, v in cascade.rotor_models_.items()},
         "summary": cascade.summary_,
         "novelty_blocks": None if cascade.novelty_ is None else list(cascade.novelty_.blocks),
+        "healthy_gate": cascade.healthy_gate_,
     }
     arrays: dict[str, np.ndarray] = {} if cascade.type_model_ is None else dict(cascade.type_model_.to_arrays("type/"))
     if cascade.novelty_ is not None:
@@ -166,6 +168,10 @@ def load_model(path: str | Path) -> Cascade:
                     cascade.healthy_profile_ = np.asarray(arrays["profile/healthy"], dtype=np.float64).reshape(cascade.novelty_.mean.shape)
             if any(k.startswith("adapter/") for k in arrays):
                 cascade.adapter_ = FeatureAdapter.from_arrays(arrays, "adapter/", config)
+            gate = meta.get("healthy_gate", False)
+            if not isinstance(gate, bool) or (gate and (cascade.novelty_ is None or cascade.adapter_ is None)):
+                raise TypeError("healthy_gate is not a flag of a calibrated model with a novelty stage")
+            cascade.healthy_gate_ = gate
             if cascade.families == ("none",):
                 if cascade.novelty_ is None:
                     raise ModelError("a healthy-only model without its novelty stage")

@@ -156,6 +156,7 @@ def test_calibrate_moves_the_healthy_trim_to_the_watched_vehicle(capsys, monkeyp
     assert after.summary_["calibration"]["flights"] == 1 and "healthy trim" in " ".join(out.split())
     # the same vehicle layout and rotor speed: the bands stay
     assert after.summary_["calibration"]["band_ratio"] == 1.0 and after.feature_config.bands == before.feature_config.bands
+    assert not after.healthy_gate_  # the training vehicle's own stages still tell healthy from damaged
     # the calibrated model sees the offset vehicle's healthy flight at its healthy trim
     assert np.abs(after.predict(other).trim).mean() < np.abs(before.predict(other).trim).mean() / 3
 

@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from propwatch.errors import IncompatibleFlightError, InvalidValueError
+from propwatch.errors import IncompatibleFlightError, InvalidValueError, ModelError
 from propwatch.flight import Flight, Stream
 from propwatch.flightfile import write_flight
 from propwatch.labels import DETECTION
@@ -154,6 +154,11 @@ def test_calibrate_carries_a_model_to_a_vehicle_with_slower_rotors(synth) -> Non
     assert calibrated.feature_config.bands[0] == pytest.approx((0.8, 4.8), abs=0.02)
     assert damaged_share(calibrated, other[1]) < 0.1  # a healthy flight it was not calibrated on
     assert damaged_share(calibrated, other[2]) > 0.8
+    # on another vehicle, healthy against damaged is its own healthy windows' novelty stage
+    assert calibrated.healthy_gate_ and not model.healthy_gate_
+    p = calibrated.predict(other[2])
+    np.testing.assert_allclose(1.0 - p.type_probs[:, 0], calibrated.novelty_.p_novel(p.novelty), atol=1e-12)
+    assert p.unfamiliar is None and cal["healthy_gate"]["held_out_parts"] == 5
     # the calibration flight's healthy levels are the training vehicle's
     x = calibrated._checked_features(calibrated.feature_config.flight_features(other[0])[1])
     med = np.median(StageInputs(calibrated.feature_config, x).stack(calibrated.novelty_.blocks), axis=0)
@@ -212,3 +217,48 @@ def test_a_damage_seen_only_on_unfamiliar_windows_says_so() -> None:
         layer.update(est(i, i % 3 != 0, 1 if i % 3 else 2))
     s = layer.summary()
     assert s.rotor == 2 and not s.from_unfamiliar and "caution" not in s.sentence()
+
+
+def test_the_gate_shares_p_damage_as_the_type_stage_does() -> None:
+    from propwatch.models.cascade import _gated
+
+    probs = np.array([[0.9, 0.075, 0.025], [0.2, 0.0, 0.8], [1.0, 0.0, 0.0]])
+    out = _gated(probs, np.array([0.6, 0.1, 0.5]))
+    np.testing.assert_allclose(out.sum(axis=1), 1.0)
+    np.testing.assert_allclose(out[:, 0], [0.4, 0.9, 0.5])
+    np.testing.assert_allclose(out[0, 1:], [0.45, 0.15])  # the type stage's 3 : 1
+    np.testing.assert_allclose(out[1, 1:], [0.0, 0.1])
+    np.testing.assert_allclose(out[2, 1:], [0.25, 0.25])  # nothing to share by: evenly
+
+
+def test_a_carried_model_keeps_its_gate_in_the_file(capsys, monkeypatch, synth, tmp_path) -> None:
+    from tests.tone_flights import fit_tiny_model
+
+    model = fit_tiny_model()
+    other = stretched(synth("none", seed=21, duration=20.0), 1.25)
+    carried = copy.deepcopy(model).calibrate([other])
+    assert carried.healthy_gate_
+    (tmp_path / "vehicle").mkdir()
+    write_flight(other, tmp_path / "vehicle" / "healthy.mcap")
+    code, out, err = run_cli(capsys, monkeypatch, "calibrate", save_model(model, tmp_path / "m.pwm"), tmp_path / "vehicle",
+                             "-o", tmp_path / "carried.pwm")
+    assert code == 0, err
+    assert "healthy against damaged: this vehicle's healthy windows" in " ".join(out.split())
+    loaded = load_model(tmp_path / "carried.pwm")
+    assert loaded.healthy_gate_
+    flight = stretched(synth("asymmetric:0:15@1", seed=22, duration=10.0), 1.25)
+    np.testing.assert_allclose(loaded.predict(flight).type_probs, carried.predict(flight).type_probs, atol=1e-12)
+    # a file that claims a gate without the calibration it comes from is refused
+    import zipfile
+
+    with zipfile.ZipFile(save_model(model, tmp_path / "plain.pwm")) as z:
+        files = {n: z.read(n) for n in z.namelist()}
+    meta = json.loads(files["model.json"])
+    meta["healthy_gate"] = True
+    files["model.json"] = json.dumps(meta).encode()
+    bad = tmp_path / "bad.pwm"
+    with zipfile.ZipFile(bad, "w") as z:
+        for n, b in files.items():
+            z.writestr(n, b)
+    with pytest.raises(ModelError, match="healthy_gate"):
+        load_model(bad)
