@@ -55,8 +55,10 @@ from propwatch.models.cascade import Cascade
 from propwatch.models.dataset import build_dataset, check_vehicles, flight_name
 from propwatch.models.evaluate import evaluate, leave_one_group_out
 from propwatch.models.features import FeatureConfig, slowest_rate
+from propwatch.models.inputs import StageInputs, available
 from propwatch.replay.scan import analyse_flight
 from propwatch.sim import campaign, simulate
+from propwatch.sim.simulator import FlightSpec, simulate_batch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import results_md  # noqa: E402
@@ -337,6 +339,62 @@ def symmetry_vs_rotation(duration: float, out: dict, pairs: int = 3) -> None:
           f"{res['rotation_torque_yaw_mean']:+.4f}", flush=True)
 
 
+#: Input blocks of the flight-against-flight test, by what they hold.
+SEPARATION_BLOCKS = {"all": ("log_bands", "log_torque_spread", "torque_means"), "vibration": ("log_bands",),
+                     "trim": ("torque_means",)}
+
+
+def _separation(cfg: FeatureConfig, a: np.ndarray, b: np.ndarray) -> dict[str, float]:
+    """How well two flights' windows are told apart, per input group: a shrunk linear
+    discriminant fitted on the first half of each flight's windows and scored (balanced accuracy)
+    on the second half, less the windows that overlap the first half's."""
+    from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
+
+    gap = cfg.window // cfg.stride
+    res = {}
+    for what, blocks in SEPARATION_BLOCKS.items():
+        xa, xb = (StageInputs(cfg, f).stack(tuple(k for k in blocks if available(k, cfg, False))) for f in (a, b))
+        if xa.shape[1] == 0:
+            continue
+        ha, hb = xa.shape[0] // 2, xb.shape[0] // 2
+        lda = LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto")
+        lda.fit(np.vstack([xa[:ha], xb[:hb]]), np.r_[np.zeros(ha), np.ones(hb)])
+        res[what] = float((np.mean(lda.predict(xa[ha + gap:]) == 0) + np.mean(lda.predict(xb[hb + gap:]) == 1)) / 2)
+    return res
+
+
+def healthy_seeds(duration: float, out: dict, seeds: int = 4) -> None:
+    """Are simulated healthy flights of one airframe more unlike each other than real flights of
+    one vehicle are? Each flight against the first healthy flight: simulated healthy flights of
+    other seeds and the smallest cuts (the campaign's flights of those propellers), and the real
+    CrazyPAD E8 healthy recordings (one session and another) and its smallest cut."""
+    res: dict = {"sim": [], "real": []}
+    out["healthy_seeds"] = res
+    specs = [FlightSpec(DamageLabel.none(), s * 100_003, {}, 0) for s in range(seeds)]
+    specs += [FlightSpec(DamageLabel.parse(lab), 1 * 100_003 + i, {}, 0) for i, lab in ((1, "symmetric:5:5@1"),
+                                                                                      (9, "asymmetric:0:5@1"))]
+    flights = simulate_batch("f450", specs, duration)
+    cfg = FeatureConfig()
+    feats = [cfg.flight_features(f)[1] for f in flights]
+    for spec, f in zip(specs[1:], feats[1:]):
+        what = f"healthy, seed {spec.seed // 100_003}" if not spec.label.damaged else f"{spec.label}, seed 1"
+        res["sim"].append({"flight": what, **_separation(cfg, feats[0], f)})
+    cp = DATA / "crazypad" / "controller_data"
+    if cp.is_dir():
+        names = ["normal_flight/E8_log01", "normal_flight/E8_log03", "normal_flight/E8_log04",
+                 "cut_propeller_M3_0.5mm_46.5mm/E8_log01", "cut_propeller_M3_1mm_0.5mm_45.5mm/E8_log00"]
+        ref = read_log(cp / "normal_flight" / "E8_log00")
+        signals = ("gyro", "acc_z", "torque", "thrust")
+        ccfg = FeatureConfig.at_rate(slowest_rate([ref], FeatureConfig(signals=signals).streams), signals=signals)
+        f0 = ccfg.flight_features(ref)[1]
+        for n in names:
+            res["real"].append({"flight": n, **_separation(ccfg, f0, ccfg.flight_features(read_log(cp / n))[1])})
+    for side, rows in res.items():
+        for r in rows:
+            print(f"[{side}] {r['flight']} against the first healthy flight: windows told apart "
+                  + ", ".join(f"{k} {_p(r[k])}" for k in SEPARATION_BLOCKS if k in r), flush=True)
+
+
 def real_logs(out: dict) -> None:
     csv = DATA / "csv"
     flights = [
@@ -544,7 +602,7 @@ def _mm(v: float | None) -> str:
 PARTS = {
     "real": ("real_csv", "default_model"), "crazypad": ("crazypad",), "symmetry": ("symmetry_vs_rotation",),
     "sim": ("simulated",), "readme": ("readme_path",), "rates": ("rates",), "novelty": ("novelty",),
-    "paper": ("paper_protocol",),
+    "paper": ("paper_protocol",), "seeds": ("healthy_seeds",),
 }
 
 
@@ -769,6 +827,21 @@ def _write_part(out: dict, path: Path, stamp: str, part: str) -> None:
             lines.append(f"| {label} | {o['paper_right']:.1f} % | "
                          + " | ".join(f"{props[k][label]['sim_right']:.1f} %" for k in keys)
                          + f" | {o['paper_confusion']} | " + " | ".join(props[k][label]["sim_confusion"] for k in keys) + " |")
+    if "healthy_seeds" in out:
+        hs = out["healthy_seeds"]
+        lines += ["### Healthy flights of another seed", "",
+                  ("Each flight against the first healthy flight of its vehicle: a shrunk linear discriminant fitted on "
+                   "the first half of both flights' windows, scored on the second halves (balanced; 50 % cannot tell "
+                   "them apart, 100 % always can), on all the novelty stage's inputs, on the band energies alone "
+                   "(vibration) and on the mean torque commands alone (trim). Simulated: F450, the campaign's "
+                   "healthy flights of other seeds (same airframe) and its smallest cuts. Real: CrazyPAD's E8 "
+                   "healthy recordings (`E8_log00` to `E8_log02` one session by their trims, `E8_log03` and "
+                   "`E8_log04` another) and two small cuts."), "",
+                  "| | flight | all | vibration | trim |", "|---|---|---|---|---|"]
+        for side in ("sim", "real"):
+            for r in hs[side]:
+                lines.append(f"| {'simulated' if side == 'sim' else 'real'} | {r['flight']} | "
+                             + " | ".join(_p(r[k]) if k in r else "-" for k in SEPARATION_BLOCKS) + " |")
     results_md.write_section(path, f"check_models_{part}", "\n".join(lines))
 
 
@@ -777,7 +850,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=120.0)
     ap.add_argument("--test-seed", type=int, default=1, help="seed of the test campaigns (training uses seed 0)")
     ap.add_argument("--skip-reference", action="store_true")
-    ap.add_argument("--only", choices=("sim", "readme", "rates", "symmetry", "real", "crazypad", "novelty", "paper"))
+    ap.add_argument("--only", choices=tuple(PARTS))
     ap.add_argument("--json", type=Path)
     ap.add_argument("--write", type=Path, help="write the results as Markdown (docs/results.md)")
     args = ap.parse_args()
@@ -799,6 +872,8 @@ def main() -> None:
         novelty(min(args.duration, 60.0), out, args.test_seed)
     if args.only in (None, "paper"):
         paper_protocol(args.duration, out)
+    if args.only in (None, "seeds"):
+        healthy_seeds(args.duration, out)
     if args.json:
         args.json.write_text(json.dumps(out, indent=1, default=str))
     if args.write:

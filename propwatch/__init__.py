@@ -5,7 +5,7 @@ from propwatch.flight import Flight, Source, Stream
 from propwatch.labels import DamageLabel
 from propwatch.vehicle import PRESETS, Vehicle, load_vehicle
 
-__version__ = "0.9.0"
+__version__ = "0.10.0"
 
 __all__ = [
     "PRESETS",
