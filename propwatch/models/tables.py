@@ -81,7 +81,8 @@ def model_description(cascade: Cascade, path: str) -> list[str | Table]:
         ("vehicle", f"{cascade.vehicle.name} ({cascade.vehicle.n_rotors} rotors)"),
         ("families", "healthy only (P(damage); no type, size or rotor)" if cascade.detection_only else ", ".join(cascade.families)),
         ("novelty stage", "none (a model of propwatch 0.8 or older)" if cascade.novelty_ is None
-         else f"{cascade.novelty_.mean.shape[0]} inputs, threshold for {100 * s.get('novelty', {}).get('false_alarm', 0.01):g} % false alarms"),
+         else f"{cascade.novelty_.mean.shape[0]} inputs, threshold for {100 * s.get('novelty', {}).get('false_alarm', 0.01):g} % false alarms"
+         + ("; the calibrated vehicle's healthy windows: it decides healthy against damaged" if cascade.healthy_gate_ else "")),
         ("trim history", f"{cascade.trim_windows} windows" if cascade.uses_trim_history and not cascade.detection_only else "none"),
         ("trained on", f"{s.get('flights', '?')} flights, {s.get('windows', '?')} windows"),
     ]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -246,6 +247,9 @@ def test_a_carried_model_keeps_its_gate_in_the_file(capsys, monkeypatch, synth, 
     assert "healthy against damaged: this vehicle's healthy windows" in " ".join(out.split())
     loaded = load_model(tmp_path / "carried.pwm")
     assert loaded.healthy_gate_
+    code, out, err = run_cli(capsys, monkeypatch, "info", tmp_path / "carried.pwm")
+    cells = " ".join(re.sub(r"[\u2500-\u257f]", " ", out).split())  # the table's text without its box lines
+    assert code == 0 and "healthy windows: it decides healthy against damaged" in cells, err
     flight = stretched(synth("asymmetric:0:15@1", seed=22, duration=10.0), 1.25)
     np.testing.assert_allclose(loaded.predict(flight).type_probs, carried.predict(flight).type_probs, atol=1e-12)
     # a file that claims a gate without the calibration it comes from is refused
