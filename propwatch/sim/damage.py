@@ -2,7 +2,8 @@
 
 Each rotor of each simulated flight gets a :class:`RotorSet` row: thrust and drag-torque
 coefficients, a rotating mass imbalance (a complex phasor, kg m), an aerodynamic imbalance
-(one blade lifting more than the other) and, for longitudinal cuts, a blade-flapping level.
+(one blade lifting more than the other) and a blade-flapping level (a slit's strips, a cut tip's
+unsteady vortex).
 
 Models and constants:
 
@@ -30,6 +31,14 @@ Models and constants:
   imbalance is low"). The imbalance rotates at 1/rev with force ``U w**2``; and an
   aerodynamic imbalance: the blades' thrusts differ by ``T |f1 - f2| / (f1 + f2)`` at 0.7 R,
   a hub moment rotating at 1/rev. For the real 0/15 mm propeller U = 2.7e-5 kg m, 7.5 N at hover.
+  A cut tip is square where the blade's own tip is shaped, and sheds its tip vortex unsteadily:
+  the blades' thrust difference also fluctuates from one revolution to the next, with the
+  flapping's narrowband random envelope (below) and ``TIP_UNSTEADY`` times the steady
+  difference (rms, as a vertical 1/rev force and a hub moment). A small asymmetric cut then
+  shows a slit's broadened line beside its own steady one, which is how the paper's 0/5 mm
+  propeller is taken for a longitudinal slit half the time; the factor is calibrated on the
+  paper's per-propeller table (``benchmarks/check_models.py --only paper``). A symmetric cut
+  gets it from its imprecise second tip.
 - **Longitudinal cut** (slits of depth ``c`` along both blades): no mass or area lost. The slit
   blade twists to a higher pitch angle (the paper's conjecture for its lower peak frequency):
   thrust and torque rise by ``LONG_TWIST_GAIN * s`` with ``s`` the mean slit depth over the blade
@@ -68,6 +77,7 @@ FLAP_BANDWIDTH_HZ = 4.0
 BLADE_PASS_THRUST = 0.02
 RESIDUAL_AERO = 0.01
 AERO_RADIUS_FRACTION = 0.7
+TIP_UNSTEADY = 3.0
 
 
 @dataclass(frozen=True)
@@ -155,5 +165,7 @@ def rotor_set(
         ce1, ce2 = (effective_cut(c, p.tip_loss_m) for c in (c1, c2))
         u = p.blade_tip_density_kg_m * abs(_tip_moment(ce1, radius) - _tip_moment(ce2, radius))
         imbalance[i, r] += u * heavy
-        aero[i, r] += abs(f[0] - f[1]) / (f[0] + f[1]) * heavy
+        difference = abs(f[0] - f[1]) / (f[0] + f[1])
+        aero[i, r] += difference * heavy
+        flap_t[i, r] = TIP_UNSTEADY * difference
     return RotorSet(kt, kq, imbalance, aero, flap_i, flap_t, blade_pass)

@@ -51,6 +51,9 @@ def test_asymmetric_cut_adds_the_removed_tip_mass_moment():
     # plus or minus the 1 % residual of every rotor
     f = ((R - 0.0082268) / R) ** 2.5
     assert abs(rs.aero[0, 0]) == pytest.approx((1 - f) / (1 + f), abs=0.0101)
+    # the square cut tip's unsteady vortex: three times that difference, on the cut rotor alone
+    assert rs.flap_thrust[0, 0] == pytest.approx(3.0 * (1 - f) / (1 + f), rel=1e-4)
+    assert np.all(rs.flap_thrust[0, 1:] == 0) and np.all(rs.flap_imbalance[0] == 0)
 
 
 def test_the_first_millimetres_of_a_cut_remove_little_mass():
@@ -62,6 +65,14 @@ def test_the_first_millimetres_of_a_cut_remove_little_mass():
     small, large = _set("asymmetric:0:5@1"), _set("asymmetric:0:15@1")
     moment = lambda c: 0.0266 * (R * c - c * c / 2)
     assert abs(large.imbalance[0, 0] - small.imbalance[0, 0]) == pytest.approx(moment(0.0082268) - moment(0.0012802), rel=1e-3)
+
+
+def test_a_symmetric_cut_flaps_only_by_its_imprecise_second_tip():
+    rs = _set("symmetric:20:20@1")
+    # the second tip 20 % (4 mm) longer: 24 mm, effective 24 - 8 (1 - e^-3) = 16.398 mm
+    f1, f2 = (((R - c) / R) ** 2.5 for c in (0.02 - 0.008 * (1 - np.exp(-2.5)), 0.024 - 0.008 * (1 - np.exp(-3.0))))
+    assert rs.flap_thrust[0, 0] == pytest.approx(3.0 * abs(f1 - f2) / (f1 + f2), rel=1e-9)
+    assert _set("none").flap_thrust.max() == 0
 
 
 def test_longitudinal_cut_loses_no_mass_but_flaps_and_lifts_a_little_more():
