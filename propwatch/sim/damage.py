@@ -34,7 +34,10 @@ Models and constants:
   A cut tip is square where the blade's own tip is shaped, and sheds its tip vortex unsteadily:
   the blades' thrust difference also fluctuates from one revolution to the next, with the
   flapping's narrowband random envelope (below) and ``TIP_UNSTEADY`` times the steady
-  difference (rms, as a vertical 1/rev force and a hub moment). A small asymmetric cut then
+  difference (rms, as a vertical 1/rev force and a hub moment), at most ``TIP_UNSTEADY_MAX`` of
+  the rotor's thrust: the vortex is the tip's, whatever the cut's depth (without the bound the
+  carbon quad's deep cut grows its acc-z 1/rev line ten times more than its real log does,
+  ``benchmarks/check_carbon.py``). A small asymmetric cut then
   shows a slit's broadened line beside its own steady one, which is how the paper's 0/5 mm
   propeller is taken for a longitudinal slit half the time; the factor is calibrated on the
   paper's per-propeller table (``benchmarks/check_models.py --only paper``). A symmetric cut
@@ -78,6 +81,7 @@ BLADE_PASS_THRUST = 0.02
 RESIDUAL_AERO = 0.01
 AERO_RADIUS_FRACTION = 0.7
 TIP_UNSTEADY = 3.0
+TIP_UNSTEADY_MAX = 0.04
 
 
 @dataclass(frozen=True)
@@ -167,5 +171,5 @@ def rotor_set(
         imbalance[i, r] += u * heavy
         difference = abs(f[0] - f[1]) / (f[0] + f[1])
         aero[i, r] += difference * heavy
-        flap_t[i, r] = TIP_UNSTEADY * difference
+        flap_t[i, r] = min(TIP_UNSTEADY * difference, TIP_UNSTEADY_MAX)
     return RotorSet(kt, kq, imbalance, aero, flap_i, flap_t, blade_pass)

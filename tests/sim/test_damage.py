@@ -51,9 +51,13 @@ def test_asymmetric_cut_adds_the_removed_tip_mass_moment():
     # plus or minus the 1 % residual of every rotor
     f = ((R - 0.0082268) / R) ** 2.5
     assert abs(rs.aero[0, 0]) == pytest.approx((1 - f) / (1 + f), abs=0.0101)
-    # the square cut tip's unsteady vortex: three times that difference, on the cut rotor alone
-    assert rs.flap_thrust[0, 0] == pytest.approx(3.0 * (1 - f) / (1 + f), rel=1e-4)
+    # the square cut tip's unsteady vortex: three times that difference, at most 4 % of the
+    # rotor's thrust, on the cut rotor alone
+    assert 3.0 * (1 - f) / (1 + f) > 0.04 and rs.flap_thrust[0, 0] == 0.04
     assert np.all(rs.flap_thrust[0, 1:] == 0) and np.all(rs.flap_imbalance[0] == 0)
+    small = _set("asymmetric:0:5@1")
+    f5 = ((R - 0.0012802) / R) ** 2.5
+    assert small.flap_thrust[0, 0] == pytest.approx(3.0 * (1 - f5) / (1 + f5), rel=3e-3)
 
 
 def test_the_first_millimetres_of_a_cut_remove_little_mass():
@@ -68,10 +72,11 @@ def test_the_first_millimetres_of_a_cut_remove_little_mass():
 
 
 def test_a_symmetric_cut_flaps_only_by_its_imprecise_second_tip():
-    rs = _set("symmetric:20:20@1")
-    # the second tip 20 % (4 mm) longer: 24 mm, effective 24 - 8 (1 - e^-3) = 16.398 mm
-    f1, f2 = (((R - c) / R) ** 2.5 for c in (0.02 - 0.008 * (1 - np.exp(-2.5)), 0.024 - 0.008 * (1 - np.exp(-3.0))))
+    rs = _set("symmetric:5:5@1")
+    # the second tip 20 % (1 mm) longer: 6 mm, effective 6 - 8 (1 - e^-0.75) = 2.221 mm
+    f1, f2 = (((R - c) / R) ** 2.5 for c in (0.005 - 0.008 * (1 - np.exp(-0.625)), 0.006 - 0.008 * (1 - np.exp(-0.75))))
     assert rs.flap_thrust[0, 0] == pytest.approx(3.0 * abs(f1 - f2) / (f1 + f2), rel=1e-9)
+    assert 0 < rs.flap_thrust[0, 0] < 0.02  # half the 0/5 mm cut's
     assert _set("none").flap_thrust.max() == 0
 
 
