@@ -347,6 +347,11 @@ class Cascade:
         for name, flight in zip(names, flights, strict=True):
             self.check_flight(flight, name)
             features.append(config.flight_features(flight)[1])
+        if ratio == 1.0 and self.healthy_gate_:
+            raise InvalidValueError(
+                f"this model was carried to {before.get('vehicle', 'another vehicle')} and keeps that vehicle's healthy "
+                "windows, not its training windows: calibrate the model as trained"
+            )
         f = np.concatenate(features)
         self.adapter_ = fit_adapter(config, self.novelty_.blocks, self.healthy_profile_, f)
         if ratio != 1.0:

@@ -239,6 +239,9 @@ def test_a_carried_model_keeps_its_gate_in_the_file(capsys, monkeypatch, synth, 
     other = stretched(synth("none", seed=21, duration=20.0), 1.25)
     carried = copy.deepcopy(model).calibrate([other])
     assert carried.healthy_gate_
+    # carried back to a vehicle like the training one, it would judge by the other vehicle's windows
+    with pytest.raises(InvalidValueError, match="calibrate the model as trained"):
+        copy.deepcopy(carried).calibrate([synth("none", seed=23, duration=20.0)])
     (tmp_path / "vehicle").mkdir()
     write_flight(other, tmp_path / "vehicle" / "healthy.mcap")
     code, out, err = run_cli(capsys, monkeypatch, "calibrate", save_model(model, tmp_path / "m.pwm"), tmp_path / "vehicle",
