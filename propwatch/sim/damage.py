@@ -160,13 +160,13 @@ def rotor_set(
             continue
         if label.type == "symmetric":
             c2 = c2 + min(CUT_IMPRECISION * c2, CUT_IMPRECISION_MAX_M)
-        rr = np.array([(radius - effective_cut(c, p.tip_loss_m)) / radius for c in (c1, c2)])
+        ce1, ce2 = (effective_cut(c, p.tip_loss_m) for c in (c1, c2))
+        rr = np.array([(radius - ce1) / radius, (radius - ce2) / radius])
         f, g = rr**THRUST_RADIUS_EXPONENT, rr**TORQUE_RADIUS_EXPONENT
         kt[i, r] *= f.mean()
         kq[i, r] *= g.mean()
         # The heavy side is the longer blade; its direction is random with respect to rotor angle 0.
         heavy = np.exp(1j * rng.uniform(0, 2 * np.pi))
-        ce1, ce2 = (effective_cut(c, p.tip_loss_m) for c in (c1, c2))
         u = p.blade_tip_density_kg_m * abs(_tip_moment(ce1, radius) - _tip_moment(ce2, radius))
         imbalance[i, r] += u * heavy
         difference = abs(f[0] - f[1]) / (f[0] + f[1])
