@@ -336,6 +336,11 @@ class Cascade:
         ratio = 1.0 if trained_hz.hz is None else mine.hz / trained_hz.hz
         if abs(ratio - 1.0) <= SAME_ROTOR_HZ:
             ratio = 1.0
+        if ratio == 1.0 and self.healthy_gate_:
+            raise InvalidValueError(
+                f"this model was carried to {before.get('vehicle', 'another vehicle')} and keeps that vehicle's healthy "
+                "windows, not its training windows: calibrate the model as trained"
+            )
         # the training rate scaled as the bands are (the same geometry below Nyquist), where the logs allow it
         slowest = slowest_rate(flights, trained_config.streams)
         rate = trained_config.fs if ratio == 1.0 else float(np.floor(trained_config.fs * ratio))
@@ -347,11 +352,6 @@ class Cascade:
         for name, flight in zip(names, flights, strict=True):
             self.check_flight(flight, name)
             features.append(config.flight_features(flight)[1])
-        if ratio == 1.0 and self.healthy_gate_:
-            raise InvalidValueError(
-                f"this model was carried to {before.get('vehicle', 'another vehicle')} and keeps that vehicle's healthy "
-                "windows, not its training windows: calibrate the model as trained"
-            )
         f = np.concatenate(features)
         self.adapter_ = fit_adapter(config, self.novelty_.blocks, self.healthy_profile_, f)
         if ratio != 1.0:

@@ -240,8 +240,10 @@ def test_a_carried_model_keeps_its_gate_in_the_file(capsys, monkeypatch, synth, 
     carried = copy.deepcopy(model).calibrate([other])
     assert carried.healthy_gate_
     # carried back to a vehicle like the training one, it would judge by the other vehicle's windows
+    back = copy.deepcopy(carried)
     with pytest.raises(InvalidValueError, match="calibrate the model as trained"):
-        copy.deepcopy(carried).calibrate([synth("none", seed=23, duration=20.0)])
+        back.calibrate([synth("none", seed=23, duration=20.0)])
+    assert back.feature_config == carried.feature_config and back.healthy_gate_  # refused untouched
     (tmp_path / "vehicle").mkdir()
     write_flight(other, tmp_path / "vehicle" / "healthy.mcap")
     code, out, err = run_cli(capsys, monkeypatch, "calibrate", save_model(model, tmp_path / "m.pwm"), tmp_path / "vehicle",
