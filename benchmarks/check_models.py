@@ -58,6 +58,7 @@ from propwatch.models.features import FeatureConfig, slowest_rate
 from propwatch.models.inputs import StageInputs, available
 from propwatch.replay.scan import analyse_flight
 from propwatch.sim import campaign, simulate
+from propwatch.sim.campaign import campaign_specs
 from propwatch.sim.simulator import FlightSpec, simulate_batch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -370,14 +371,16 @@ def healthy_seeds(duration: float, out: dict, seeds: int = 4) -> None:
     CrazyPAD E8 healthy recordings (one session and another) and its smallest cut."""
     res: dict = {"sim": [], "real": []}
     out["healthy_seeds"] = res
-    specs = [FlightSpec(DamageLabel.none(), s * 100_003, {}, 0) for s in range(seeds)]
-    specs += [FlightSpec(DamageLabel.parse(lab), 1 * 100_003 + i, {}, 0) for i, lab in ((1, "symmetric:5:5@1"),
-                                                                                      (9, "asymmetric:0:5@1"))]
-    flights = simulate_batch("f450", specs, duration)
+
+    def spec(seed: int, label: str) -> FlightSpec:  # the campaign's flight of that propeller
+        return next(s for s in campaign_specs("paper", "1", 4, seed, extra_healthy=0) if str(s.label) == label)
+
+    runs = [(f"healthy, seed {s}", spec(s, "none")) for s in range(seeds)]
+    runs += [(f"{lab}, seed 1", spec(1, lab)) for lab in ("symmetric:5:5@1", "asymmetric:0:5@1")]
+    flights = simulate_batch("f450", [r[1] for r in runs], duration)
     cfg = FeatureConfig()
     feats = [cfg.flight_features(f)[1] for f in flights]
-    for spec, f in zip(specs[1:], feats[1:]):
-        what = f"healthy, seed {spec.seed // 100_003}" if not spec.label.damaged else f"{spec.label}, seed 1"
+    for (what, _), f in zip(runs[1:], feats[1:]):
         res["sim"].append({"flight": what, **_separation(cfg, feats[0], f)})
     cp = DATA / "crazypad" / "controller_data"
     if cp.is_dir():
