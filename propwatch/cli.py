@@ -207,6 +207,9 @@ def info(
         table.add_row(name, str(st["samples"]), f"{st['rate_hz']:.1f}", f"{st['t_start_s']:.3f}", f"{st['t_end_s']:.3f}",
                       "; ".join(notes))
     console.print(table)
+    if d["ground_s"]:
+        spans = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in d["ground_s"])
+        console.print(f"on the ground, taking off or landing (no window): {spans}")
     for w in d["warnings"]:
         console.print(f"[yellow]warning:[/yellow] {w}")
 

@@ -316,7 +316,8 @@ class Flight:
 
     def describe(self) -> dict[str, Any]:
         """A JSON-ready summary: duration, streams with counts, nominal rates and gaps, vehicle, label,
-        source."""
+        source, and the spans no feature window overlaps (ground time, take-offs and landings)."""
+        from propwatch.hops import ground_intervals  # hops builds on this module
         return {
             "duration_s": round(self.duration, 6),
             "start_time": self.start_time,
@@ -338,4 +339,5 @@ class Flight:
             "source": self.source.to_dict(),
             "warnings": list(self.warnings),
             "metadata": self.metadata,
+            "ground_s": ground_intervals(self).round(3).tolist(),
         }

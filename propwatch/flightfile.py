@@ -56,6 +56,7 @@ from propwatch.atomic import atomic_write
 from propwatch.cdr import SCHEMAS, Layout, layout, new_messages
 from propwatch.errors import CorruptFileError, InvalidValueError, UnsupportedFormatError
 from propwatch.flight import Flight, Source, Stream
+from propwatch.hops import with_ground_intervals
 from propwatch.labels import DamageLabel
 from propwatch.mcap_writer import MAGIC, MESSAGE_HEADER, McapBuilder, check_ends, message_records
 from propwatch.paths import check_input
@@ -179,7 +180,9 @@ def write_flight(flight: Flight, path: str | Path) -> Path:
 
 
 def write_flight_to(flight: Flight, f: BinaryIO) -> None:
-    """Write ``flight`` as a flight file to the open binary file ``f``."""
+    """Write ``flight`` as a flight file to the open binary file ``f`` (with its ground intervals
+    in its metadata, found on the whole flight, so a replay streamed from the file knows them)."""
+    flight = with_ground_intervals(flight)
     specs = _channel_specs(flight)
     t_min = min(float(s.t[0]) for s in flight.streams().values())
     start_ns = int(round(flight.start_time * 1e9))

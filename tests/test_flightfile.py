@@ -13,6 +13,7 @@ from mcap_ros2.decoder import DecoderFactory
 from propwatch.errors import CorruptFileError, InputNotFoundError, UnsupportedFormatError
 from propwatch.flight import Flight, Source, Stream
 from propwatch.flightfile import BLOCK_S, iter_blocks, read_flight, read_header, write_flight
+from propwatch.hops import GROUND_KEY, ground_intervals
 from propwatch.labels import DamageLabel
 from propwatch.vehicle import PRESETS
 
@@ -58,7 +59,7 @@ def assert_same_flight(a: Flight, b: Flight) -> None:
     assert b.vehicle == a.vehicle
     assert b.source == a.source
     assert b.warnings == a.warnings
-    assert b.metadata == a.metadata
+    assert b.metadata == {**a.metadata, GROUND_KEY: ground_intervals(a).tolist()}  # written with the ground
     assert b.start_time == pytest.approx(a.start_time, abs=1e-6)
 
 

@@ -9,7 +9,7 @@ from tone_flights import tone_flight
 
 from propwatch.errors import MissingSignalError
 from propwatch.flightfile import read_flight, write_flight
-from propwatch.hops import hops, split, without_ground_time
+from propwatch.hops import EDGE_S, GROUND_KEY, ground_intervals, hops, split, without_ground_time
 
 FS = 222.0
 #: (seconds, thrust): ground, hop, ground, hop, ground as in a CrazyPAD recording
@@ -41,15 +41,19 @@ def test_without_ground_time_leaves_a_gap_no_window_spans(tiny_model):
     assert np.sum(f.thrust.values < 0.3) <= 1
     assert f.acc.gaps().shape == (1, 2) and f.acc.gaps()[0, 1] - f.acc.gaps()[0, 0] > 4.9
     assert any("on the ground" in w for w in f.warnings)
+    # found on the whole recording: the take-offs and landings, though its ground samples are gone
+    np.testing.assert_allclose(f.metadata[GROUND_KEY],
+                               [[0, 2 + EDGE_S], [10 - EDGE_S, 15 + EDGE_S], [23 - EDGE_S, 25]], atol=0.02)
     t = tiny_model.predict(f).t_end
     span = (tiny_model.feature_config.window - 1) / FS
     assert not np.any((t - span < 15.0) & (t > 10.0))
 
 
-def test_a_flight_without_thrust_or_motors_has_no_hops():
-    f = replace(tone_flight("none", seed=8, duration=3.0), thrust=None, torque=None)
-    with pytest.raises(MissingSignalError, match="no thrust command or motor outputs"):
+def test_a_flight_without_thrust_motors_or_imu_has_no_hops():
+    f = replace(tone_flight("none", seed=8, duration=3.0), thrust=None, acc=None, gyro=None)
+    with pytest.raises(MissingSignalError, match="no thrust command, motor outputs or IMU"):
         hops(f)
+    assert ground_intervals(f).shape == (0, 2)
 
 
 def test_convert_split_flights(tmp_path):

@@ -44,6 +44,7 @@ import numpy as np
 from propwatch.cache import cached_arrays
 from propwatch.errors import IncompatibleFlightError, InvalidValueError, ModelError
 from propwatch.flight import SIGNAL_CHANNELS, SIGNALS, Flight, merge_gaps, spans_gap
+from propwatch.hops import EDGE_S, ground_intervals
 from propwatch.models.blas import single_thread, threads
 
 EXTRACTORS = ("fast", "reference")
@@ -267,15 +268,21 @@ class FeatureConfig:
 
     def gap_free(self, flight: Flight, t: np.ndarray) -> np.ndarray:
         """(W,) True for each window of the grid ``t`` (as :func:`window_times`) that spans no gap
-        of the streams the features use (:data:`propwatch.flight.GAP_S`)."""
+        of the streams the features use (:data:`propwatch.flight.GAP_S`) and no ground time
+        (:func:`propwatch.hops.ground_intervals`)."""
         end = window_times(t, self.window, self.stride)
         start = t[:: self.stride][: end.shape[0]]
-        keep = ~spans_gap(start, end, merge_gaps(*(getattr(flight, s).gaps() for s in self.streams)))
-        if end.shape[0] and not keep.any():
+        gaps = merge_gaps(*(getattr(flight, s).gaps() for s in self.streams))
+        keep = ~spans_gap(start, end, gaps)
+        ground = ground_intervals(flight)
+        in_air = ~spans_gap(start, end, ground)
+        if end.shape[0] and not (keep & in_air).any():
             raise InvalidValueError(
                 f"flight {flight.source.path or '(in memory)'} has no {self.window / self.fs:.2f} s stretch "
-                "without a gap in its signals: no window can be cut"
+                + ("without a gap in its signals: no window can be cut" if not keep.any() else
+                   f"in the air without a gap, {EDGE_S:g} s from a take-off or landing: no window can be cut")
             )
+        keep &= in_air
         return keep
 
     @classmethod

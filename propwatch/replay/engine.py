@@ -97,6 +97,7 @@ class Replayer:
         # the feature extractor builds its filter tables on first use: not a window's latency
         self.model.predict_windows(np.zeros((1, cfg.window, len(cfg.channels))))
         history = self.model.history()  # the flight's trim and novelty histories, window after window
+        ground = self.source.ground()  # no window overlaps the ground or a take-off or landing
         opened: list[Sink] = []
         fed: list[SampleSink] = []  # sinks that take a streamed file's blocks
         try:
@@ -123,8 +124,9 @@ class Replayer:
                 for t_end, window in buffer.push(t, x):
                     start = t0 + (cut * cfg.stride) / cfg.fs  # the batch grid's arithmetic (Flight.resample)
                     cut += 1
-                    if spans_gap(np.array([start]), np.array([t_end]), gaps)[0]:
-                        continue  # as FeatureConfig.gap_free: no window spans a gap
+                    span = (np.array([start]), np.array([t_end]))
+                    if spans_gap(*span, gaps)[0] or spans_gap(*span, ground)[0]:
+                        continue  # as FeatureConfig.gap_free: no window spans a gap or ground time
                     pacer.wait(t_end)
                     est = self._estimate(t_end, index, window, history)
                     index += 1
@@ -138,7 +140,7 @@ class Replayer:
                 raise InvalidValueError(
                     f"no complete {cfg.window}-sample window in the replayed range "
                     f"({buffer.total} samples at {cfg.fs:g} Hz"
-                    + (f"; all {cut} windows span a gap in the signals)" if cut else ")")
+                    + (f"; all {cut} windows span a gap in the signals or ground time)" if cut else ")")
                 )
             summary = decision.summary()
         except BaseException:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +21,7 @@ import numpy as np
 from propwatch.antialias import low_pass
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight, Stream, gaps_in, merge_gaps
+from propwatch.hops import GROUND_KEY, ground_intervals
 
 log = logging.getLogger(__name__)
 
@@ -207,6 +208,25 @@ class FlightSource:
         flight = header.flight(first)
         rates = {n: s.nominal_rate_hz for n, s in first.items()}
         return SourceInfo(flight, tuple(header.streams), rates, header.t_start, header.t_end)
+
+    def ground(self) -> np.ndarray:
+        """The flight's :func:`~propwatch.hops.ground_intervals`: of the flight in memory, else
+        those the file keeps, else found in one pass over the file's activity stream (a file
+        written before flight files kept them)."""
+        if self._flight is not None:
+            return ground_intervals(self._flight)
+        header_flight = self.info.flight
+        if GROUND_KEY in header_flight.metadata:
+            return ground_intervals(header_flight)
+        name = next((n for n in ("thrust", "motors", "acc", "gyro") if n in self.info.streams), None)
+        if name is None:
+            return np.empty((0, 2))
+        from propwatch.flightfile import iter_blocks
+
+        assert self.path is not None
+        parts = [b[name] for _, b in iter_blocks(self.path) if name in b]
+        whole = Stream(np.concatenate([p.t for p in parts]), np.concatenate([p.values for p in parts]))
+        return ground_intervals(replace(header_flight, **{**dict.fromkeys(header_flight.streams()), name: whole}))
 
     @property
     def streamed(self) -> bool:
