@@ -473,14 +473,17 @@ def _say(what: str, d: dict) -> None:
           f"flights; healthy flights declared damaged: {d['healthy_flights_declared_damaged']}", flush=True)
 
 
-def _healthy_splits(flights: list[Flight], healthy: list[Flight], k: int, cfg: FeatureConfig) -> dict:
+def _healthy_splits(flights: list[Flight], healthy: list[Flight], k: int, cfg: FeatureConfig, first: dict) -> dict:
     """A healthy-only model for every choice of ``k`` of the ``healthy`` recordings, each tested on
     the other flights (tape flights unscored): how much the figure depends on which recordings a
-    user happens to train on; and each healthy recording's mean roll command in the air (its trim)."""
+    user happens to train on; and each healthy recording's mean roll command in the air (its trim).
+    ``first``: the evaluation of the first choice (the first ``k`` recordings), already run."""
     splits: dict = {"train": [], "flights_balanced": [], "windows_balanced": [], "healthy_declared": []}
     for chosen in itertools.combinations(range(len(healthy)), k):
         train = [healthy[i] for i in chosen]
-        d = _detection(evaluate(Cascade(cfg).fit(train), [f for f in flights if all(f is not t for t in train)]))
+        rep = first if chosen == tuple(range(k)) else evaluate(
+            Cascade(cfg).fit(train), [f for f in flights if all(f is not t for t in train)])
+        d = _detection(rep)
         splits["train"].append([Path(healthy[i].source.path).name for i in chosen])
         splits["flights_balanced"].append(d["flights_balanced"])
         splits["windows_balanced"].append(d["windows_balanced"])
@@ -531,7 +534,7 @@ def novelty(duration: float, out: dict, test_seed: int) -> None:
                                         "tape_verdicts": [r["verdict"] for r in _verdicts(m, [f for f in test if f.label is None])]}
         _say(f"CrazyPAD E8, healthy-only on {len(train)} of {len(healthy)} healthy recordings; the others and every cut",
              res["crazypad_healthy_only"])
-        res["crazypad_splits"] = _healthy_splits(flights, healthy, len(train), cfg)
+        res["crazypad_splits"] = _healthy_splits(flights, healthy, len(train), cfg, first=rep)
         sp = res["crazypad_splits"]
         print(f"    every choice of {len(train)} training recordings ({len(sp['flights_balanced'])}): per flight balanced "
               f"median {_p(float(np.median(sp['flights_balanced'])))} (range {_p(min(sp['flights_balanced']))} to "
