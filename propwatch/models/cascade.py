@@ -347,11 +347,11 @@ class Cascade:
         if slowest < MIN_RATE_FRACTION * rate:
             rate = slowest
         config = scaled_config(trained_config, ratio, rate)
+        for name, flight in zip(names, flights, strict=True):  # a refused flight leaves the model as it was
+            config.check_streams({k: st.nominal_rate_hz for k, st in flight.streams().items()}, name, flight.absent_channels)
+            self._rotor_perm(flight.vehicle, name)
+        features = [config.flight_features(flight)[1] for flight in flights]
         self.feature_config, self.adapter_ = config, None
-        features = []
-        for name, flight in zip(names, flights, strict=True):
-            self.check_flight(flight, name)
-            features.append(config.flight_features(flight)[1])
         f = np.concatenate(features)
         self.adapter_ = fit_adapter(config, self.novelty_.blocks, self.healthy_profile_, f)
         if ratio != 1.0:

@@ -180,6 +180,11 @@ def test_calibrate_refuses_what_it_cannot_carry(synth) -> None:
                                 gyro=dataclasses.replace(quiet.gyro, values=np.zeros_like(quiet.gyro.values)))
     with pytest.raises(InvalidValueError, match="no hover to measure"):
         model.calibrate([still])
+    calibrated = copy.deepcopy(model).calibrate([synth("none", seed=4, duration=8.0)])
+    before = (calibrated.feature_config, calibrated.adapter_)
+    with pytest.raises(IncompatibleFlightError, match="torque"):
+        calibrated.calibrate([dataclasses.replace(synth("none", seed=5, duration=8.0), torque=None)])
+    assert (calibrated.feature_config, calibrated.adapter_) == before  # refused untouched
     with pytest.raises(InvalidValueError, match="scaled .* reach 212 Hz, above the Nyquist frequency of its 222 Hz logs"):
         scaled_config(FeatureConfig(), 2.0, 222.0)  # rotors twice as fast, logs no faster
 
