@@ -3,4 +3,4 @@ and the demo's flights read it on every command, without importing the simulator
 filter design it needs, whose import is most of a short command's start-up)."""
 
 #: Bumped whenever the simulated flights change for the same seed (caches can key on it).
-SIM_VERSION = 9
+SIM_VERSION = 10

@@ -63,10 +63,14 @@ Sources and reasoning for the F450 (the paper's vehicle, section "Data acquisiti
   centre, motors tilted by arm twist (a constant yaw torque of 0.015 N m rms, about 0.02 of
   yaw command; the real log trims yaw by +0.02 to +0.04, part of it the damaged rotor's lost
   drag torque), k_T spread 1 % and k_Q 2 % between rotors (motor and propeller tolerances).
-  Per flight: the battery strapped on a little differently (centre of mass 0.7 mm rms more:
-  a 0.5 kg pack placed within about +-2 mm on a 1.5 kg vehicle) and indoor air turbulence
-  0.06 N m rms on roll and pitch (tau 0.2 s): a healthy flight has small trims and
-  low-frequency torque activity, as a real one.
+  Per flight: the battery strapped on by hand a little differently (centre of mass 2 mm rms
+  more: a 0.5 kg pack placed within about +-1 cm on a 1.5 kg vehicle) and indoor air
+  turbulence 0.06 N m rms on roll and pitch (tau 0.2 s): a healthy flight has small trims and
+  low-frequency torque activity, as a real one. The placement's spread is calibrated on the
+  paper's per-propeller table (``benchmarks/check_models.py --only paper``): trims that differ
+  from flight to flight as much as the smallest cuts move them keep those cuts in what healthy
+  flights show (the 0/5 mm propeller then taken for a longitudinal slit, the 5/5 mm one for
+  healthy, as in the paper's real flights).
 
 The hexa (1.9 kg, 10x4.5) is scaled from the same reasoning; its values are estimates, not fits
 to logs. The carbon quad (2.1 kg empty, 14x5.5 propellers) starts from the same reasoning and is
@@ -305,7 +309,7 @@ F450 = SimParams(
     residual_imbalance_kg_m=2.0e-6,
     drag_coeff_n_s_m=0.25,
     cg_offset_m=0.002,
-    battery_offset_m=0.0007,
+    battery_offset_m=0.002,
     turbulence_torque_n_m=0.06,
     yaw_trim_n_m=0.015,
     motor_spread=0.01,

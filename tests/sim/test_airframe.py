@@ -27,16 +27,21 @@ def test_build_sizes_follow_the_parameters():
 
 def test_flights_of_one_airframe_share_its_trims():
     """Healthy hover (the first third of the flight): the mean roll/pitch/yaw commands hold the
-    trims, so two seeds on one airframe agree more closely than one seed on two airframes."""
-    one = [simulate("f450", None, duration=12.0, seed=s, airframe=7) for s in (1, 2)]
-    other = simulate("f450", None, duration=12.0, seed=1, airframe=8)
+    trims. A seed places the battery (and flies the pilot) alike on every airframe, so one seed
+    on two airframes differs by the airframes' builds alone, the same whatever the seed, while
+    the seeds on one airframe differ by their battery placements (roll and pitch)."""
 
     def mean(f):
         hover = (f.torque.t > 1.0) & (f.torque.t < 4.0)  # after the start transient
         return f.torque.values[hover].mean(axis=0)
 
-    assert np.linalg.norm(mean(one[0]) - mean(one[1])) < np.linalg.norm(mean(one[0]) - mean(other))
-    assert one[0].metadata["simulator"]["airframe"] == 7
+    trims = {a: np.array([mean(simulate("f450", None, duration=5.0, seed=s, airframe=a)) for s in range(1, 5)])
+             for a in (7, 8)}
+    build = trims[7] - trims[8]
+    assert np.all(np.std(build, axis=0) < 0.1 * np.abs(build).max())
+    battery = np.std(trims[7], axis=0)
+    assert np.all(battery[:2] > 10 * np.std(build, axis=0)[:2])
+    assert simulate("f450", None, duration=2.0, seed=1, airframe=7).metadata["simulator"]["airframe"] == 7
 
 
 def test_a_campaign_flies_one_airframe():
