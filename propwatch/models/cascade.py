@@ -348,8 +348,7 @@ class Cascade:
             rate = slowest
         config = scaled_config(trained_config, ratio, rate)
         for name, flight in zip(names, flights, strict=True):  # a refused flight leaves the model as it was
-            config.check_streams({k: st.nominal_rate_hz for k, st in flight.streams().items()}, name, flight.absent_channels)
-            self._rotor_perm(flight.vehicle, name)
+            self.check_flight(flight, name, config)
         features = [config.flight_features(flight)[1] for flight in flights]
         self.feature_config, self.adapter_ = config, None
         f = np.concatenate(features)
@@ -481,22 +480,23 @@ class Cascade:
         return {name: float(info["sum_max_mm"]) for name, info in est.items() if "sum_max_mm" in info}
 
     # ---- compatibility ----------------------------------------------------------------------
-    def check_flight(self, flight: Flight, name: str | None = None) -> np.ndarray:
+    def check_flight(self, flight: Flight, name: str | None = None, config: FeatureConfig | None = None) -> np.ndarray:
         """:meth:`check_streams` for a Flight."""
         return self.check_streams(
             flight.vehicle, {k: s.nominal_rate_hz for k, s in flight.streams().items()},
-            name or flight.source.path or "(in memory)", flight.absent_channels,
+            name or flight.source.path or "(in memory)", flight.absent_channels, config,
         )
 
     def check_streams(
-        self, vehicle: Vehicle, rates_hz: Mapping[str, float], name: str, absent: Sequence[str] = ()
+        self, vehicle: Vehicle, rates_hz: Mapping[str, float], name: str, absent: Sequence[str] = (),
+        config: FeatureConfig | None = None,
     ) -> np.ndarray:
         """The model's rotors in ``vehicle``'s numbering (see :func:`~propwatch.vehicle.rotor_map`),
         after checking that a flight of ``vehicle`` with these streams (name -> rate in Hz) can
-        feed the model (``absent``: channels the log lacks): IncompatibleFlightError naming what
-        does not fit."""
+        feed the model (``absent``: channels the log lacks), or ``config`` where given (the one a
+        calibration is about to set): IncompatibleFlightError naming what does not fit."""
         self._check_fitted()
-        self.feature_config.check_streams(rates_hz, name, absent)
+        (config or self.feature_config).check_streams(rates_hz, name, absent)
         return self._rotor_perm(vehicle, name)
 
     def _rotor_perm(self, vehicle: Vehicle, name: str) -> np.ndarray:
