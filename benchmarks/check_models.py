@@ -58,7 +58,7 @@ from propwatch.models.features import FeatureConfig, slowest_rate
 from propwatch.models.inputs import StageInputs, available
 from propwatch.replay.scan import analyse_flight
 from propwatch.sim import campaign, simulate
-from propwatch.sim.campaign import campaign_specs
+from propwatch.sim.campaign import EXTRA_HEALTHY, campaign_specs
 from propwatch.sim.simulator import FlightSpec, simulate_batch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -265,41 +265,46 @@ def readme_path(duration: float, out: dict, test_seed: int) -> None:
           f"{res['healthy_declared']} of {res['healthy_flights']} healthy test flights not called healthy", flush=True)
 
 
-#: Other vehicles, log rates and signals: (key, simulated vehicle, log rate in Hz, signals, cross block).
+#: Other vehicles, log rates and signals: (key, simulated vehicle, log rate in Hz, signals, cross
+#: block, extra healthy flights: 0 for the paper's campaign, EXTRA_HEALTHY for the one
+#: ``propwatch simulate --campaign paper`` writes).
 _ALL = ("acc", "gyro", "torque", "thrust")
 RATES = (
-    ("hexa_180", "hexa", 180.0, _ALL, False),
-    ("hexa_180_cross", "hexa", 180.0, _ALL, True),
-    ("f450_100", "f450", 100.0, _ALL, False),
-    ("f450_100_partial", "f450", 100.0, ("gyro", "acc_z", "torque", "thrust"), False),
-    ("f450_1000", "f450", 1000.0, _ALL, False),
+    ("hexa_180", "hexa", 180.0, _ALL, False, 0),
+    ("hexa_180_cross", "hexa", 180.0, _ALL, True, 0),
+    ("hexa_180_cross_healthy", "hexa", 180.0, _ALL, True, EXTRA_HEALTHY),
+    ("f450_100", "f450", 100.0, _ALL, False, 0),
+    ("f450_100_partial", "f450", 100.0, ("gyro", "acc_z", "torque", "thrust"), False, 0),
+    ("f450_1000", "f450", 1000.0, _ALL, False, 0),
 )
+#: Longest flight of the rate campaigns (they are many: the hexa's has 103 flights).
+RATES_DURATION = 60.0
 
 
 def other_rates(duration: float, out: dict, test_seed: int) -> None:
     """Campaigns of other vehicles and log rates, trained at their flights' rate (``train --rate
     auto``) on seed 0 and tested on the test seed, default preset (with and without the cross
-    block for the hexa)."""
+    block for the hexa, and with the CLI campaign's extra healthy flights)."""
     out["rates"] = {}
-    flights: dict[tuple[str, float], tuple[list, list]] = {}
-    for key, vehicle, rate, signals, cross in RATES:
+    flights: dict[tuple[str, float, int], tuple[list, list]] = {}
+    for key, vehicle, rate, signals, cross, extra in RATES:
         t = time.perf_counter()
-        if (vehicle, rate) not in flights:
-            flights[(vehicle, rate)] = tuple(  # type: ignore[assignment]
-                campaign("paper", rotors="all", vehicle=vehicle, duration=duration, seed=s, extra_healthy=0, log_rate=rate)
+        if (vehicle, rate, extra) not in flights:
+            flights[(vehicle, rate, extra)] = tuple(  # type: ignore[assignment]
+                campaign("paper", rotors="all", vehicle=vehicle, duration=duration, seed=s, extra_healthy=extra, log_rate=rate)
                 for s in (0, test_seed)
             )
-        train, test = flights[(vehicle, rate)]
+        train, test = flights[(vehicle, rate, extra)]
         cfg = FeatureConfig.at_rate(slowest_rate(train, FeatureConfig(signals=signals).streams), signals=signals, cross=cross)
         c = Cascade(cfg).fit(train)
         res = {"vehicle": vehicle, "signals": ",".join(cfg.signals), "cross": cross, "log_rate_hz": rate,
-               "rate_hz": cfg.fs, "bands": cfg.n_bands,
+               "rate_hz": cfg.fs, "bands": cfg.n_bands, "extra_healthy": extra, "duration_s": duration,
                "features": cfg.n_features,
                "aliased": c.vehicle.aliasing_note(cfg.fs) is not None, "seconds": time.perf_counter() - t,
                **summary(evaluate(c, test))}
         out["rates"][key] = res
-        print(f"[{vehicle} logged at {rate:g} Hz, {res['signals']}{', cross block' if cross else ''}: model at {cfg.fs:g} Hz, "
-              f"{cfg.n_bands} bands] "
+        print(f"[{vehicle} logged at {rate:g} Hz, {res['signals']}{', cross block' if cross else ''}"
+              f"{f', {extra} extra healthy flights' if extra else ''}: model at {cfg.fs:g} Hz, {cfg.n_bands} bands] "
               f"{headline(res)}", flush=True)
 
 
@@ -694,23 +699,26 @@ def _write_part(out: dict, path: Path, stamp: str, part: str) -> None:
             "decision layer.",
         ]
     if "rates" in out:
+        rates_s = next(iter(out["rates"].values()))["duration_s"]
         lines += [
             "", "### Other vehicles and log rates", "",
-            "Campaigns of the paper's 18 propellers flown on every rotor, logged at another rate, trained at the "
-            "flights' own rate (`train --rate auto`) on seed 0 and tested on the test seed (default preset, the "
-            "signals listed). Where the 1/rev lies above the log's Nyquist frequency, the rotor lines are seen aliased; "
-            "where the log is faster than the model, the IMU is low-passed before resampling. The model's rate is the "
+            f"Campaigns of the paper's 18 propellers flown on every rotor, {rates_s:g} s flights logged at "
+            "another rate, trained at the flights' own rate (`train --rate auto`) on seed 0 and tested on the test seed (default "
+            "preset, the signals listed). Healthy flights: the paper's one, or with the 12 more of the campaign "
+            "`propwatch simulate --campaign paper` writes (a model that knows more healthy flights calls more of the "
+            "smallest cuts healthy). Rotor: windows and, in brackets, flights. Where the 1/rev lies above the log's "
+            "Nyquist frequency, the rotor lines are seen aliased; where the log is faster than the model, the IMU is low-passed before resampling. The model's rate is the "
             "slowest stream's: the simulator logs commands at 333 Hz (as PX4 logs its setpoints at about 300 Hz), so the "
             "1 kHz campaign gets a 333 Hz model.", "",
-            "| vehicle | log rate | signals | model rate | bands | 1/rev aliased | type | type, cuts ≥ 10 mm | rotor | cut sum | healthy |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "| vehicle | log rate | signals | healthy flights | model rate | bands | 1/rev aliased | type | type, cuts ≥ 10 mm | rotor | cut sum | healthy windows |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in out["rates"].values():
             signals = r["signals"] + (", cross block" if r["cross"] else "")
-            lines.append(f"| {r['vehicle']} | {r['log_rate_hz']:g} Hz | {signals} | {r['rate_hz']:g} Hz | {r['bands']} | "
-                         f"{'yes' if r['aliased'] else 'no'} | "
-                         f"{_p(r['type_accuracy'])} | {_p(r['type_accuracy_cuts_ge_10mm'])} | {_p(r['rotor_accuracy'])} | "
-                         f"{_mm(r['mae_sum_mm'])} | {_p(r['healthy_right'])} |")
+            lines.append(f"| {r['vehicle']} | {r['log_rate_hz']:g} Hz | {signals} | {1 + r.get('extra_healthy', 0)} | "
+                         f"{r['rate_hz']:g} Hz | {r['bands']} | {'yes' if r['aliased'] else 'no'} | "
+                         f"{_p(r['type_accuracy'])} | {_p(r['type_accuracy_cuts_ge_10mm'])} | {_p(r['rotor_accuracy'])} "
+                         f"({_p(r['rotor_flight_accuracy'])}) | {_mm(r['mae_sum_mm'])} | {_p(r['healthy_right'])} |")
     if "symmetry_vs_rotation" in out:
         s = out["symmetry_vs_rotation"]
         lines += [
@@ -873,7 +881,7 @@ def main() -> None:
     if args.only in (None, "readme"):
         readme_path(min(args.duration, 60.0), out, args.test_seed)
     if args.only in (None, "rates"):
-        other_rates(min(args.duration, 60.0), out, args.test_seed)
+        other_rates(min(args.duration, RATES_DURATION), out, args.test_seed)
     if args.only in (None, "novelty"):
         novelty(min(args.duration, 60.0), out, args.test_seed)
     if args.only in (None, "paper"):

@@ -37,11 +37,11 @@ from propwatch.models.balance import kmeans_balance
 from propwatch.models.blas import single_thread
 from propwatch.models.dataset import Dataset, build_dataset, check_vehicles, flight_name
 from propwatch.models.features import MIN_RATE_FRACTION, FeatureConfig, slowest_rate
-from propwatch.models.inputs import StageInputs, column_names
+from propwatch.models.inputs import AVERAGED, StageInputs, column_names
 from propwatch.models.linear import LinearProb, fit_linear_svm
 from propwatch.models.mlp import MLPAverage, train_mlps
 from propwatch.models.novelty import NoveltyStage, describe_change, fit_novelty, novelty_blocks
-from propwatch.models.presets import Design, design
+from propwatch.models.presets import STAGES, Design, design
 from propwatch.models.transfer import (
     SAME_ROTOR_HZ,
     FeatureAdapter,
@@ -221,7 +221,7 @@ class Cascade:
         notify(progress, "train", done, steps)
         self.healthy_trim_ = self._healthy_trim(ds)
         trim = self.dataset_trim(ds)
-        inputs = StageInputs(self.feature_config, ds.features, trim)
+        inputs = StageInputs(self.feature_config, ds.features, trim, self._averaged(ds.features, None, ds.runs))
         x, fam = kmeans_balance(inputs.stack(self.design.type_inputs), ds.family, self.max_per_class, self.seed)
         type_model = fit_linear_svm(x, fam, self.seed, self.design.svm_c)
         notify(progress, "train", done := done + 1, steps)
@@ -408,12 +408,43 @@ class Cascade:
         return fit_linear_svm(xb, rb, self.seed, self.design.svm_c), {"rotors": rotors.tolist(), "samples": int(xb.shape[0])}
 
     def history(self) -> FlightHistory:
-        """A fresh history for one flight's windows (its trim history and its novelty score's):
-        give it to every ``predict_features``/``predict_windows`` call on that flight, in order."""
+        """A fresh history for one flight's windows (its trim history, its novelty score's and its
+        averaged blocks'): give it to every ``predict_features``/``predict_windows`` call on that
+        flight, in order."""
         return FlightHistory(
             RunningMean(self.trim_windows) if self.uses_trim_history else None,
             RunningMean(self.novelty_.history, 1) if self.novelty_ is not None else None,
+            self._averaged_mean() if self.averaged_blocks else None,
         )
+
+    @property
+    def averaged_blocks(self) -> tuple[str, ...]:
+        """The blocks of ``AVERAGED`` whose running means (``<name>_history``) a stage takes."""
+        used = {n for s in STAGES for n in self.design.inputs(s)}
+        return tuple(b for b in AVERAGED if f"{b}_history" in used)
+
+    def _averaged_mean(self) -> RunningMean:
+        width = len(column_names(self.averaged_blocks, self.feature_config))
+        return RunningMean(self.trim_windows, width)
+
+    def _averaged(self, f: np.ndarray, history: FlightHistory | None, runs: np.ndarray | None) -> dict[str, np.ndarray]:
+        """The running means over the trim history's windows of the averaged blocks of
+        consecutive windows' features ``f``: carried by ``history`` (fresh if None), or per run of
+        ``runs`` (a dataset's flights and copies); empty when no stage takes one."""
+        blocks = self.averaged_blocks
+        if not blocks:
+            return {}
+        rows = StageInputs(self.feature_config, f).stack(blocks)
+        if runs is None:
+            h = history.averaged if history is not None and history.averaged is not None else self._averaged_mean()
+            mean = h.update(rows)
+        else:
+            mean = np.empty_like(rows)
+            for r in np.unique(runs):
+                idx = np.flatnonzero(runs == r)  # one run's windows, in order
+                mean[idx] = self._averaged_mean().update(rows[idx])
+        edges = np.cumsum([0] + [len(column_names((b,), self.feature_config)) for b in blocks])
+        return {b: mean[:, edges[i] : edges[i + 1]] for i, b in enumerate(blocks)}
 
     def _healthy_trim(self, ds: Dataset) -> np.ndarray:
         """(3,) mean torque command over the healthy windows; zeros without torque or healthy windows."""
@@ -431,7 +462,7 @@ class Cascade:
         if not self.uses_trim_history:
             return None
         out = np.empty((len(ds), 3))
-        runs = ds.flight * (int(ds.copy.max(initial=0)) + 1) + ds.copy
+        runs = ds.runs
         for r in np.unique(runs):
             rows = np.flatnonzero(runs == r)  # one run's windows, in order
             out[rows] = self._trim(ds.features[rows], None)
@@ -576,7 +607,7 @@ class Cascade:
         self._check_fitted()
         f = self._checked_features(ds.features)
         with single_thread():
-            return self._predict(f, ds.t_end, self.dataset_trim(ds), None, None, ds.flight * (int(ds.copy.max(initial=0)) + 1) + ds.copy)
+            return self._predict(f, ds.t_end, self.dataset_trim(ds), None, None, ds.runs)
 
     def _checked_features(self, features: np.ndarray) -> np.ndarray:
         """The features as float64, mapped onto the training vehicle's levels by a calibrated model."""
@@ -645,7 +676,8 @@ class Cascade:
         if self.detection_only:
             return self._predict_detection(f, t_end, trim, history, runs)
         n = f.shape[0]
-        inputs = StageInputs(self.feature_config, f, trim)  # each block computed once for every stage
+        # each block computed once for every stage
+        inputs = StageInputs(self.feature_config, f, trim, self._averaged(f, history, runs))
         probs = np.zeros((n, len(FAMILIES)))
         if n:
             p = self.type_model_.predict_proba(inputs.stack(self.design.type_inputs))

@@ -47,6 +47,12 @@ class Dataset:
         return Dataset(**kw)
 
     @property
+    def runs(self) -> np.ndarray:
+        """(W,) one number per flight and augmented copy: the rows of one run are one flight's
+        consecutive windows (histories run over each on its own)."""
+        return self.flight * (int(self.copy.max(initial=0)) + 1) + self.copy
+
+    @property
     def families_present(self) -> tuple[str, ...]:
         return tuple(FAMILIES[i] for i in sorted(set(self.family.tolist())))
 

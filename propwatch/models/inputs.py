@@ -20,6 +20,10 @@ Blocks (W windows):
 - ``trim_history``: the torque commands' window means averaged over the flight's recent windows,
   less the healthy trim (:mod:`propwatch.models.trim`); its signs point at the rotor.
 - ``trim_history_size``, ``log_trim_history_size``: its size on each axis, and the log of that.
+- ``cross_history``: ``cross`` averaged over the same recent windows as the trim history. A
+  cut's part of a window's 1/rev phase is the same in every window of the flight, the
+  turbulence's and the pilot's is not, so the mean keeps the damage and shrinks the rest, as the
+  trim history does for the torque commands.
 """
 
 from __future__ import annotations
@@ -41,14 +45,26 @@ MOMENT_EPS = 1e-12
 _TORQUE = SIGNAL_CHANNELS["torque"]
 
 
-class StageInputs:
-    """The blocks of one batch of windows: (W, F) features of ``config`` and, for a model with a
-    trim history, its (W, 3) deviations ``trim``; each block is computed once, on first use."""
+#: The blocks a model averages over its recent windows, each feeding the block ``<name>_history``.
+AVERAGED = ("cross",)
 
-    def __init__(self, config: FeatureConfig, features: np.ndarray, trim: np.ndarray | None = None) -> None:
+
+class StageInputs:
+    """The blocks of one batch of windows: (W, F) features of ``config``, for a model with a trim
+    history its (W, 3) deviations ``trim`` and the running means ``averaged`` of the blocks in
+    ``AVERAGED`` that it takes; each block is computed once, on first use."""
+
+    def __init__(
+        self,
+        config: FeatureConfig,
+        features: np.ndarray,
+        trim: np.ndarray | None = None,
+        averaged: dict[str, np.ndarray] | None = None,
+    ) -> None:
         self.config = config
         self.features = features
         self.trim = trim
+        self.averaged = averaged or {}
         self._cache: dict[str, np.ndarray] = {}
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -76,12 +92,17 @@ class StageInputs:
         assert self.trim is not None, "a trim-history block without a trim history"
         return self.trim
 
+    def mean_of(self, name: str) -> np.ndarray:
+        """Block ``name``'s running mean over the recent windows."""
+        assert name in self.averaged, f"a {name}_history block without its running mean"
+        return self.averaged[name]
+
 
 @dataclass(frozen=True)
 class Block:
     """One input block: what it needs, its column names and how it is computed."""
 
-    needs: frozenset[str]  # of "torque", "cross", "trim_history"
+    needs: frozenset[str]  # of "torque", "cross", "history"
     columns: Callable[[FeatureConfig], tuple[str, ...]]
     compute: Callable[[StageInputs], np.ndarray]
 
@@ -138,14 +159,19 @@ BLOCKS: dict[str, Block] = {
         lambda c: tuple(f"log(|{ch}:mean|)" for ch in _TORQUE[:2]),
         lambda x: np.log(x["trim_size"] + LOG_EPS),
     ),
-    "trim_history": Block(frozenset({"torque", "trim_history"}), lambda c: _HISTORY, lambda x: x.history()),
+    "trim_history": Block(frozenset({"torque", "history"}), lambda c: _HISTORY, lambda x: x.history()),
     "trim_history_size": Block(
-        frozenset({"torque", "trim_history"}), lambda c: tuple(f"|{n}|" for n in _HISTORY), lambda x: np.abs(x.history())
+        frozenset({"torque", "history"}), lambda c: tuple(f"|{n}|" for n in _HISTORY), lambda x: np.abs(x.history())
     ),
     "log_trim_history_size": Block(
-        frozenset({"torque", "trim_history"}),
+        frozenset({"torque", "history"}),
         lambda c: tuple(f"log(|{n}|)" for n in _HISTORY),
         lambda x: np.log(x["trim_history_size"] + LOG_EPS),
+    ),
+    "cross_history": Block(
+        frozenset({"torque", "history", "cross"}),
+        lambda c: tuple(f"mean({n})" for n in _cross_names(c)),
+        lambda x: x.mean_of("cross"),
     ),
 }
 
@@ -156,7 +182,7 @@ def available(name: str, config: FeatureConfig, trim_history: bool) -> bool:
     if config.cross_pairs:
         have.add("cross")
     if trim_history and config.has_torque:
-        have.add("trim_history")
+        have.add("history")
     return block(name).needs <= have
 
 

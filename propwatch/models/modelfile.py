@@ -35,8 +35,8 @@ from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 10
-READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9, 10)
+FORMAT_VERSION = 11
+READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11)
 
 #: Formats 2 to 6 stored the cascade's design as flags in ``params``; a format that did not
 #: store a flag yet had this value (2 and 3: the paper's stage inputs and one MLP a family; 2
@@ -45,7 +45,8 @@ READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9, 10)
 #: input blocks; format 7 on stores the design itself (format 8 adds the feature config's
 #: ``anti_alias``, off when absent; format 9 the novelty stage, the healthy profile, a
 #: calibration's feature adapter and healthy-only models, none of them in older files; format
-#: 10 ``healthy_gate``, false when absent).
+#: 10 ``healthy_gate``, false when absent; format 11 designs may name the averaged block
+#: ``cross_history``, which older designs do not).
 LEGACY_FLAGS: dict[str, Any] = {
     "abs_trim": False,
     "log_energies": False,

@@ -8,6 +8,7 @@ trim history spans. Named presets:
   torque moments; 222 inputs with all signals), C = 0.1, one MLP, no trim history.
 - ``default``: the paper's features plus log band energies, logs of the torque moments, the size
   of the roll/pitch trim and a 50-window trim history, C = 0.03, three MLPs a size estimate.
+  With ``cross`` the rotor stage also takes the cross block averaged over the same 50 windows.
   The trim history is measured from the training flights' healthy trim: calibrate the model
   (``propwatch calibrate``) on the vehicle it watches.
 - ``portable``: ``default`` without the trim history, for a model that watches airframes it was
@@ -106,7 +107,7 @@ PRESETS: dict[str, Design] = {
             "log_trim_history_size", "trim_history_size",
         ),
         size_inputs=("log_bands", "torque_moments", "trim_size", "trim_history_size"),
-        rotor_inputs=("log_bands", "cross", "torque_moments", "trim_history"),
+        rotor_inputs=("log_bands", "cross", "torque_moments", "trim_history", "cross_history"),
         svm_c=0.03,
         mlp_members=3,
         trim_windows=50,

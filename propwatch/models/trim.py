@@ -25,8 +25,8 @@ from propwatch.errors import InvalidValueError
 
 class RunningMean:
     """Causal mean of (W, width) rows over the last ``windows`` rows, carried from one call to
-    the next: a trim history (window-mean torque commands, width 3) or a novelty score's
-    history (log scores, width 1)."""
+    the next: a trim history (window-mean torque commands, width 3), a novelty score's history
+    (log scores, width 1) or the averaged input blocks' (:data:`propwatch.models.inputs.AVERAGED`)."""
 
     def __init__(self, windows: int, width: int = 3) -> None:
         if windows < 1:
@@ -50,8 +50,10 @@ class RunningMean:
 @dataclass
 class FlightHistory:
     """What a model carries from one window of a flight to the next: the trim history (None for
-    a model without one) and the novelty score's (None without a novelty stage). Give one from
+    a model without one), the novelty score's (None without a novelty stage) and the running mean
+    of the averaged input blocks (None for a model whose stages take none). Give one from
     ``Cascade.history()`` to every call on that flight, in order."""
 
     trim: RunningMean | None = None
     novelty: RunningMean | None = None
+    averaged: RunningMean | None = None

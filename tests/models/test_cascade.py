@@ -190,6 +190,28 @@ def test_trim_history_is_the_running_torque_command_less_the_healthy_trim(fitted
     assert Cascade(FeatureConfig(signals=("acc", "gyro"))).history().trim is None  # no torque, no trim
 
 
+def test_the_rotor_stage_averages_the_cross_block_over_the_trim_windows(fitted, fitted_cross, sim) -> None:
+    """With the cross block, the default rotor stage also takes the correlations averaged over
+    the flight's last 50 windows (each window's own included), carried from call to call like
+    the trim history; without it nothing is averaged."""
+    assert fitted_cross.averaged_blocks == ("cross",) and fitted.averaged_blocks == ()
+    assert fitted_cross.design.rotor_inputs[-1] == "cross_history" and fitted.history().averaged is None
+    _, f = fitted_cross.feature_config.flight_features(sim("asymmetric:0:10@3", 410))
+    corr = StageInputs(fitted_cross.feature_config, f)["cross"]
+    want = np.stack([corr[max(0, i - 49) : i + 1].mean(axis=0) for i in range(len(f))])
+    np.testing.assert_allclose(fitted_cross._averaged(f, None, None)["cross"], want, rtol=1e-9, atol=1e-12)
+    history = fitted_cross.history()  # a flight in two calls with one history is the flight in one call
+    halves = [fitted_cross._averaged(part, history, None)["cross"] for part in (f[:70], f[70:])]
+    np.testing.assert_allclose(np.concatenate(halves), want, rtol=1e-9, atol=1e-12)
+    t = np.arange(len(f), dtype=float)
+    history = fitted_cross.history()
+    split = [fitted_cross.predict_features(part, t[i:j], history) for part, i, j in ((f[:70], 0, 70), (f[70:], 70, len(f)))]
+    whole = fitted_cross.predict_features(f, t)
+    np.testing.assert_allclose(np.concatenate([p.rotor_probs for p in split]), whole.rotor_probs, atol=1e-12)
+    fresh = fitted_cross.predict_features(f[70:], t[70:])  # without the first 70 windows' mean
+    assert not np.allclose(fresh.rotor_probs[:10], whole.rotor_probs[70:80])
+
+
 def test_trim_history_points_at_a_symmetric_cut(fitted, sim) -> None:
     """A symmetric cut loses thrust on one rotor: the averaged roll/pitch command moves away from
     the healthy trim, in opposite directions for opposite rotors, while a healthy flight's stays

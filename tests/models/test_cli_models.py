@@ -79,7 +79,9 @@ def test_train_presets_and_cross_are_stored(capsys, monkeypatch, data_dir, tmp_p
     assert loaded.feature_config.cross and loaded.feature_config.n_features == 390
     # the type stage: the paper's 222 features and |roll/pitch trim| after their logs, no cross
     # block, then the trim history's size and its log; the rotor stage gets the signed history
-    assert loaded.rotor_models_["sym_asym"].n_features == 390 + 3 and loaded.type_model_.n_features == 224 + 210 + 6 + 2 + 6
+    # and the averaged cross block (21 bands x 8 pairs)
+    assert loaded.rotor_models_["sym_asym"].n_features == 390 + 3 + 168
+    assert loaded.type_model_.n_features == 224 + 210 + 6 + 2 + 6
     args = ("train", data_dir, "-o", model, "--epochs", "2", "--preset", "paper")
     code, out, err = run_cli(capsys, monkeypatch, *args)
     assert code == 0, err

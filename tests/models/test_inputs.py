@@ -48,9 +48,23 @@ def test_band_blocks_and_the_trim_history(windows) -> None:
     np.testing.assert_array_equal(x.stack(("bands", "trim_history"), rows), x.stack(("bands", "trim_history"))[rows])
 
 
+def test_averaged_blocks_are_the_given_running_means(synth_campaign) -> None:
+    """``cross_history`` is the running mean handed in for block ``cross``, named ``mean(...)``."""
+    cfg = FeatureConfig(cross=True)
+    x = StageInputs(cfg, cfg.matrix_features(cfg.signal_matrix(synth_campaign[5])[0]))
+    mean = np.cumsum(x["cross"], axis=0) / np.arange(1, x.n + 1)[:, None]
+    y = StageInputs(cfg, x.features, None, {"cross": mean})
+    np.testing.assert_array_equal(y["cross_history"], mean)
+    assert column_names(["cross_history"], cfg)[0] == "mean(acc_x*gyro_z@1-6Hz)"
+    with pytest.raises(AssertionError, match="without its running mean"):
+        x["cross_history"]
+
+
 def test_every_block_has_one_name_a_column() -> None:
     for cfg in (FeatureConfig(), FeatureConfig(cross=True), FeatureConfig(signals=("acc", "gyro"), cross=True)):
-        x = StageInputs(cfg, np.random.default_rng(1).random((4, cfg.n_features)), np.zeros((4, 3)))
+        f = np.random.default_rng(1).random((4, cfg.n_features))
+        plain = StageInputs(cfg, f)
+        x = StageInputs(cfg, f, np.zeros((4, 3)), {"cross": plain["cross"]} if cfg.cross else None)
         for name in BLOCKS:
             if available(name, cfg, trim_history=True):
                 names = column_names([name], cfg)
@@ -67,5 +81,9 @@ def test_availability() -> None:
     assert not available("trim_history", FeatureConfig(), trim_history=False)
     assert available("trim_history", FeatureConfig(), trim_history=True)
     assert not available("trim_history", imu, trim_history=True)
+    assert not available("cross_history", FeatureConfig(), trim_history=True)
+    assert available("cross_history", FeatureConfig(cross=True), trim_history=True)
+    assert not available("cross_history", FeatureConfig(cross=True), trim_history=False)
+    assert not available("cross_history", FeatureConfig(signals=("acc", "gyro"), cross=True), trim_history=True)
     with pytest.raises(InvalidValueError, match="unknown input block 'spectrum'"):
         column_names(["spectrum"], imu)

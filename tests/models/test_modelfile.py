@@ -51,7 +51,7 @@ def test_file_holds_no_pickle(model_path) -> None:
         with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
             assert all(npz[k].dtype != object for k in npz.files)  # loads without pickle
     meta = read_model_meta(model_path)
-    assert meta["format_version"] == FORMAT_VERSION == 10 and meta["feature_config"]["extractor"] == "fast"
+    assert meta["format_version"] == FORMAT_VERSION == 11 and meta["feature_config"]["extractor"] == "fast"
 
 
 def test_other_version_is_refused(model_path, tmp_path) -> None:

@@ -9,7 +9,7 @@ from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
 from propwatch.models.presets import PRESETS, Design, design
 
-_HISTORY = {"trim_history", "trim_history_size", "log_trim_history_size"}
+_HISTORY = {"trim_history", "trim_history_size", "log_trim_history_size", "cross_history"}
 
 
 def test_paper_preset_is_the_papers_cascade() -> None:
@@ -33,6 +33,9 @@ def test_default_and_portable_presets() -> None:
         assert list(portable.inputs(stage)) == kept, stage
     assert "trim_history" in default.rotor_inputs and "trim_history" not in default.type_inputs
     assert Cascade().input_names("type")[-3:] == ("|trim_history:roll|", "|trim_history:pitch|", "|trim_history:yaw|")
+    assert "cross_history" not in Cascade().design.for_features(FeatureConfig()).rotor_inputs
+    cross = Cascade(FeatureConfig(cross=True)).input_names("rotor")  # the averaged correlations last
+    assert cross[-168:] == tuple(f"mean({n})" for n in cross[210:378]) and cross[-168] == "mean(acc_x*gyro_z@1-6Hz)"
     imu = Cascade(FeatureConfig(signals=("acc", "gyro")))
     assert imu.design.rotor_inputs == ("log_bands",) and not imu.uses_trim_history
 
