@@ -10,6 +10,7 @@ from typing import Any
 from rich.table import Table
 
 from propwatch.models.cascade import Cascade
+from propwatch.models.features import CROSS_PAIRS
 
 
 def _num(v: float | None) -> str:
@@ -62,6 +63,12 @@ def training_summary(cascade: Cascade) -> list[str | Table]:
         out.append(
             "the trim history is measured from these flights' healthy trim: before watching another airframe, "
             "run `propwatch calibrate` on a healthy flight of it"
+        )
+    could_cross = any(a in cfg.channels and b in cfg.channels for a, b in CROSS_PAIRS)
+    if not cascade.detection_only and cascade.vehicle.n_rotors > 4 and not cfg.cross and could_cross:
+        out.append(
+            f"note: without --cross the rotor stage tells this {cascade.vehicle.n_rotors}-rotor vehicle's neighbouring rotors "
+            "apart by the trims alone, which only the larger cuts move enough; --cross adds the phase of the 1/rev"
         )
     note = cascade.vehicle.aliasing_note(cfg.fs)
     if note:

@@ -223,3 +223,24 @@ def test_trim_history_points_at_a_symmetric_cut(fitted, sim) -> None:
     size = {k: np.linalg.norm(v, axis=1).mean() for k, v in {"r2": r2, "r4": r4, "none": ok}.items()}
     assert size["r2"] > 5 * size["none"] and size["r4"] > 5 * size["none"], size
     assert np.dot(r2.mean(axis=0), r4.mean(axis=0)) < 0
+
+
+def test_training_summary_points_a_many_rotor_vehicle_to_the_cross_block(fitted, fitted_cross) -> None:
+    """A model of more than four rotors trained without --cross is told what it lacks; a quad, a
+    cross model and signals with none of the cross block's pairs are not."""
+    import copy
+
+    from propwatch.models.tables import training_summary
+    from propwatch.vehicle import PRESETS
+
+    def notes(model) -> list[str]:
+        return [line for line in training_summary(model) if isinstance(line, str) and "--cross" in line]
+
+    hexa, hexa_cross = copy.copy(fitted), copy.copy(fitted_cross)
+    hexa.vehicle = hexa_cross.vehicle = PRESETS["hexa-x"]
+    assert notes(fitted) == [] and notes(hexa_cross) == []
+    (line,) = notes(hexa)
+    assert "6-rotor" in line and "phase of the 1/rev" in line
+    no_pairs = copy.copy(hexa)
+    no_pairs.feature_config = FeatureConfig(signals=("acc_z", "gyro_x", "torque", "thrust"))
+    assert notes(no_pairs) == []
