@@ -51,7 +51,7 @@ from propwatch.models.transfer import (
     rotor_frequency,
     scaled_config,
 )
-from propwatch.models.trim import FlightHistory, RunningMean
+from propwatch.models.trim import FlightHistory, RunningMean, run_means
 from propwatch.progress import Progress, notify
 from propwatch.vehicle import Vehicle, rotor_map
 
@@ -221,7 +221,8 @@ class Cascade:
         notify(progress, "train", done, steps)
         self.healthy_trim_ = self._healthy_trim(ds)
         trim = self.dataset_trim(ds)
-        inputs = StageInputs(self.feature_config, ds.features, trim, self._averaged(ds.features, None, ds.runs))
+        inputs = StageInputs(self.feature_config, ds.features, trim)
+        inputs.averaged = self._averaged(inputs, None, ds.runs)
         x, fam = kmeans_balance(inputs.stack(self.design.type_inputs), ds.family, self.max_per_class, self.seed)
         type_model = fit_linear_svm(x, fam, self.seed, self.design.svm_c)
         notify(progress, "train", done := done + 1, steps)
@@ -427,22 +428,19 @@ class Cascade:
         width = len(column_names(self.averaged_blocks, self.feature_config))
         return RunningMean(self.trim_windows, width)
 
-    def _averaged(self, f: np.ndarray, history: FlightHistory | None, runs: np.ndarray | None) -> dict[str, np.ndarray]:
+    def _averaged(self, inputs: StageInputs, history: FlightHistory | None, runs: np.ndarray | None) -> dict[str, np.ndarray]:
         """The running means over the trim history's windows of the averaged blocks of
-        consecutive windows' features ``f``: carried by ``history`` (fresh if None), or per run of
+        consecutive windows' ``inputs``: carried by ``history`` (fresh if None), or per run of
         ``runs`` (a dataset's flights and copies); empty when no stage takes one."""
         blocks = self.averaged_blocks
         if not blocks:
             return {}
-        rows = StageInputs(self.feature_config, f).stack(blocks)
-        if runs is None:
+        rows = inputs.stack(blocks)
+        if runs is not None:
+            mean = run_means(rows, runs, self.trim_windows)
+        else:
             h = history.averaged if history is not None and history.averaged is not None else self._averaged_mean()
             mean = h.update(rows)
-        else:
-            mean = np.empty_like(rows)
-            for r in np.unique(runs):
-                idx = np.flatnonzero(runs == r)  # one run's windows, in order
-                mean[idx] = self._averaged_mean().update(rows[idx])
         edges = np.cumsum([0] + [len(column_names((b,), self.feature_config)) for b in blocks])
         return {b: mean[:, edges[i] : edges[i + 1]] for i, b in enumerate(blocks)}
 
@@ -461,12 +459,7 @@ class Cascade:
         on its own, or None when the model uses no trim history."""
         if not self.uses_trim_history:
             return None
-        out = np.empty((len(ds), 3))
-        runs = ds.runs
-        for r in np.unique(runs):
-            rows = np.flatnonzero(runs == r)  # one run's windows, in order
-            out[rows] = self._trim(ds.features[rows], None)
-        return out
+        return run_means(self.feature_config.torque_stats(ds.features)[:, :, 0], ds.runs, self.trim_windows) - self.healthy_trim_
 
     def _trim(self, features: np.ndarray, history: FlightHistory | None) -> np.ndarray | None:
         """(W, 3) running mean torque command (roll, pitch, yaw) of consecutive windows of one
@@ -623,11 +616,7 @@ class Cascade:
         if runs is None:
             h = history.novelty if history is not None and history.novelty is not None else RunningMean(self.novelty_.history, 1)
             return self.novelty_.ratio(h.update(log_score).ravel())
-        out = np.empty(x.shape[0])
-        for r in np.unique(runs):
-            rows = np.flatnonzero(runs == r)
-            out[rows] = self.novelty_.ratio(RunningMean(self.novelty_.history, 1).update(log_score[rows]).ravel())
-        return out
+        return self.novelty_.ratio(run_means(log_score.reshape(-1, 1), runs, self.novelty_.history).ravel())
 
     def _novelty(
         self, inputs: StageInputs, history: FlightHistory | None, runs: np.ndarray | None
@@ -676,8 +665,8 @@ class Cascade:
         if self.detection_only:
             return self._predict_detection(f, t_end, trim, history, runs)
         n = f.shape[0]
-        # each block computed once for every stage
-        inputs = StageInputs(self.feature_config, f, trim, self._averaged(f, history, runs))
+        inputs = StageInputs(self.feature_config, f, trim)  # each block computed once for every stage
+        inputs.averaged = self._averaged(inputs, history, runs)
         probs = np.zeros((n, len(FAMILIES)))
         if n:
             p = self.type_model_.predict_proba(inputs.stack(self.design.type_inputs))

@@ -47,6 +47,17 @@ class RunningMean:
         return (sums[end] - sums[start]) / (end - start)[:, None]
 
 
+def run_means(rows: np.ndarray, runs: np.ndarray, windows: int) -> np.ndarray:
+    """(W, width) running means of (W, width) ``rows`` over ``windows`` rows, each run of ``runs``
+    (a dataset's flights and augmented copies, rows in window order) from a fresh mean."""
+    m = np.asarray(rows, dtype=np.float64)
+    out = np.empty_like(m)
+    for r in np.unique(runs):
+        idx = np.flatnonzero(runs == r)  # one run's windows, in order
+        out[idx] = RunningMean(windows, m.shape[1]).update(m[idx])
+    return out
+
+
 @dataclass
 class FlightHistory:
     """What a model carries from one window of a flight to the next: the trim history (None for

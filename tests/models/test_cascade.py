@@ -197,11 +197,14 @@ def test_the_rotor_stage_averages_the_cross_block_over_the_trim_windows(fitted, 
     assert fitted_cross.averaged_blocks == ("cross",) and fitted.averaged_blocks == ()
     assert fitted_cross.design.rotor_inputs[-1] == "cross_history" and fitted.history().averaged is None
     _, f = fitted_cross.feature_config.flight_features(sim("asymmetric:0:10@3", 410))
+    def averaged(part, history):
+        return fitted_cross._averaged(StageInputs(fitted_cross.feature_config, part), history, None)["cross"]
+
     corr = StageInputs(fitted_cross.feature_config, f)["cross"]
     want = np.stack([corr[max(0, i - 49) : i + 1].mean(axis=0) for i in range(len(f))])
-    np.testing.assert_allclose(fitted_cross._averaged(f, None, None)["cross"], want, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(averaged(f, None), want, rtol=1e-9, atol=1e-12)
     history = fitted_cross.history()  # a flight in two calls with one history is the flight in one call
-    halves = [fitted_cross._averaged(part, history, None)["cross"] for part in (f[:70], f[70:])]
+    halves = [averaged(part, history) for part in (f[:70], f[70:])]
     np.testing.assert_allclose(np.concatenate(halves), want, rtol=1e-9, atol=1e-12)
     t = np.arange(len(f), dtype=float)
     history = fitted_cross.history()

@@ -38,3 +38,16 @@ def test_no_windows_and_bad_length() -> None:
     assert RunningMean(4).update(np.empty((0, 3))).shape == (0, 3)
     with pytest.raises(InvalidValueError, match="at least one window"):
         RunningMean(0)
+
+
+def test_run_means_start_each_run_afresh() -> None:
+    """Each run's rows get their own running mean, whatever runs lie between them."""
+    from propwatch.models.trim import run_means
+
+    rows = np.arange(20, dtype=float).reshape(10, 2) ** 2
+    runs = np.array([0, 0, 0, 1, 1, 1, 1, 0, 2, 2])
+    out = run_means(rows, runs, 3)
+    for r in (0, 1, 2):
+        idx = np.flatnonzero(runs == r)
+        np.testing.assert_array_equal(out[idx], RunningMean(3, 2).update(rows[idx]))
+    np.testing.assert_array_equal(out[3], rows[3])  # the first row of run 1 is its own mean
