@@ -131,6 +131,13 @@ CROSS_PAIRS: tuple[tuple[str, str], ...] = (
     ("acc_z", "acc_x"),
     ("acc_z", "acc_y"),
 )
+
+
+def cross_pairs_in(channels: tuple[str, ...]) -> tuple[tuple[int, int], ...]:
+    """Index pairs into ``channels`` of the cross block's pairs (``CROSS_PAIRS``) that they hold."""
+    return tuple((channels.index(a), channels.index(b)) for a, b in CROSS_PAIRS if a in channels and b in channels)
+
+
 _NORM_EPS = 0.001
 #: Added under the square root of a correlation's energies: a band with no energy correlates 0.
 _CROSS_EPS = 1e-30
@@ -211,10 +218,7 @@ class FeatureConfig:
     @cached_property
     def cross_pairs(self) -> tuple[tuple[int, int], ...]:
         """Column pairs (into ``channels``) of the cross block; empty unless ``cross``."""
-        if not self.cross:
-            return ()
-        ch = self.channels
-        return tuple((ch.index(a), ch.index(b)) for a, b in CROSS_PAIRS if a in ch and b in ch)
+        return cross_pairs_in(self.channels) if self.cross else ()
 
     @cached_property
     def _cross_columns(self) -> tuple[list[int], list[int]]:
