@@ -29,6 +29,8 @@ from propwatch.flight import Flight, Stream, merge_gaps
 AIRBORNE_FRACTION = 0.25
 MERGE_S = 0.5
 MIN_HOP_S = 2.0
+#: The streams :func:`activity_level` reads, in the order it prefers them.
+ACTIVITY_STREAMS = ("thrust", "motors", "acc", "gyro")
 #: Seconds of the IMU's vibration blocks (an IMU-only log's activity level).
 BLOCK_S = 0.25
 #: Seconds no window may overlap either side of a take-off or landing inside the log.

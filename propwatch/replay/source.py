@@ -21,7 +21,7 @@ import numpy as np
 from propwatch.antialias import low_pass
 from propwatch.errors import InvalidValueError
 from propwatch.flight import Flight, Stream, gaps_in, merge_gaps
-from propwatch.hops import GROUND_KEY, ground_intervals
+from propwatch.hops import ACTIVITY_STREAMS, GROUND_KEY, ground_intervals
 
 log = logging.getLogger(__name__)
 
@@ -218,7 +218,7 @@ class FlightSource:
         header_flight = self.info.flight
         if GROUND_KEY in header_flight.metadata:
             return ground_intervals(header_flight)
-        name = next((n for n in ("thrust", "motors", "acc", "gyro") if n in self.info.streams), None)
+        name = next((n for n in ACTIVITY_STREAMS if n in self.info.streams), None)
         if name is None:
             return np.empty((0, 2))
         from propwatch.flightfile import iter_blocks
