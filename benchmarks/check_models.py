@@ -703,19 +703,19 @@ def _write_part(out: dict, path: Path, stamp: str, part: str) -> None:
         lines += [
             "", "### Other vehicles and log rates", "",
             f"Campaigns of the paper's 18 propellers flown on every rotor, {rates_s:g} s flights logged at "
-            "another rate, trained at the flights' own rate (`train --rate auto`) on seed 0 and tested on the test seed (default "
-            "preset, the signals listed). Healthy flights: the paper's one, or with the 12 more of the campaign "
-            "`propwatch simulate --campaign paper` writes (a model that knows more healthy flights calls more of the "
-            "smallest cuts healthy). Rotor: windows and, in brackets, flights. Where the 1/rev lies above the log's "
-            "Nyquist frequency, the rotor lines are seen aliased; where the log is faster than the model, the IMU is low-passed before resampling. The model's rate is the "
-            "slowest stream's: the simulator logs commands at 333 Hz (as PX4 logs its setpoints at about 300 Hz), so the "
+            "another rate, trained at the flights' own rate (`train --rate auto`) on seed 0 and tested on the test "
+            f"seed (default preset, the signals listed). Healthy flights: the paper's one, or with the {EXTRA_HEALTHY} "
+            "more of the campaign `propwatch simulate --campaign paper` writes (a model that knows more healthy "
+            "flights calls more of the smallest cuts healthy). Rotor: windows and, in brackets, flights. Where the "
+            "1/rev lies above the log's Nyquist frequency, the rotor lines are seen aliased; where the log is faster "
+            "than the model, the IMU is low-passed before resampling. The model's rate is the slowest stream's: the simulator logs commands at 333 Hz (as PX4 logs its setpoints at about 300 Hz), so the "
             "1 kHz campaign gets a 333 Hz model.", "",
             "| vehicle | log rate | signals | healthy flights | model rate | bands | 1/rev aliased | type | type, cuts ≥ 10 mm | rotor | cut sum | healthy windows |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in out["rates"].values():
             signals = r["signals"] + (", cross block" if r["cross"] else "")
-            lines.append(f"| {r['vehicle']} | {r['log_rate_hz']:g} Hz | {signals} | {1 + r.get('extra_healthy', 0)} | "
+            lines.append(f"| {r['vehicle']} | {r['log_rate_hz']:g} Hz | {signals} | {1 + r['extra_healthy']} | "
                          f"{r['rate_hz']:g} Hz | {r['bands']} | {'yes' if r['aliased'] else 'no'} | "
                          f"{_p(r['type_accuracy'])} | {_p(r['type_accuracy_cuts_ge_10mm'])} | {_p(r['rotor_accuracy'])} "
                          f"({_p(r['rotor_flight_accuracy'])}) | {_mm(r['mae_sum_mm'])} | {_p(r['healthy_right'])} |")
