@@ -1,7 +1,9 @@
 """The detection cascade: damage type, then per damage family the cut size and the damaged rotor.
 
 The type stage, a linear SVM with probabilities, classifies each window as ``none``,
-``sym_asym`` or ``longitudinal`` (FAMILIES). For each damage family the data holds, MLPs
+``sym_asym`` or ``longitudinal`` (FAMILIES). A design with a family stage splits P(damaged)
+among the damage families by a second linear SVM, trained on the damaged windows alone, when the
+data holds two damage families: P(family) = (1 - P(none)) * P(family | damaged). For each damage family the data holds, MLPs
 estimate the cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for
 ``longitudinal``) and a linear SVM locates the rotor. Which input blocks each stage takes, the
 SVMs' C, the MLPs averaged and the trim history come from a :class:`~propwatch.models.presets.Design`
@@ -133,6 +135,7 @@ class Cascade:
     vehicle: Vehicle
     families: tuple[str, ...]  # families the type classifier was trained on
     type_model_: LinearProb
+    family_model_: LinearProb | None = None  # P(family | damaged); None: the type stage splits the families
     estimators_: dict[str, MLPAverage]
     rotor_models_: dict[str, LinearProb | int]  # an int: the one rotor seen for that family
     healthy_trim_: np.ndarray  # (3,) mean torque command of the healthy training windows
@@ -225,11 +228,13 @@ class Cascade:
         inputs.averaged = self._averaged(inputs, None, ds.runs)
         x, fam = kmeans_balance(inputs.stack(self.design.type_inputs), ds.family, self.max_per_class, self.seed)
         type_model = fit_linear_svm(x, fam, self.seed, self.design.svm_c)
+        family_model, family_samples = self._fit_family(inputs, ds.family)
         notify(progress, "train", done := done + 1, steps)
         summary: dict[str, Any] = {
             "windows": len(ds),
             "flights": len(ds.flight_names),
             "type_samples": int(x.shape[0]),
+            "family_samples": family_samples,
             "families": list(present),
             "missing_families": [f for f in FAMILIES if f not in present],
             "healthy_trim": self.healthy_trim_.tolist() if self.uses_trim_history else None,
@@ -256,6 +261,7 @@ class Cascade:
         self.vehicle = vehicle
         self.families = tuple(FAMILIES[int(c)] for c in type_model.classes)
         self.type_model_ = type_model
+        self.family_model_ = family_model
         self.estimators_ = estimators
         self.rotor_models_ = rotor_models
         self._fit_novelty(ds, ds.copy >= 0)  # unfamiliar: unlike every window the stages were trained on
@@ -272,6 +278,7 @@ class Cascade:
         self.vehicle = vehicle
         self.families = ("none",)
         self.type_model_ = None
+        self.family_model_ = None
         self.estimators_ = {}
         self.rotor_models_ = {}
         self.summary_ = {
@@ -399,6 +406,15 @@ class Cascade:
         }
         self.healthy_trim_ = trim.mean(axis=0)
         return self
+
+    def _fit_family(self, inputs: StageInputs, family: np.ndarray) -> tuple[LinearProb | None, int | None]:
+        """The family stage on the damaged windows and how many balanced samples it took; (None,
+        None) without one in the design, or with fewer than two damage families in the data."""
+        damaged = np.flatnonzero(family > 0)
+        if not self.design.family_inputs or np.unique(family[damaged]).size < 2:
+            return None, None
+        x, fam = kmeans_balance(inputs.stack(self.design.family_inputs, damaged), family[damaged], self.max_per_class, self.seed)
+        return fit_linear_svm(x, fam, self.seed, self.design.svm_c), int(x.shape[0])
 
     def _fit_rotor(self, x: np.ndarray, rotor: np.ndarray) -> tuple[LinearProb | int, dict[str, Any]]:
         rotors = np.unique(rotor)
@@ -672,6 +688,11 @@ class Cascade:
             p = self.type_model_.predict_proba(inputs.stack(self.design.type_inputs))
             for j, c in enumerate(self.type_model_.classes):
                 probs[:, int(c)] = p[:, j]
+            if self.family_model_ is not None:
+                q = self.family_model_.predict_proba(inputs.stack(self.design.family_inputs))
+                damaged = 1.0 - probs[:, 0]
+                for j, c in enumerate(self.family_model_.classes):
+                    probs[:, int(c)] = damaged * q[:, j]
         ratio, change = self._novelty(inputs, history, runs)
         if self.healthy_gate_ and ratio is not None:
             probs = _gated(probs, self.novelty_.p_novel(ratio))

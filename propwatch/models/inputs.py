@@ -24,6 +24,10 @@ Blocks (W windows):
   cut's part of a window's 1/rev phase is the same in every window of the flight, the
   turbulence's and the pilot's is not, so the mean keeps the damage and shrinks the rest, as the
   trim history does for the torque commands.
+- ``log_bands_history``: ``log_bands`` averaged over the same recent windows. A flight's averaged
+  spectrum tells a cut's family (a shorter blade against a thinner one) from fewer turbulent
+  windows; it also tells one recording from another, so only the family stage, which sees
+  damaged windows alone, takes it (see :mod:`propwatch.models.presets`).
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ _TORQUE = SIGNAL_CHANNELS["torque"]
 
 
 #: The blocks a model averages over its recent windows, each feeding the block ``<name>_history``.
-AVERAGED = ("cross",)
+AVERAGED = ("cross", "log_bands")
 
 
 class StageInputs:
@@ -172,6 +176,11 @@ BLOCKS: dict[str, Block] = {
         frozenset({"torque", "history", "cross"}),
         lambda c: tuple(f"mean({n})" for n in _cross_names(c)),
         lambda x: x.mean_of("cross"),
+    ),
+    "log_bands_history": Block(
+        frozenset({"torque", "history"}),
+        lambda c: tuple(f"mean({n})" for n in BLOCKS["log_bands"].columns(c)),
+        lambda x: x.mean_of("log_bands"),
     ),
 }
 

@@ -35,8 +35,8 @@ from propwatch.paths import check_input
 from propwatch.vehicle import Vehicle
 
 FORMAT = "propwatch-model"
-FORMAT_VERSION = 11
-READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11)
+FORMAT_VERSION = 12
+READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12)
 
 #: Formats 2 to 6 stored the cascade's design as flags in ``params``; a format that did not
 #: store a flag yet had this value (2 and 3: the paper's stage inputs and one MLP a family; 2
@@ -46,7 +46,8 @@ READS_VERSIONS = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11)
 #: ``anti_alias``, off when absent; format 9 the novelty stage, the healthy profile, a
 #: calibration's feature adapter and healthy-only models, none of them in older files; format
 #: 10 ``healthy_gate``, false when absent; format 11 designs may name the averaged block
-#: ``cross_history``, which older designs do not).
+#: ``cross_history``, which older designs do not; format 12 the family stage, absent from
+#: older designs and files).
 LEGACY_FLAGS: dict[str, Any] = {
     "abs_trim": False,
     "log_energies": False,
@@ -78,7 +79,11 @@ def _legacy_design(params: dict[str, Any], config: FeatureConfig) -> Design:
         trim_windows=int(f["trim_windows"]),
     )
     fitted = legacy.for_features(config)
-    return next((p for p in PRESETS.values() if replace(fitted, name=p.name) == p.for_features(config)), legacy)
+    for p in PRESETS.values():  # formats 2 to 6 had no family stage
+        named = replace(p.for_features(config), family_inputs=())
+        if replace(fitted, name=p.name) == named:
+            return named
+    return legacy
 
 
 def save_model(cascade: Cascade, path: str | Path) -> Path:
@@ -100,8 +105,11 @@ def save_model(cascade: Cascade, path: str | Path) -> Path:
         "summary": cascade.summary_,
         "novelty_blocks": None if cascade.novelty_ is None else list(cascade.novelty_.blocks),
         "healthy_gate": cascade.healthy_gate_,
+        "family_model": cascade.family_model_ is not None,
     }
     arrays: dict[str, np.ndarray] = {} if cascade.type_model_ is None else dict(cascade.type_model_.to_arrays("type/"))
+    if cascade.family_model_ is not None:
+        arrays.update(cascade.family_model_.to_arrays("family/"))
     if cascade.novelty_ is not None:
         arrays.update(cascade.novelty_.to_arrays("novelty/"))
     if cascade.healthy_profile_ is not None:
@@ -179,6 +187,10 @@ def load_model(path: str | Path) -> Cascade:
                 cascade.type_model_ = None
             else:
                 cascade.type_model_ = LinearProb.from_arrays(arrays, "type/")
+            family = meta.get("family_model", False)
+            if not isinstance(family, bool) or (family and (cascade.type_model_ is None or not cascade.design.family_inputs)):
+                raise TypeError("family_model is not a flag of a cascade whose design has a family stage")
+            cascade.family_model_ = LinearProb.from_arrays(arrays, "family/") if family else None
             rotor_models = meta["rotor_models"]
             if not isinstance(rotor_models, dict):
                 raise TypeError("rotor_models is not a table")
@@ -199,6 +211,9 @@ def load_model(path: str | Path) -> Cascade:
     n_classes = len(cascade.type_model_.classes)
     if n_classes != len(cascade.families):
         raise ModelError(f"model file {path} is inconsistent: {n_classes} type classes for families {cascade.families}")
+    damaged = {FAMILIES.index(f) for f in cascade.families} - {0}
+    if cascade.family_model_ is not None and {int(c) for c in cascade.family_model_.classes} - damaged:
+        raise ModelError(f"model file {path} is inconsistent: its family stage's classes are not damage families of {cascade.families}")
     bad_rotors = [
         int(r) for m in cascade.rotor_models_.values() if not isinstance(m, int) for r in m.classes
         if not 1 <= int(r) <= cascade.vehicle.n_rotors
@@ -207,6 +222,7 @@ def load_model(path: str | Path) -> Cascade:
         raise ModelError(f"model file {path} names rotors {bad_rotors} of a {cascade.vehicle.n_rotors}-rotor vehicle")
     widths = {
         "type": {cascade.type_model_.n_features},
+        "family": set() if cascade.family_model_ is None else {cascade.family_model_.n_features},
         "size": {m.n_inputs for m in cascade.estimators_.values()},
         "rotor": {m.n_features for m in cascade.rotor_models_.values() if not isinstance(m, int)},
     }

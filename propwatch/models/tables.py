@@ -43,6 +43,8 @@ def training_summary(cascade: Cascade) -> list[str | Table]:
         )
     if not cascade.detection_only:
         table.add_row("damage type", str(s["type_samples"]), ", ".join(s["families"]))
+    if s.get("family_samples"):
+        table.add_row("damage family", str(s["family_samples"]), "damaged windows: " + ", ".join(f for f in s["families"] if f != "none"))
     for fam, r in s["rotor"].items():
         table.add_row(f"rotor ({fam})", str(r["samples"]), "rotors " + ",".join(map(str, r["rotors"])))
     for fam, e in s["estimators"].items():

@@ -64,6 +64,7 @@ def test_missing_family_is_never_predicted(synth) -> None:
     flights = [synth("none", seed=1), synth("asymmetric:0:10@1", seed=2), synth("asymmetric:10:20@3", seed=3)]
     c = Cascade(epochs=5, max_per_class=100, max_per_cut=50).fit(flights)
     assert c.families == ("none", "sym_asym") and c.missing_families == ("longitudinal",)
+    assert c.family_model_ is None and c.summary_["family_samples"] is None  # one damage family: nothing to split
     assert c.summary_["missing_families"] == ["longitudinal"]
     p = c.predict(synth("longitudinal:40:40@1", seed=4))
     assert np.all(p.type_probs[:, 2] == 0.0) and not np.any(p.family == 2)
@@ -194,8 +195,9 @@ def test_the_rotor_stage_averages_the_cross_block_over_the_trim_windows(fitted, 
     """With the cross block, the default rotor stage also takes the correlations averaged over
     the flight's last 50 windows (each window's own included), carried from call to call like
     the trim history; without it nothing is averaged."""
-    assert fitted_cross.averaged_blocks == ("cross",) and fitted.averaged_blocks == ()
-    assert fitted_cross.design.rotor_inputs[-1] == "cross_history" and fitted.history().averaged is None
+    assert fitted_cross.averaged_blocks == ("cross", "log_bands") and fitted.averaged_blocks == ("log_bands",)
+    assert fitted_cross.design.rotor_inputs[-1] == "cross_history" and "cross_history" not in fitted.design.rotor_inputs
+    assert Cascade(preset="portable").history().averaged is None
     _, f = fitted_cross.feature_config.flight_features(sim("asymmetric:0:10@3", 410))
     def averaged(part, history):
         return fitted_cross._averaged(StageInputs(fitted_cross.feature_config, part), history, None)["cross"]
@@ -213,6 +215,30 @@ def test_the_rotor_stage_averages_the_cross_block_over_the_trim_windows(fitted, 
     np.testing.assert_allclose(np.concatenate([p.rotor_probs for p in split]), whole.rotor_probs, atol=1e-12)
     fresh = fitted_cross.predict_features(f[70:], t[70:])  # without the first 70 windows' mean
     assert not np.allclose(fresh.rotor_probs[:10], whole.rotor_probs[70:80])
+
+
+def test_the_family_stage_splits_p_damaged_among_the_families(fitted, sim) -> None:
+    """P(none) is the type stage's; the damage families share the rest as the family stage says,
+    from the type stage's inputs and the log band energies averaged over the last 50 windows."""
+    from propwatch.models.tables import training_summary
+
+    assert sorted(int(c) for c in fitted.family_model_.classes) == [1, 2]
+    cfg = fitted.feature_config
+    t, f = cfg.flight_features(sim("longitudinal:30:30@3", 304))
+    p = fitted.predict_features(f, t)
+    inputs = StageInputs(cfg, f, p.trim)
+    x_type = inputs.stack(fitted.design.type_inputs)
+    type_p = fitted.type_model_.predict_proba(x_type)
+    np.testing.assert_allclose(p.type_probs[:, 0], type_p[:, list(fitted.type_model_.classes).index(0)], rtol=1e-12)
+    log_bands = np.log(f[:, : cfg.n_bands * len(cfg.channels)] + 1e-3)
+    averaged = np.stack([log_bands[max(0, i - 49) : i + 1].mean(axis=0) for i in range(len(f))])
+    q = fitted.family_model_.predict_proba(np.concatenate([x_type, averaged], axis=1))
+    for j, c in enumerate(fitted.family_model_.classes):
+        np.testing.assert_allclose(p.type_probs[:, int(c)], (1 - p.type_probs[:, 0]) * q[:, j], rtol=1e-9, atol=1e-12)
+    assert not np.allclose(p.type_probs[:, 1:], type_p[:, 1:], atol=1e-3)  # not the type stage's own split
+    (table,) = [t for t in training_summary(fitted) if not isinstance(t, str)]
+    rows = dict(zip(table.columns[0].cells, table.columns[1].cells, strict=True))
+    assert rows["damage family"] == str(fitted.summary_["family_samples"]) and fitted.summary_["family_samples"] > 0
 
 
 def test_trim_history_points_at_a_symmetric_cut(fitted, sim) -> None:

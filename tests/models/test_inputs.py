@@ -64,7 +64,8 @@ def test_every_block_has_one_name_a_column() -> None:
     for cfg in (FeatureConfig(), FeatureConfig(cross=True), FeatureConfig(signals=("acc", "gyro"), cross=True)):
         f = np.random.default_rng(1).random((4, cfg.n_features))
         plain = StageInputs(cfg, f)
-        x = StageInputs(cfg, f, np.zeros((4, 3)), {"cross": plain["cross"]} if cfg.cross else None)
+        means = {"log_bands": plain["log_bands"], **({"cross": plain["cross"]} if cfg.cross else {})}
+        x = StageInputs(cfg, f, np.zeros((4, 3)), means)
         for name in BLOCKS:
             if available(name, cfg, trim_history=True):
                 names = column_names([name], cfg)
@@ -85,5 +86,8 @@ def test_availability() -> None:
     assert available("cross_history", FeatureConfig(cross=True), trim_history=True)
     assert not available("cross_history", FeatureConfig(cross=True), trim_history=False)
     assert not available("cross_history", FeatureConfig(signals=("acc", "gyro"), cross=True), trim_history=True)
+    assert available("log_bands_history", FeatureConfig(), trim_history=True)
+    assert not available("log_bands_history", FeatureConfig(), trim_history=False)
+    assert not available("log_bands_history", imu, trim_history=True)
     with pytest.raises(InvalidValueError, match="unknown input block 'spectrum'"):
         column_names(["spectrum"], imu)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import copy
 import io
 import json
 import subprocess
 import sys
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +17,7 @@ import pytest
 from propwatch.errors import InputNotFoundError, ModelError
 from propwatch.models.cascade import Cascade
 from propwatch.models.modelfile import FORMAT_VERSION, load_model, read_model_meta, save_model
-from propwatch.models.presets import Design
+from propwatch.models.presets import PRESETS, Design
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +42,7 @@ def test_round_trip_predicts_the_same(fitted, model_path, sim) -> None:
     assert loaded.feature_config == fitted.feature_config
     assert loaded.vehicle == fitted.vehicle
     assert loaded.families == fitted.families
+    np.testing.assert_array_equal(loaded.family_model_.coef, fitted.family_model_.coef)
     assert loaded.trim_windows == fitted.trim_windows == 50
     np.testing.assert_array_equal(loaded.healthy_trim_, fitted.healthy_trim_)
 
@@ -51,7 +54,7 @@ def test_file_holds_no_pickle(model_path) -> None:
         with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
             assert all(npz[k].dtype != object for k in npz.files)  # loads without pickle
     meta = read_model_meta(model_path)
-    assert meta["format_version"] == FORMAT_VERSION == 11 and meta["feature_config"]["extractor"] == "fast"
+    assert meta["format_version"] == FORMAT_VERSION == 12 and meta["feature_config"]["extractor"] == "fast"
 
 
 def test_other_version_is_refused(model_path, tmp_path) -> None:
@@ -64,10 +67,12 @@ def test_other_version_is_refused(model_path, tmp_path) -> None:
 
 def _as_format(src: Path, dst: Path, version: int, flags: dict) -> Path:
     """A copy of a format-7 model file written as format ``version`` would have held it: the
-    design as the flags of ``params`` (those the format had), no healthy trim before format 6."""
+    design as the flags of ``params`` (those the format had), no healthy trim before format 6, no
+    family stage."""
     meta = read_model_meta(src)
     meta["format_version"] = version
     del meta["params"]["design"]
+    meta.pop("family_model", None)
     meta["params"].update(flags)
     if version < 6:
         del meta["healthy_trim"]
@@ -89,8 +94,10 @@ def test_version_2_files_still_load(fitted, model_path, sim, tmp_path) -> None:
     meta["format_version"] = 2
     del meta["feature_config"]["cross"]
     old = load_model(_rewrite(v6, tmp_path / "v2.pwm", "model.json", json.dumps(meta).encode()))
-    assert not old.feature_config.cross
-    _same_predictions(old, fitted, sim("symmetric:20:20@3", 77))
+    assert not old.feature_config.cross and old.family_model_ is None and old.design.name == "default"
+    without_family = copy.copy(fitted)
+    without_family.family_model_ = None
+    _same_predictions(old, without_family, sim("symmetric:20:20@3", 77))
     meta["format_version"] = 1
     with pytest.raises(ModelError, match="format version 1 .*reads versions 2, 3, 4, 5, 6, 7"):
         load_model(_rewrite(v6, tmp_path / "v1.pwm", "model.json", json.dumps(meta).encode()))
@@ -128,7 +135,7 @@ def test_versions_4_to_6_map_their_flags_onto_blocks(synth_campaign, model_path,
     cases = [
         (4, v4_design, plain),
         (5, "portable", {**plain, "log_classifiers": True}),
-        (6, "default", {**plain, "log_classifiers": True, "trim_windows": 50}),
+        (6, replace(PRESETS["default"], family_inputs=()), {**plain, "log_classifiers": True, "trim_windows": 50}),
     ]
     for version, preset, flags in cases:
         new = Cascade(preset=preset, epochs=5, max_per_cut=50).fit(synth_campaign)
@@ -170,6 +177,27 @@ def test_inconsistent_arrays_are_refused(model_path, tmp_path) -> None:
     np.savez(buf, **arrays)
     with pytest.raises(ModelError, match="inconsistent"):
         load_model(_rewrite(model_path, tmp_path / "bad.pwm", "arrays.npz", buf.getvalue()))
+
+
+def test_a_family_stage_that_does_not_fit_is_refused(model_path, tmp_path) -> None:
+    """A family stage in a file whose design has none, one whose width is not its design's and
+    one whose classes are not the model's damage families are each refused."""
+    meta = read_model_meta(model_path)
+    meta["params"]["design"]["family_inputs"] = []
+    with pytest.raises(ModelError, match="family_model is not a flag of a cascade whose design has a family stage"):
+        load_model(_rewrite(model_path, tmp_path / "no-stage.pwm", "model.json", json.dumps(meta).encode()))
+    with zipfile.ZipFile(model_path) as z, np.load(io.BytesIO(z.read("arrays.npz"))) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    narrow = {k: arrays[k][..., :-3] for k in ("family/mean", "family/scale", "family/coef")}
+    for change, match in (
+        (narrow, r"inconsistent: its family stage takes \[\d+\] inputs"),
+        ({"family/classes": arrays["family/classes"] - 1}, "family stage's classes are not damage families"),
+    ):
+        bad = {**arrays, **change}
+        buf = io.BytesIO()
+        np.savez(buf, **bad)
+        with pytest.raises(ModelError, match=match):
+            load_model(_rewrite(model_path, tmp_path / "bad.pwm", "arrays.npz", buf.getvalue()))
 
 
 def test_inference_does_not_import_torch(model_path) -> None:

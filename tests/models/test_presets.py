@@ -9,7 +9,7 @@ from propwatch.models.cascade import Cascade
 from propwatch.models.features import FeatureConfig
 from propwatch.models.presets import PRESETS, Design, design
 
-_HISTORY = {"trim_history", "trim_history_size", "log_trim_history_size", "cross_history"}
+_HISTORY = {"trim_history", "trim_history_size", "log_trim_history_size", "cross_history", "log_bands_history"}
 
 
 def test_paper_preset_is_the_papers_cascade() -> None:
@@ -38,6 +38,20 @@ def test_default_and_portable_presets() -> None:
     assert cross[-168:] == tuple(f"mean({n})" for n in cross[210:378]) and cross[-168] == "mean(acc_x*gyro_z@1-6Hz)"
     imu = Cascade(FeatureConfig(signals=("acc", "gyro")))
     assert imu.design.rotor_inputs == ("log_bands",) and not imu.uses_trim_history
+
+
+def test_the_family_stage_takes_the_type_inputs_and_the_averaged_bands() -> None:
+    """The default family stage is the type stage's inputs plus the log band energies averaged
+    over the trim history's windows; a design that cannot feed all of it has none."""
+    default = PRESETS["default"]
+    assert default.family_inputs == (*default.type_inputs, "log_bands_history")
+    assert PRESETS["portable"].family_inputs == () == PRESETS["paper"].family_inputs
+    names = Cascade().input_names("family")
+    assert names[-210:] == tuple(f"mean({n})" for n in names[:210]) and names[0] == "log(acc_x@1-6Hz)"
+    assert Cascade(FeatureConfig(signals=("acc", "gyro"))).design.family_inputs == ()  # no torque, no history
+    old = default.to_dict()
+    del old["family_inputs"]  # a design of format 11 and older
+    assert Design.from_dict(old).family_inputs == ()
 
 
 def test_design_validation_and_round_trip() -> None:
