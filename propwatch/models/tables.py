@@ -92,6 +92,8 @@ def model_description(cascade: Cascade, path: str) -> list[str | Table]:
          else f"{cascade.novelty_.mean.shape[0]} inputs, threshold for {100 * s.get('novelty', {}).get('false_alarm', 0.01):g} % false alarms"
          + ("; the calibrated vehicle's healthy windows: it decides healthy against damaged" if cascade.healthy_gate_ else "")),
         ("trim history", f"{cascade.trim_windows} windows" if cascade.uses_trim_history and not cascade.detection_only else "none"),
+        ("family stage", "none (the type stage splits the damage families)" if cascade.family_model_ is None
+         else f"{cascade.family_model_.n_features} inputs, with the log band energies averaged over the trim history"),
         ("trained on", f"{s.get('flights', '?')} flights, {s.get('windows', '?')} windows"),
     ]
     if s.get("rotor_hz", {}).get("hz"):

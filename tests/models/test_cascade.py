@@ -65,6 +65,10 @@ def test_missing_family_is_never_predicted(synth) -> None:
     c = Cascade(epochs=5, max_per_class=100, max_per_cut=50).fit(flights)
     assert c.families == ("none", "sym_asym") and c.missing_families == ("longitudinal",)
     assert c.family_model_ is None and c.summary_["family_samples"] is None  # one damage family: nothing to split
+    from propwatch.models.tables import model_description
+
+    info = model_description(c, "m.pwm")[1]
+    assert dict(zip(info.columns[0].cells, info.columns[1].cells, strict=True))["family stage"].startswith("none")
     assert c.summary_["missing_families"] == ["longitudinal"]
     p = c.predict(synth("longitudinal:40:40@1", seed=4))
     assert np.all(p.type_probs[:, 2] == 0.0) and not np.any(p.family == 2)
@@ -220,7 +224,7 @@ def test_the_rotor_stage_averages_the_cross_block_over_the_trim_windows(fitted, 
 def test_the_family_stage_splits_p_damaged_among_the_families(fitted, sim) -> None:
     """P(none) is the type stage's; the damage families share the rest as the family stage says,
     from the type stage's inputs and the log band energies averaged over the last 50 windows."""
-    from propwatch.models.tables import training_summary
+    from propwatch.models.tables import model_description, training_summary
 
     assert sorted(int(c) for c in fitted.family_model_.classes) == [1, 2]
     cfg = fitted.feature_config
@@ -239,6 +243,9 @@ def test_the_family_stage_splits_p_damaged_among_the_families(fitted, sim) -> No
     (table,) = [t for t in training_summary(fitted) if not isinstance(t, str)]
     rows = dict(zip(table.columns[0].cells, table.columns[1].cells, strict=True))
     assert rows["damage family"] == str(fitted.summary_["family_samples"]) and fitted.summary_["family_samples"] > 0
+    info = model_description(fitted, "m.pwm")[1]
+    described = dict(zip(info.columns[0].cells, info.columns[1].cells, strict=True))
+    assert described["family stage"].startswith(f"{len(fitted.input_names('family'))} inputs")
 
 
 def test_trim_history_points_at_a_symmetric_cut(fitted, sim) -> None:
