@@ -457,7 +457,7 @@ class Cascade:
         else:
             h = history.averaged if history is not None and history.averaged is not None else self._averaged_mean()
             mean = h.update(rows)
-        edges = np.cumsum([0] + [len(column_names((b,), self.feature_config)) for b in blocks])
+        edges = np.cumsum([0] + [inputs[b].shape[1] for b in blocks])  # not column_names: it builds every name
         return {b: mean[:, edges[i] : edges[i + 1]] for i, b in enumerate(blocks)}
 
     def _healthy_trim(self, ds: Dataset) -> np.ndarray:
