@@ -511,13 +511,14 @@ def train(
     extractor: Annotated[str, typer.Option("--extractor", help="Feature extractor: fast or reference.")] = "fast",
     augment: Annotated[str, typer.Option("--augment", help="Copy damage to other rotors: symmetry, rotation or none.")] = "symmetry",
     cross: Annotated[
-        bool,
+        bool | None,
         typer.Option(
             "--cross/--no-cross",
-            help="Give the rotor stage in-band acc/gyro correlations (not in the paper): they tell opposite rotors apart; "
-            "train on flights of your own vehicle, as their signs depend on its frame.",
+            help="Give the rotor stage in-band acc/gyro correlations (not in the paper): they tell opposite and "
+            "neighbouring rotors apart; train on flights of your own vehicle, as their signs depend on its frame. "
+            "Default: on for a vehicle of more than four rotors (unless --preset paper), off for a quad.",
         ),
-    ] = False,
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", min=0, max=2**32 - 1, help="Random seed (same data and seed, same model).")] = 0,
     epochs: Annotated[int, typer.Option("--epochs", min=1, max=100_000, help="MLP training epochs (the paper: 200).")] = 200,
     rate: Annotated[
@@ -530,7 +531,8 @@ def train(
     """Train the detection cascade on labelled flights and write a model file."""
     from propwatch.errors import InvalidValueError
     from propwatch.models.cascade import Cascade
-    from propwatch.models.features import FeatureConfig, parse_bands, slowest_rate
+    from propwatch.models.dataset import check_vehicles
+    from propwatch.models.features import FeatureConfig, cross_pairs_in, parse_bands, slowest_rate
     from propwatch.models.modelfile import save_model
     from propwatch.models.tables import training_summary
 
@@ -538,7 +540,7 @@ def train(
         fs = None if rate.strip().lower() == "auto" else float(rate)
     except ValueError:
         raise InvalidValueError(f"--rate must be auto or a number of Hz, got {rate!r}") from None
-    kw = {"extractor": extractor, "signals": tuple(s.strip() for s in signals.split(",") if s.strip()), "cross": cross}
+    kw = {"extractor": extractor, "signals": tuple(s.strip() for s in signals.split(",") if s.strip()), "cross": bool(cross)}
 
     def config_at(hz: float) -> FeatureConfig:
         return FeatureConfig.at_rate(hz, bands=parse_bands(bands, hz) if bands else None, **kw)
@@ -546,12 +548,21 @@ def train(
     Cascade(config_at(fs or 222.0), preset, augment=augment, seed=seed, epochs=epochs)  # validates before reading data
     files = _logs(data, [output])
     flights = _labelled(files, _read(files))
+    vehicle = check_vehicles(flights)
+    # Neighbouring rotors of a hexa or octo are 60° or less apart: the trims alone tell them
+    # apart only on the larger cuts, the 1/rev's phase (the cross block) on most.
+    auto_cross = (
+        cross is None and preset != "paper" and vehicle.n_rotors > 4 and bool(cross_pairs_in(config_at(222.0).channels))
+        and any(f.label is not None and f.label.damaged for f in flights)  # a healthy-only model has no rotor stage
+    )
+    kw["cross"] = bool(cross) or auto_cross
     config = config_at(fs or slowest_rate(flights, FeatureConfig(signals=kw["signals"]).streams))
     cascade = Cascade(config, preset, augment=augment, seed=seed, epochs=epochs)
     with _bars(_TRAIN_STEPS) as progress:
         cascade.fit(flights, progress=progress)
     path = save_model(cascade, output)
-    _print([*training_summary(cascade), f"model written to {path}"])
+    note = [f"the cross block is on for this {vehicle.n_rotors}-rotor vehicle (--no-cross leaves it out)"] if auto_cross else []
+    _print([*training_summary(cascade), *note, f"model written to {path}"])
 
 
 @app.command()

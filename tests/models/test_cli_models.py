@@ -92,6 +92,35 @@ def test_train_presets_and_cross_are_stored(capsys, monkeypatch, data_dir, tmp_p
     assert {len(m.members) for m in loaded.estimators_.values()} == {1} and loaded.trim_windows == 0
 
 
+def test_train_gives_a_many_rotor_vehicle_the_cross_block(capsys, monkeypatch, synth, tmp_path) -> None:
+    """A hexa's damaged flights get the cross block unless --no-cross or the paper preset says
+    otherwise; its healthy flights alone (no rotor stage) and a quad's flights do not."""
+    from propwatch.models.modelfile import load_model
+    from propwatch.vehicle import PRESETS
+
+    hexa = tmp_path / "hexa"
+    for i, lab in enumerate(("none", "symmetric:20:20@1", "asymmetric:0:15@3")):
+        write_flight(dataclasses.replace(synth(lab, seed=i, duration=6.0), vehicle=PRESETS["hexa-x"]), hexa / f"f{i}.mcap")
+    model = tmp_path / "m.pwm"
+
+    def trained(*args: str | Path) -> tuple[bool, str]:
+        code, out, err = run_cli(capsys, monkeypatch, "train", *args, "-o", model, "--epochs", "1")
+        assert code == 0, err
+        return load_model(model).feature_config.cross, " ".join(out.split())
+
+    cross, out = trained(hexa)
+    assert cross and "the cross block is on for this 6-rotor vehicle (--no-cross leaves it out)" in out
+    cross, out = trained(hexa, "--no-cross")
+    assert not cross and "without --cross the rotor stage" in out and "the cross block is on" not in out
+    assert not trained(hexa, "--preset", "paper")[0]  # exactly the paper's cascade
+    assert not trained(hexa / "f0.mcap")[0]  # healthy only
+    quad = tmp_path / "quad"
+    for i, lab in enumerate(("none", "symmetric:20:20@1")):
+        write_flight(synth(lab, seed=i, duration=6.0), quad / f"f{i}.mcap")
+    cross, out = trained(quad)
+    assert not cross and "the cross block is on" not in out
+
+
 def test_train_errors(capsys, monkeypatch, data_dir, tmp_path, synth) -> None:
     healthy = tmp_path / "healthy"
     healthy.mkdir()
