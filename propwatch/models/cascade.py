@@ -2,12 +2,12 @@
 
 The type stage, a linear SVM with probabilities, classifies each window as ``none``,
 ``sym_asym`` or ``longitudinal`` (FAMILIES). A design with a family stage splits P(damaged)
-among the damage families by a second linear SVM, trained on the damaged windows alone, when the
-data holds two damage families: P(family) = (1 - P(none)) * P(family | damaged). For each damage family the data holds, MLPs
-estimate the cut (sum and |difference| of the tip cuts for ``sym_asym``, the sum for
-``longitudinal``) and a linear SVM locates the rotor. Which input blocks each stage takes, the
-SVMs' C, the MLPs averaged and the trim history come from a :class:`~propwatch.models.presets.Design`
-(presets ``paper``, ``default``, ``portable``).
+among the damage families by a second linear SVM, trained on the damaged windows alone, when
+the data holds two damage families: P(family) = (1 - P(none)) * P(family | damaged). For each
+damage family the data holds, MLPs estimate the cut (sum and |difference| of the tip cuts for
+``sym_asym``, the sum for ``longitudinal``) and a linear SVM locates the rotor. Which input
+blocks each stage takes, the SVMs' C, the MLPs averaged and the trim history come from a
+:class:`~propwatch.models.presets.Design` (presets ``paper``, ``default``, ``portable``).
 
 Classes are balanced as the paper does: every class larger than the smallest becomes that many
 K-means centroids (``max_per_class`` bounds the count for speed). The estimators train on at

@@ -2,8 +2,8 @@
 
 A :class:`Design` names the blocks (:mod:`propwatch.models.inputs`) of the type, size and rotor
 stages and of the optional family stage (P(family | damaged), see
-:mod:`propwatch.models.cascade`), the linear SVMs' C, how many MLPs a size estimate averages and how many windows the
-trim history spans. Named presets:
+:mod:`propwatch.models.cascade`), the linear SVMs' C, how many MLPs a size estimate averages
+and how many windows the trim history spans. Named presets:
 
 - ``paper``: exactly the paper's cascade: every stage on the paper's features (band energies and
   torque moments; 222 inputs with all signals), C = 0.1, one MLP, no trim history.
