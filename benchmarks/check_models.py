@@ -704,7 +704,8 @@ def _write_part(out: dict, path: Path, stamp: str, part: str) -> None:
             "", "### Other vehicles and log rates", "",
             f"Campaigns of the paper's 18 propellers flown on every rotor, {rates_s:g} s flights logged at "
             "another rate, trained at the flights' own rate (`train --rate auto`) on seed 0 and tested on the test "
-            f"seed (default preset, the signals listed). Healthy flights: the paper's one, or with the {EXTRA_HEALTHY} "
+            f"seed (default preset, the signals listed; `train` gives the hexa the cross block, the row without it is "
+            "`--no-cross`). Healthy flights: the paper's one, or with the {EXTRA_HEALTHY} "
             "more of the campaign `propwatch simulate --campaign paper` writes (a model that knows more healthy "
             "flights calls more of the smallest cuts healthy). Rotor: windows and, in brackets, flights. Where the "
             "1/rev lies above the log's Nyquist frequency, the rotor lines are seen aliased; where the log is faster "
