@@ -552,7 +552,7 @@ def train(
     # Neighbouring rotors of a hexa or octo are 60° or less apart: the trims alone tell them
     # apart only on the larger cuts, the 1/rev's phase (the cross block) on most.
     auto_cross = (
-        cross is None and preset != "paper" and vehicle.n_rotors > 4 and bool(cross_pairs_in(config_at(222.0).channels))
+        cross is None and preset != "paper" and vehicle.n_rotors > 4 and bool(cross_pairs_in(FeatureConfig(signals=kw["signals"]).channels))
         and any(f.label is not None and f.label.damaged for f in flights)  # a healthy-only model has no rotor stage
     )
     kw["cross"] = bool(cross) or auto_cross

@@ -114,6 +114,11 @@ def test_train_gives_a_many_rotor_vehicle_the_cross_block(capsys, monkeypatch, s
     assert not cross and "without --cross the rotor stage" in out and "the cross block is on" not in out
     assert not trained(hexa, "--preset", "paper")[0]  # exactly the paper's cascade
     assert not trained(hexa / "f0.mcap")[0]  # healthy only
+    fast = tmp_path / "hexa-1k"  # bands that only a rate above 222 Hz supports
+    for i, lab in enumerate(("none", "asymmetric:0:15@3")):
+        flight = synth(lab, seed=i, duration=6.0, fs=1000.0)
+        write_flight(dataclasses.replace(flight, vehicle=PRESETS["hexa-x"]), fast / f"f{i}.mcap")
+    assert trained(fast, "--rate", "1000", "--bands", "1:300:10")[0]
     quad = tmp_path / "quad"
     for i, lab in enumerate(("none", "symmetric:20:20@1")):
         write_flight(synth(lab, seed=i, duration=6.0), quad / f"f{i}.mcap")
