@@ -532,7 +532,7 @@ def train(
     from propwatch.errors import InvalidValueError
     from propwatch.models.cascade import Cascade
     from propwatch.models.dataset import check_vehicles
-    from propwatch.models.features import FeatureConfig, cross_pairs_in, parse_bands, slowest_rate
+    from propwatch.models.features import FeatureConfig, parse_bands, slowest_rate, wants_cross
     from propwatch.models.modelfile import save_model
     from propwatch.models.tables import training_summary
 
@@ -549,10 +549,8 @@ def train(
     files = _logs(data, [output])
     flights = _labelled(files, _read(files))
     vehicle = check_vehicles(flights)
-    # Neighbouring rotors of a hexa or octo are 60° or less apart: the trims alone tell them
-    # apart only on the larger cuts, the 1/rev's phase (the cross block) on most.
     auto_cross = (
-        cross is None and preset != "paper" and vehicle.n_rotors > 4 and bool(cross_pairs_in(FeatureConfig(signals=kw["signals"]).channels))
+        cross is None and preset != "paper" and wants_cross(vehicle.n_rotors, FeatureConfig(signals=kw["signals"]).channels)
         and any(f.label is not None and f.label.damaged for f in flights)  # a healthy-only model has no rotor stage
     )
     kw["cross"] = bool(cross) or auto_cross

@@ -138,6 +138,13 @@ def cross_pairs_in(channels: tuple[str, ...]) -> tuple[tuple[int, int], ...]:
     return tuple((channels.index(a), channels.index(b)) for a, b in CROSS_PAIRS if a in channels and b in channels)
 
 
+def wants_cross(n_rotors: int, channels: tuple[str, ...]) -> bool:
+    """Whether the rotor stage of a vehicle of ``n_rotors`` needs the cross block, and ``channels``
+    can feed it. Neighbouring rotors of a hexa or octo are 60° or less apart: the trims alone
+    tell them apart only on the larger cuts, the 1/rev's phase on most."""
+    return n_rotors > 4 and bool(cross_pairs_in(channels))
+
+
 _NORM_EPS = 0.001
 #: Added under the square root of a correlation's energies: a band with no energy correlates 0.
 _CROSS_EPS = 1e-30

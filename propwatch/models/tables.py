@@ -10,7 +10,7 @@ from typing import Any
 from rich.table import Table
 
 from propwatch.models.cascade import Cascade
-from propwatch.models.features import cross_pairs_in
+from propwatch.models.features import wants_cross
 
 
 def _num(v: float | None) -> str:
@@ -66,7 +66,7 @@ def training_summary(cascade: Cascade) -> list[str | Table]:
             "the trim history is measured from these flights' healthy trim: before watching another airframe, "
             "run `propwatch calibrate` on a healthy flight of it"
         )
-    if not cascade.detection_only and cascade.vehicle.n_rotors > 4 and not cfg.cross and cross_pairs_in(cfg.channels):
+    if not cascade.detection_only and not cfg.cross and wants_cross(cascade.vehicle.n_rotors, cfg.channels):
         out.append(
             f"note: without --cross the rotor stage tells this {cascade.vehicle.n_rotors}-rotor vehicle's neighbouring rotors "
             "apart by the trims alone, which only the larger cuts move enough; --cross adds the phase of the 1/rev"
