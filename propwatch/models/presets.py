@@ -108,21 +108,19 @@ class Design:
 
 
 _PAPER_FEATURES = ("bands", "torque_moments")
+_DEFAULT_TYPE = (
+    "log_bands", "log_torque_spread", "log_trim_size", "bands", "torque_moments", "trim_size",
+    "log_trim_history_size", "trim_history_size",
+)
 
 PRESETS: dict[str, Design] = {
     "paper": Design("paper", _PAPER_FEATURES, _PAPER_FEATURES, ("bands", "cross", "torque_moments")),
     "default": Design(
         "default",
-        type_inputs=(
-            "log_bands", "log_torque_spread", "log_trim_size", "bands", "torque_moments", "trim_size",
-            "log_trim_history_size", "trim_history_size",
-        ),
+        type_inputs=_DEFAULT_TYPE,
         size_inputs=("log_bands", "torque_moments", "trim_size", "trim_history_size"),
         rotor_inputs=("log_bands", "cross", "torque_moments", "trim_history", "cross_history"),
-        family_inputs=(
-            "log_bands", "log_torque_spread", "log_trim_size", "bands", "torque_moments", "trim_size",
-            "log_trim_history_size", "trim_history_size", "log_bands_history",
-        ),
+        family_inputs=(*_DEFAULT_TYPE, "log_bands_history"),
         svm_c=0.03,
         mlp_members=3,
         trim_windows=50,
